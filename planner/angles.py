@@ -1,0 +1,40 @@
+"""Angle conventions: radians inside code, heading clockwise from north (NED).
+
+Degrees exist only at the JSON/UI edge (``missions/``); these helpers are the only conversions the
+planner needs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.jit import jit
+
+__all__ = ["wrap_pi", "wrap_pi_array", "heading_deg_from_yaw_rad"]
+
+_TWO_PI = 2.0 * math.pi
+
+
+@jit
+def wrap_pi(angle_rad: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    wrapped = (angle_rad + math.pi) % _TWO_PI
+    if wrapped >= _TWO_PI:  # -1e-20 % 2pi == 2pi in floating point
+        wrapped -= _TWO_PI
+    return wrapped - math.pi
+
+
+def wrap_pi_array(angle_rad: ArrayLike) -> NDArray[np.float64]:
+    """Vectorised :func:`wrap_pi`; any shape in, same shape out."""
+    wrapped = np.mod(np.asarray(angle_rad, dtype=np.float64) + math.pi, _TWO_PI)
+    wrapped = np.where(wrapped >= _TWO_PI, wrapped - _TWO_PI, wrapped)
+    return wrapped - math.pi
+
+
+def heading_deg_from_yaw_rad(yaw_rad: ArrayLike) -> NDArray[np.float64]:
+    """Heading in degrees clockwise from north, in [0, 360) (never 360 itself)."""
+    heading = np.mod(np.degrees(np.asarray(yaw_rad, dtype=np.float64)), 360.0)
+    return np.where(heading >= 360.0, 0.0, heading)

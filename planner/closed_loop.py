@@ -1,0 +1,354 @@
+"""The compiled closed loop: sonar -> grid -> perception/tracker -> planner -> vehicle, per step.
+
+``advance`` runs ``n_steps`` steps for every vehicle of a batch (an outer ``prange`` over vehicles:
+they are independent, so the result does not depend on threads or batch size). All state lives in
+the arrays passed in; random numbers are drawn beforehand by each vehicle's Generator, so the
+kernel itself is deterministic. Array layouts are documented in ``planner.simulator``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.angles import wrap_pi
+from planner.current import sample_current
+from planner.geometry import candidate_range, ray_circle, ray_segment
+from planner.jit import jit, jit_parallel, prange
+from planner.local_planner import (
+    CORNER_RADIUS_FACTOR,
+    decide,
+    goal_geometry,
+    heading_for_course,
+    sector_obstacles,
+)
+from planner.occupancy_grid import occupied_near, update_ping
+from planner.perception import (
+    N_SECTORS,
+    N_WALL,
+    W_DIST,
+    W_E,
+    W_FOUND,
+    W_N,
+    W_NE,
+    W_NN,
+    estimate_wall,
+    point_is_valid,
+    push_point,
+    remember_wall,
+)
+from planner.sonar import advance_head
+from planner.vehicle import step_vehicle
+
+__all__ = ["advance", "target_position", "H_T", "N_HISTORY", "N_AUX", "N_PING"]
+
+# history columns
+H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
+H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
+N_HISTORY = 18
+# aux columns
+A_GUST_N, A_GUST_E, A_HEAD, A_HEAD_DIR, A_NEXT_PING, A_INTEGRAL, A_WAYPOINT, A_DONE, A_DONE_STEP = range(9)
+A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
+# the last wall line found: point (n, e), normal (n, e), time
+A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T = range(13, 18)
+N_AUX = 18
+# recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
+N_PING = 7
+PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
+
+
+@jit
+def target_position(times, positions, t_s):
+    """Target position at ``t_s`` (linear between samples, held at the ends)."""
+    n = times.shape[0]
+    if n == 1 or t_s <= times[0]:
+        return positions[0, 0], positions[0, 1]
+    if t_s >= times[n - 1]:
+        return positions[n - 1, 0], positions[n - 1, 1]
+    k = int(np.searchsorted(times, t_s, side="right")) - 1
+    w = (t_s - times[k]) / (times[k + 1] - times[k])
+    return (positions[k, 0] + w * (positions[k + 1, 0] - positions[k, 0]),
+            positions[k, 1] + w * (positions[k + 1, 1] - positions[k, 1]))
+
+
+@jit
+def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts, seg_items, circles,
+              has_target, tgt_n, tgt_e, tgt_radius):
+    """First hit along a ray: ``(range, is_target)``; range ``inf`` if nothing within reach."""
+    best = math.inf
+    is_target = False
+    first, last, use_items = candidate_range(seg_meta, seg_starts, segments.shape[0], o_n, o_e)
+    for q in range(first, last):
+        s = seg_items[q] if use_items else q
+        t = ray_segment(o_n, o_e, d_n, d_e, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3])
+        if t < best:
+            best = t
+    for c in range(circles.shape[0]):
+        c_n = circles[c, 0] + circles[c, 3] * t_s
+        c_e = circles[c, 1] + circles[c, 4] * t_s
+        t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, circles[c, 2])
+        if t < best:
+            best = t
+    if has_target:
+        t = ray_circle(o_n, o_e, d_n, d_e, tgt_n, tgt_e, tgt_radius)
+        if t < best:
+            best = t
+            is_target = True
+    if best > max_range:
+        return math.inf, False
+    return best, is_target
+
+
+@jit
+def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+          segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
+          ray_offsets, noise, uniform, pings, record_pings):
+    """One sonar ping at time ``tp`` (fraction ``frac`` through the step) of vehicle ``b``."""
+    s_n = prev[0] + frac * (vstate[b, 0] - prev[0])
+    s_e = prev[1] + frac * (vstate[b, 1] - prev[1])
+    s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vstate[b, 2] - prev[2]))
+    head = aux[b, A_HEAD]
+    axis = s_yaw + head
+    sonar_range = cfg[L.C_SONAR_RANGE]
+    tgt_n = 0.0
+    tgt_e = 0.0
+    if has_target:
+        tgt_n, tgt_e = target_position(tgt_times, tgt_pos, tp)
+    best = math.inf
+    best_target = False
+    for k in range(ray_offsets.shape[0]):
+        ang = axis + ray_offsets[k]
+        r, is_t = _cast_ray(s_n, s_e, math.cos(ang), math.sin(ang), tp, sonar_range, segments, seg_meta,
+                            seg_starts, seg_items, circles, has_target, tgt_n, tgt_e,
+                            cfg[L.C_TARGET_RADIUS])
+        if r < best:
+            best = r
+            best_target = is_t
+    dropout = uniform[slot] < cfg[L.C_DROPOUT]
+    measured = math.nan
+    flags = 0.0
+    ping_id = int(aux[b, A_PING_ID])
+    aux[b, A_PING_ID] += 1.0
+    if dropout:
+        flags = PING_DROPOUT
+    else:
+        has_return = best < math.inf
+        if has_return:
+            measured = min(max(best + cfg[L.C_RANGE_NOISE] * noise[slot], 0.0), sonar_range)
+            if best_target:
+                flags = PING_TARGET
+        else:
+            flags = PING_NO_RETURN
+        update_ping(grid_occ[b], grid_emp[b], stamp[b], ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
+                    cfg[L.C_CELL], s_n, s_e, axis, measured if has_return else sonar_range, has_return,
+                    not best_target, sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE],
+                    cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
+        if has_return:
+            hit_n = s_n + measured * math.cos(axis)
+            hit_e = s_e + measured * math.sin(axis)
+            if best_target:
+                T.update_track(track[b], tp, hit_n, hit_e, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+            else:
+                if occupied_near(grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                 hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
+                    push_point(points[b], pmeta[b], hit_n, hit_e, tp)
+    if record_pings:
+        row = int(aux[b, A_N_PINGS])
+        if row < pings.shape[1]:
+            pings[b, row, 0] = tp
+            pings[b, row, 1] = s_n
+            pings[b, row, 2] = s_e
+            pings[b, row, 3] = s_yaw
+            pings[b, row, 4] = head
+            pings[b, row, 5] = measured
+            pings[b, row, 6] = flags
+            aux[b, A_N_PINGS] += 1.0
+    aux[b, A_HEAD], aux[b, A_HEAD_DIR] = advance_head(head, aux[b, A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                      cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
+
+
+@jit
+def _record(history, b, row, t_s, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed, track,
+            cur_n, cur_e, ref_radius):
+    h = history[b, row]
+    h[H_T] = t_s
+    h[H_N] = vstate[b, 0]
+    h[H_E] = vstate[b, 1]
+    h[H_YAW] = vstate[b, 2]
+    h[H_SPEED] = vstate[b, 3]
+    h[H_RATE] = vstate[b, 4]
+    h[H_COURSE_CMD] = course
+    h[H_SPEED_CMD] = speed_cmd
+    h[H_HEADING_CMD] = heading_cmd
+    h[H_WALL_SENSED] = wall_sensed
+    status = track[b, T.T_STATUS]
+    h[H_TGT_N] = track[b, T.T_N] if status != T.STATUS_NONE else math.nan
+    h[H_TGT_E] = track[b, T.T_E] if status != T.STATUS_NONE else math.nan
+    h[H_THETA_UR] = T.uncertainty_rate(track[b], ref_radius)
+    h[H_TRACK] = status
+    h[H_CUR_N] = cur_n
+    h[H_CUR_E] = cur_e
+    h[H_VG_N] = aux[b, A_VG_N]
+    h[H_VG_E] = aux[b, A_VG_E]
+
+
+@jit_parallel
+def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+            waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
+            tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
+            consequents, noise, uniform, gust_noise, history, pings, record_pings):
+    """Advance every vehicle ``n_steps`` steps from global step ``step0``.
+
+    ``noise``/``uniform`` are ``(B, n_steps, P)`` per ping slot, ``gust_noise`` ``(B, n_steps, 2)``;
+    ``history`` rows ``step0 + 1 ... step0 + n_steps`` are written (row 0 is the initial state).
+    """
+    n_vehicles = vstate.shape[0]
+    dt = cfg[L.C_DT]
+    task = int(cfg[L.C_TASK])
+    kind = int(cfg[L.C_KIND])
+    side = cfg[L.C_SIDE]
+    n_rays = int(cfg[L.C_RAYS])
+    for b in prange(n_vehicles):
+        prev = np.empty(5)
+        valid = np.zeros(points.shape[1], dtype=np.bool_)
+        wall = np.zeros(N_WALL)
+        sect_dist = np.empty(N_SECTORS)
+        sect_n = np.zeros(N_SECTORS)
+        sect_e = np.zeros(N_SECTORS)
+        fuzzy_x = np.zeros(9)
+        firing = np.zeros(centres.shape[1])
+        ray_offsets = np.empty(n_rays)
+        for k in range(n_rays):
+            ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
+        for k in range(n_steps):
+            if aux[b, A_DONE] > 0.5:
+                break
+            step = step0 + k
+            t = step * dt
+            pos_n = vstate[b, 0]
+            pos_e = vstate[b, 1]
+            yaw = vstate[b, 2]
+            # --- environment at the vehicle (the DVL measures it) ---
+            c_n, c_e = sample_current(cur_times, cur_origin, cur_cell, cur_north, cur_east, t, pos_n, pos_e)
+            c_n += aux[b, A_GUST_N]
+            c_e += aux[b, A_GUST_E]
+            # --- perception ---
+            count = int(pmeta[b, 1])
+            for q in range(count):
+                valid[q] = point_is_valid(points[b], q, t, cfg[L.C_MAX_AGE], grid_occ[b], grid_emp[b],
+                                          cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                          cfg[L.C_OCC_BELIEF] * 0.75)
+            vg_n = aux[b, A_VG_N]
+            vg_e = aux[b, A_VG_E]
+            vg = math.hypot(vg_n, vg_e)
+            if vg > 0.2:
+                course_n = vg_n / vg
+                course_e = vg_e / vg
+            else:
+                course_n = math.cos(yaw)
+                course_e = math.sin(yaw)
+            wall[W_FOUND] = 0.0
+            if task == L.TASK_WALL:
+                # look for a corner ahead early enough to round it on its arc
+                turn_radius = max(vstate[b, 3], 0.5) / cfg[L.C_MAX_YAW_RATE]
+                anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
+                reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
+                has_prev = t - aux[b, A_WALL_T] <= cfg[L.C_WALL_MEMORY]
+                estimate_wall(points[b], valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
+                              cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
+                              aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
+                              cfg[L.C_WALL_SWITCH_PENALTY], grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
+                              cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
+                if wall[W_FOUND] > 0.5:
+                    aux[b, A_WALL_N] = wall[W_N]
+                    aux[b, A_WALL_E] = wall[W_E]
+                    aux[b, A_WALL_NN] = wall[W_NN]
+                    aux[b, A_WALL_NE] = wall[W_NE]
+                    aux[b, A_WALL_T] = t
+                elif has_prev:
+                    # dead reckoning on the last line for a while
+                    remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
+                                  pos_n, pos_e, side, wall)
+            sector_obstacles(points[b], valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
+                             sect_dist, sect_n, sect_e)
+            # --- goal geometry and decision ---
+            sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
+            goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
+                cfg, t, pos_n, pos_e, yaw, wall, waypoints, aux[b, A_WAYPOINT], start_pos[0], start_pos[1],
+                track[b], sigma, aux[b, A_INTEGRAL])
+            v_ref = cfg[L.C_CRUISE]
+            if task == L.TASK_TARGET:
+                if track[b, T.T_STATUS] == T.STATUS_NONE:
+                    v_ref = 0.5 * cfg[L.C_CRUISE]
+                else:
+                    rng_t = math.hypot(track[b, T.T_N] - pos_n, track[b, T.T_E] - pos_e)
+                    v_t = math.hypot(track[b, T.T_VN], track[b, T.T_VE])
+                    v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
+                    v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
+            if kind == L.KIND_LOS:
+                aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
+                aim_e = tgt_e if task == L.TASK_TARGET and tgt_w > 0.0 else goal_e
+                course = math.atan2(aim_e - pos_e, aim_n - pos_n)
+                speed_cmd = v_ref
+                if has_path and sigma > 0.0:
+                    look = cfg[L.C_LOOKAHEAD]
+                    shifted = cross + sigma * aux[b, A_INTEGRAL]
+                    aux[b, A_INTEGRAL] += dt * look * cross / (shifted * shifted + look * look)
+                    lim = cfg[L.C_LOS_LIMIT]
+                    aux[b, A_INTEGRAL] = min(max(aux[b, A_INTEGRAL], -lim), lim)
+            else:
+                course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
+                                           tgt_e, tgt_w, sect_dist, sect_n, sect_e, fuzzy_x, firing,
+                                           centres[b], widths[b], consequents[b], v_ref)
+            heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
+            # --- vehicle ---
+            for q in range(5):
+                prev[q] = vstate[b, q]
+            step_vehicle(vstate[b], speed_cmd, heading_cmd, c_n, c_e, cfg[L.C_MAX_SPEED],
+                         cfg[L.C_MAX_YAW_RATE], cfg[L.C_SPEED_TAU], cfg[L.C_YAW_TAU],
+                         cfg[L.C_HEADING_GAIN], dt)
+            aux[b, A_VG_N] = (vstate[b, 0] - prev[0]) / dt
+            aux[b, A_VG_E] = (vstate[b, 1] - prev[1]) / dt
+            # --- sonar pings during the step, each with its own pose ---
+            slot = 0
+            t_end = t + dt
+            while aux[b, A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
+                tp = aux[b, A_NEXT_PING]
+                frac = (tp - t) / dt
+                _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+                      pmeta, segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times,
+                      tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings)
+                aux[b, A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
+                slot += 1
+            if task == L.TASK_TARGET:
+                T.predict_track(track[b], t_end, cfg[L.C_TRK_Q])
+                T.check_timeout(track[b], t_end, cfg[L.C_TRK_TIMEOUT])
+            # --- gust (Gauss-Markov) ---
+            aux[b, A_GUST_N] = cfg[L.C_GUST_A] * aux[b, A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
+            aux[b, A_GUST_E] = cfg[L.C_GUST_A] * aux[b, A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
+            wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
+            _record(history, b, step + 1, t_end, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed,
+                    track, c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
+            # --- route progress and end conditions ---
+            new_n = vstate[b, 0]
+            new_e = vstate[b, 1]
+            n_wp = waypoints.shape[0]
+            goal_n = waypoints[n_wp - 1, 0]
+            goal_e = waypoints[n_wp - 1, 1]
+            if task == L.TASK_TARGET:
+                if t_end >= cfg[L.C_TARGET_END]:
+                    aux[b, A_DONE] = 1.0
+            else:
+                idx = int(aux[b, A_WAYPOINT])
+                if task == L.TASK_WAYPOINTS and idx < n_wp - 1:
+                    to_waypoint = math.hypot(waypoints[idx, 0] - new_n, waypoints[idx, 1] - new_e)
+                    if to_waypoint < cfg[L.C_WAYPOINT_ACCEPT]:
+                        aux[b, A_WAYPOINT] = idx + 1.0
+                        aux[b, A_INTEGRAL] = 0.0
+                elif math.hypot(goal_n - new_n, goal_e - new_e) <= cfg[L.C_GOAL_TOL]:
+                    aux[b, A_DONE] = 1.0
+            if aux[b, A_DONE] > 0.5:
+                aux[b, A_DONE_STEP] = step + 1.0

@@ -1,0 +1,33 @@
+"""Index layout of the flat parameter vector ``cfg`` that the compiled closed loop reads.
+
+numba kernels take one ``float64`` vector instead of dozens of scalars; these module constants name
+its slots (they are compile-time constants inside the kernels). ``planner.simulator.pack_config``
+is the only writer.
+"""
+
+__all__ = ["N_CONFIG"]
+
+# vehicle
+C_MAX_SPEED, C_MAX_YAW_RATE, C_SPEED_TAU, C_YAW_TAU, C_HEADING_GAIN, C_CRUISE, C_SAFETY = range(7)
+# sonar
+C_SONAR_RANGE, C_HALF_BEAM, C_HEAD_STEP, C_HALF_SECTOR, C_FULL_CIRCLE, C_RANGE_NOISE = range(7, 13)
+C_DROPOUT, C_RAYS, C_PING_PERIOD, C_TOLERANCE, C_BEAM_WIDTH = range(13, 18)
+# grid and perception
+C_GRID_N0, C_GRID_E0, C_CELL, C_MAX_OCC, C_DISCOUNT, C_OCC_BELIEF = range(18, 24)
+C_MAX_AGE, C_UNUSED_27, C_FIT_WINDOW, C_EXPLAINED = range(24, 28)
+# task
+C_TASK, C_SIDE, C_WALL_DISTANCE, C_FOLLOW_DISTANCE, C_GOAL_TOL, C_TARGET_END, C_TARGET_RADIUS = range(28, 35)
+C_GOAL_CAPTURE, C_WAYPOINT_ACCEPT = range(35, 37)
+# planner
+C_KIND, C_FIRING, C_TYPE2_SPREAD, C_SENSE_RANGE, C_GOAL_SCALE = range(37, 42)
+C_K_REP, C_K_ATT, C_D_MAX, C_LAMBDA, C_GAMMA_GOAL, C_GAMMA_TARGET, C_XI, C_ATT_FORM = range(42, 50)
+C_LOOKAHEAD, C_LOS_SIGMA, C_LOS_LIMIT, C_RANGE_GAIN = range(50, 54)
+# tracker
+C_TRK_Q, C_TRK_R, C_TRK_TIMEOUT, C_TRK_REF_RADIUS, C_TRK_GATE = range(54, 59)
+# simulation
+C_DT, C_GUST_A, C_GUST_B = range(59, 62)
+C_WALL_MEMORY, C_WALL_SWITCH_PENALTY, C_WALL_SEARCH_S = range(62, 65)
+N_CONFIG = 65
+
+KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
+TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -1,0 +1,59 @@
+"""The one place that configures numba for the planner's hot loops.
+
+Compiled kernels are cached on disk. numba's cache only notices edits to a kernel's own file, not to
+the kernels it calls in other files, so the cache folder is keyed by a hash of the whole package
+source: any edit anywhere in ``planner/`` starts a fresh cache instead of loading a stale kernel.
+Set ``AUV_STUDIO_NUMBA_CACHE_DIR`` to choose the parent folder (default: the user cache folder).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numba
+
+__all__ = ["jit", "jit_parallel", "prange"]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha256(numba.__version__.encode())
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("AUV_STUDIO_NUMBA_CACHE_DIR")
+    if base:
+        root = Path(base)
+    else:
+        root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "auv-studio" / "numba"
+    return root / _source_hash()
+
+
+try:
+    _dir = _cache_dir()
+    _dir.mkdir(parents=True, exist_ok=True)
+    numba.config.CACHE_DIR = str(_dir)
+    _CACHE = True
+except OSError:  # read-only home: compile every time rather than fail
+    _CACHE = False
+
+prange = numba.prange
+
+
+def jit(func: _F) -> _F:
+    """Compile a scalar helper or serial kernel (nopython, cached, IEEE maths: bit-reproducible)."""
+    return numba.njit(cache=_CACHE, fastmath=False, nogil=True)(func)  # type: ignore[no-any-return]
+
+
+def jit_parallel(func: _F) -> _F:
+    """Compile a kernel whose outer ``prange`` loop runs over independent vehicles."""
+    return numba.njit(cache=_CACHE, fastmath=False, nogil=True, parallel=True)(func)  # type: ignore[no-any-return]

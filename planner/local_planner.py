@@ -1,0 +1,289 @@
+"""The local planner: from perception to a desired course and speed (paper Figure 2, SPEC 4.4-4.9).
+
+Three deciders share one perception (obstacle points confirmed by the grid, the wall model, the
+target track) and one goal geometry, so a comparison measures the decision layer alone:
+
+- ``fuzzy`` (``fixed_fuzzy`` / ``pso_fuzzy`` / ``aco_pso_fuzzy``): Takagi-Sugeno rules whose
+  consequents are APF gain sets (eqs 11-13, ``planner.fuzzy``);
+- ``apf``: one gain set, eqs 5, 9, 10;
+- ``los``: integral line-of-sight guidance on the offset line of the sensed wall or on the route
+  leg; pure pursuit of the target's estimate. No obstacle avoidance: the honest baseline.
+
+Goal geometry: for wall following the carrot is ``lookahead`` ahead on the line ``wall_distance``
+off the fitted wall (this is where LOS points too); for waypoints the carrot on the current leg;
+for a target the station point ``follow_distance`` behind the target's estimate (along its
+estimated velocity), the target itself weighted by ``Theta_Ur``. The executive turns the desired
+course into a heading with the DVL-measured current (crab angle), and the target speed law is
+``v = |v_target| + k (range - follow)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.fuzzy import fire_rules
+from planner.jit import jit
+from planner.perception import (
+    N_SECTORS,
+    SECTOR_WIDTH_RAD,
+    W_CORNER_E,
+    W_CORNER_N,
+    W_DIST,
+    W_E,
+    W_FOUND,
+    W_N,
+    W_NE,
+    W_NEXT,
+    W_NEXT_TE,
+    W_NEXT_TN,
+    W_NN,
+    W_TE,
+    W_TN,
+)
+from planner.potential_field import attraction_magnitude, repulsion_magnitude
+
+__all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "decide", "heading_for_course",
+           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR"]
+
+# the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
+FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
+# corners are rounded on an arc this many turning radii wide (at cruise speed, full yaw rate)
+CORNER_RADIUS_FACTOR = 2.0
+
+
+@jit
+def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, explained_m,
+                     sect_dist, sect_n, sect_e):
+    """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none).
+
+    With a wall model, points of the followed wall (not protruding more than ``explained_m`` towards
+    the vehicle) are left out: the carrot handles them.
+    """
+    for s in range(N_SECTORS):
+        sect_dist[s] = math.inf
+    has_wall = wall[W_FOUND] > 0.5
+    c_yaw = math.cos(yaw)
+    s_yaw = math.sin(yaw)
+    for k in range(count):
+        if not valid[k]:
+            continue
+        rel_n = points[k, 0] - pos_n
+        rel_e = points[k, 1] - pos_e
+        if has_wall:
+            lateral = -s_yaw * rel_n + c_yaw * rel_e
+            protrusion = (points[k, 0] - wall[W_N]) * wall[W_NN] + (points[k, 1] - wall[W_E]) * wall[W_NE]
+            if side_sign * lateral > -1.0 and protrusion < explained_m:
+                continue
+        d = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        bearing = math.atan2(rel_e, rel_n) - yaw
+        sector = int(math.floor((bearing + 0.5 * SECTOR_WIDTH_RAD) / SECTOR_WIDTH_RAD)) % N_SECTORS
+        if d < sect_dist[sector]:
+            sect_dist[sector] = d
+            sect_n[sector] = points[k, 0]
+            sect_e[sector] = points[k, 1]
+
+
+@jit
+def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
+    """Carrot ``lookahead_m`` ahead along the offset path round a corner (wall row with W_NEXT).
+
+    The path is the offset line, a tangent arc of ``radius_m`` and the next offset line; ``foot``
+    is the vehicle's projection on the first line. Past the arc's start the progress along the arc
+    is taken as the distance travelled past it (good while the vehicle tracks the arc).
+    """
+    t1_n = wall[W_TN]
+    t1_e = wall[W_TE]
+    t2_n = wall[W_NEXT_TN]
+    t2_e = wall[W_NEXT_TE]
+    cos_turn = min(max(t1_n * t2_n + t1_e * t2_e, -1.0), 1.0)
+    turn = math.acos(cos_turn)
+    cross = t1_n * t2_e - t1_e * t2_n  # > 0: the path turns to starboard
+    if cross >= 0.0:
+        m_n = -t1_e
+        m_e = t1_n
+    else:
+        m_n = t1_e
+        m_e = -t1_n
+    half = min(math.tan(0.5 * turn), 3.0)
+    arc_in = radius_m * half  # distance from the arc's ends to the corner
+    to_corner = (wall[W_CORNER_N] - foot_n) * t1_n + (wall[W_CORNER_E] - foot_e) * t1_e
+    straight = to_corner - arc_in  # distance from the foot to the arc's start
+    arc_len = radius_m * turn
+    start_n = wall[W_CORNER_N] - arc_in * t1_n
+    start_e = wall[W_CORNER_E] - arc_in * t1_e
+    if straight >= lookahead_m:
+        return foot_n + lookahead_m * t1_n, foot_e + lookahead_m * t1_e
+    travelled = lookahead_m - straight  # along the path from the arc's start to the carrot
+    if travelled <= arc_len:
+        phi = travelled / radius_m
+        return (start_n + radius_m * (m_n * (1.0 - math.cos(phi)) + t1_n * math.sin(phi)),
+                start_e + radius_m * (m_e * (1.0 - math.cos(phi)) + t1_e * math.sin(phi)))
+    rest = travelled - arc_len
+    end_n = wall[W_CORNER_N] + arc_in * t2_n
+    end_e = wall[W_CORNER_E] + arc_in * t2_e
+    return end_n + rest * t2_n, end_e + rest * t2_e
+
+
+@jit
+def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n, start_e, track, sigma_int,
+                  integral):
+    """Goal point, target point and weight, and the ILOS cross-track error.
+
+    Returns ``(goal_n, goal_e, target_n, target_e, target_weight, cross_track_m, has_path)``:
+    ``has_path`` is True when a path (wall offset line or route leg) defines the carrot, in which
+    case ``cross_track_m`` is the signed error the integral acts on.
+    """
+    task = int(cfg[L.C_TASK])
+    lookahead = cfg[L.C_LOOKAHEAD]
+    target_n = 0.0
+    target_e = 0.0
+    target_weight = 0.0
+    n_wp = waypoints.shape[0]
+    goal_n = waypoints[n_wp - 1, 0]
+    goal_e = waypoints[n_wp - 1, 1]
+    if task == L.TASK_WALL:
+        to_goal = math.hypot(goal_n - pos_n, goal_e - pos_e)
+        if wall[W_FOUND] > 0.5 and to_goal > cfg[L.C_GOAL_CAPTURE]:
+            error = wall[W_DIST] - cfg[L.C_WALL_DISTANCE]  # > 0: too far from the wall
+            shift = error + sigma_int * integral
+            foot_n = pos_n - shift * wall[W_NN]
+            foot_e = pos_e - shift * wall[W_NE]
+            if wall[W_NEXT] > 0.5:
+                radius = CORNER_RADIUS_FACTOR * cfg[L.C_CRUISE] / cfg[L.C_MAX_YAW_RATE]
+                carrot_n, carrot_e = corner_carrot(wall, foot_n, foot_e, lookahead, radius)
+                return carrot_n, carrot_e, 0.0, 0.0, 0.0, error, True
+            return (foot_n + lookahead * wall[W_TN], foot_e + lookahead * wall[W_TE],
+                    0.0, 0.0, 0.0, error, True)
+        if t_s < cfg[L.C_WALL_SEARCH_S] and to_goal > cfg[L.C_GOAL_CAPTURE]:
+            # no wall sensed yet: hold the course until the sonar has swept the sector twice
+            return (pos_n + lookahead * math.cos(yaw), pos_e + lookahead * math.sin(yaw), 0.0, 0.0, 0.0,
+                    0.0, False)
+        return goal_n, goal_e, 0.0, 0.0, 0.0, 0.0, False
+    if task == L.TASK_TARGET:
+        status = track[T.T_STATUS]
+        if status == T.STATUS_NONE:
+            # not acquired yet: hold the start heading slowly (the sonar looks ahead)
+            return (pos_n + 20.0 * math.cos(yaw), pos_e + 20.0 * math.sin(yaw), 0.0, 0.0, 0.0, 0.0,
+                    False)
+        target_n = track[T.T_N]
+        target_e = track[T.T_E]
+        target_weight = T.uncertainty_rate(track, cfg[L.C_TRK_REF_RADIUS])
+        v_n = track[T.T_VN]
+        v_e = track[T.T_VE]
+        speed = math.hypot(v_n, v_e)
+        if speed > 0.2:
+            u_n = v_n / speed
+            u_e = v_e / speed
+        else:
+            d = math.hypot(target_n - pos_n, target_e - pos_e)
+            if d < 1e-6:
+                return pos_n, pos_e, target_n, target_e, target_weight, 0.0, False
+            u_n = (target_n - pos_n) / d
+            u_e = (target_e - pos_e) / d
+        follow = cfg[L.C_FOLLOW_DISTANCE]
+        return (target_n - follow * u_n, target_e - follow * u_e, target_n, target_e, target_weight,
+                0.0, False)
+    # waypoints: carrot on the current leg
+    idx = int(aux_wp)
+    b_n = waypoints[idx, 0]
+    b_e = waypoints[idx, 1]
+    if idx == 0:
+        a_n = start_n
+        a_e = start_e
+    else:
+        a_n = waypoints[idx - 1, 0]
+        a_e = waypoints[idx - 1, 1]
+    leg = math.hypot(b_n - a_n, b_e - a_e)
+    to_b = math.hypot(b_n - pos_n, b_e - pos_e)
+    if leg < 1e-6 or to_b < lookahead:
+        return b_n, b_e, 0.0, 0.0, 0.0, 0.0, False
+    t_n = (b_n - a_n) / leg
+    t_e = (b_e - a_e) / leg
+    right_n = -t_e
+    right_e = t_n
+    error = (pos_n - a_n) * right_n + (pos_e - a_e) * right_e
+    along = (pos_n - a_n) * t_n + (pos_e - a_e) * t_e
+    shift = error + sigma_int * integral
+    foot_n = pos_n - shift * right_n
+    foot_e = pos_e - shift * right_e
+    ahead = min(lookahead, max(leg - along, 0.0))
+    return foot_n + ahead * t_n, foot_e + ahead * t_e, 0.0, 0.0, 0.0, error, True
+
+
+@jit
+def _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n, sect_e,
+           k_att, k_rep, d_max, xi, lam, gamma_goal, gamma_target, form, rel_speed):
+    """Total APF force (eq 10) for one gain set: attraction eq 9, repulsion eq 5 / eq 12."""
+    f_n = 0.0
+    f_e = 0.0
+    w_goal = lam if target_weight > 0.0 else 1.0
+    d_goal = math.hypot(goal_n - pos_n, goal_e - pos_e)
+    if d_goal > 1e-9:
+        mag = k_att * w_goal * attraction_magnitude(1.0, d_goal, gamma_goal, form)
+        f_n += mag * (goal_n - pos_n) / d_goal
+        f_e += mag * (goal_e - pos_e) / d_goal
+    if target_weight > 0.0:
+        d_t = math.hypot(target_n - pos_n, target_e - pos_e)
+        if d_t > 1e-9:
+            mag = k_att * (1.0 - lam) * target_weight * attraction_magnitude(1.0, d_t, gamma_target, form)
+            f_n += mag * (target_n - pos_n) / d_t
+            f_e += mag * (target_e - pos_e) / d_t
+    for s in range(N_SECTORS):
+        d = sect_dist[s]
+        if d < d_max:
+            mag = repulsion_magnitude(k_rep, d, d_max, xi, rel_speed)
+            dd = max(d, 1e-6)
+            f_n += mag * (pos_n - sect_n[s]) / dd
+            f_e += mag * (pos_e - sect_e[s]) / dd
+    return f_n, f_e
+
+
+@jit
+def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target_e, target_weight,
+           sect_dist, sect_n, sect_e, fuzzy_x, firing, centres, widths, consequents, v_ref):
+    """Desired course (rad) and speed (m/s) of the APF or fuzzy decider."""
+    kind = int(cfg[L.C_KIND])
+    gamma_goal = cfg[L.C_GAMMA_GOAL]
+    gamma_target = cfg[L.C_GAMMA_TARGET]
+    form = int(cfg[L.C_ATT_FORM])
+    if kind == L.KIND_APF:
+        f_n, f_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
+                          sect_n, sect_e, cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI],
+                          cfg[L.C_LAMBDA], gamma_goal, gamma_target, form, water_speed)
+        speed = v_ref
+    else:
+        sense = cfg[L.C_SENSE_RANGE]
+        for i in range(7):
+            fuzzy_x[i] = min(sect_dist[FUZZY_SECTORS[i]] / sense, 1.0)
+        fuzzy_x[7] = min(math.hypot(goal_n - pos_n, goal_e - pos_e) / cfg[L.C_GOAL_SCALE], 1.0)
+        fuzzy_x[8] = min(water_speed / cfg[L.C_MAX_SPEED], 1.0)
+        fire_rules(fuzzy_x, centres, widths, int(cfg[L.C_FIRING]), cfg[L.C_TYPE2_SPREAD], firing)
+        f_n = 0.0
+        f_e = 0.0
+        speed_factor = 0.0
+        for p in range(firing.shape[0]):
+            w = firing[p]
+            if w < 1e-9:
+                continue
+            r_n, r_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
+                              sect_n, sect_e, consequents[p, 0], consequents[p, 1], consequents[p, 2],
+                              consequents[p, 3], consequents[p, 4], gamma_goal, gamma_target, form,
+                              water_speed)
+            f_n += w * r_n
+            f_e += w * r_e
+            speed_factor += w * consequents[p, 5]
+        speed = v_ref * speed_factor
+    if f_n * f_n + f_e * f_e < 1e-18:
+        return yaw, speed
+    return math.atan2(f_e, f_n), speed
+
+
+@jit
+def heading_for_course(course_rad, speed_mps, current_n, current_e):
+    """Heading that makes good ``course_rad`` through the current (crab angle from the DVL)."""
+    u = max(speed_mps, 0.5)
+    cross = -current_n * math.sin(course_rad) + current_e * math.cos(course_rad)
+    ratio = min(max(cross / u, -0.8), 0.8)
+    return course_rad - math.asin(ratio)

@@ -1,0 +1,126 @@
+"""Run metrics of SPEC section 3, computed from ground truth (never from what the planner believed).
+
+All keys are always present; a key that does not apply to the task is ``None``. No NaN leaves here.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.geometry import point_segment_distance
+from planner.jit import jit
+
+__all__ = ["METRIC_KEYS", "clearance_series", "polyline_distance_series", "collision_entries",
+           "grid_iou", "true_occupancy"]
+
+METRIC_KEYS = (
+    "reached_goal", "collisions", "min_clearance_m", "duration_s", "path_length_m",
+    "wall_distance_rmse_m", "wall_distance_mae_m", "wall_distance_max_err_m", "wall_band_frac",
+    "target_distance_rmse_m", "target_distance_min_m", "target_distance_max_m", "target_band_frac",
+    "track_losses", "heading_rate_rms_dps", "grid_iou",
+)
+
+
+@jit
+def clearance_series(times, north, east, segments, circles):
+    """True distance ``(T,)`` from the hull centre to the nearest wall or obstacle (inf if none)."""
+    n_rows = times.shape[0]
+    out = np.full(n_rows, math.inf)
+    for k in range(n_rows):
+        best = math.inf
+        for s in range(segments.shape[0]):
+            d = point_segment_distance(north[k], east[k], segments[s, 0], segments[s, 1],
+                                       segments[s, 2], segments[s, 3])
+            if d < best:
+                best = d
+        for c in range(circles.shape[0]):
+            c_n = circles[c, 0] + circles[c, 3] * times[k]
+            c_e = circles[c, 1] + circles[c, 4] * times[k]
+            d = math.hypot(north[k] - c_n, east[k] - c_e) - circles[c, 2]
+            if d < best:
+                best = d
+        out[k] = best
+    return out
+
+
+@jit
+def polyline_distance_series(north, east, segments):
+    """Distance ``(T,)`` of each position to a polyline given as segments ``(S, 4)``."""
+    n_rows = north.shape[0]
+    out = np.full(n_rows, math.inf)
+    for k in range(n_rows):
+        best = math.inf
+        for s in range(segments.shape[0]):
+            d = point_segment_distance(north[k], east[k], segments[s, 0], segments[s, 1],
+                                       segments[s, 2], segments[s, 3])
+            if d < best:
+                best = d
+        out[k] = best
+    return out
+
+
+def collision_entries(clearance_m: NDArray[np.float64], safety_radius_m: float) -> int:
+    """Number of entries into the safety radius (a run starting inside counts once)."""
+    inside = clearance_m < safety_radius_m
+    if inside.size == 0:
+        return 0
+    return int(inside[0]) + int(np.count_nonzero(inside[1:] & ~inside[:-1]))
+
+
+@jit
+def _occupancy_kernel(north_c, east_c, cell_m, segments, circles, mask, out):
+    half_diag = cell_m * math.sqrt(0.5)
+    for i in range(north_c.shape[0]):
+        for j in range(east_c.shape[0]):
+            if not mask[i, j]:
+                continue
+            p_n = north_c[i]
+            p_e = east_c[j]
+            hit = False
+            for s in range(segments.shape[0]):
+                if point_segment_distance(p_n, p_e, segments[s, 0], segments[s, 1], segments[s, 2],
+                                          segments[s, 3]) <= half_diag:
+                    hit = True
+                    break
+            if not hit:
+                for c in range(circles.shape[0]):
+                    if circles[c, 3] == 0.0 and circles[c, 4] == 0.0:
+                        if math.hypot(p_n - circles[c, 0], p_e - circles[c, 1]) <= circles[c, 2] + half_diag:
+                            hit = True
+                            break
+            out[i, j] = hit
+
+
+def true_occupancy(north_c: NDArray[np.float64], east_c: NDArray[np.float64], cell_m: float,
+                   segments: NDArray[np.float64], circles: NDArray[np.float64],
+                   mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Cells ``(H, W)`` (where ``mask``) that a static wall or obstacle touches: a boundary within
+    half a cell diagonal of the centre, or the centre inside a static circle."""
+    out = np.zeros(mask.shape, dtype=np.bool_)
+    _occupancy_kernel(north_c, east_c, cell_m, segments, circles, mask, out)
+    return out
+
+
+def grid_iou(believed: NDArray[np.bool_], truth: NDArray[np.bool_],
+             observed: NDArray[np.bool_]) -> float | None:
+    """IoU of believed-occupied vs truly occupied cells, over observed cells (None if both empty)."""
+    b = believed & observed
+    t = truth & observed
+    union = int(np.count_nonzero(b | t))
+    if union == 0:
+        return None
+    return float(np.count_nonzero(b & t)) / union
+
+
+def finite_or_none(value: float) -> float | None:
+    """JSON-safe float: NaN/inf become None."""
+    return float(value) if math.isfinite(value) else None
+
+
+def summary_dict(values: dict[str, Any]) -> dict[str, Any]:
+    """Order metric values as :data:`METRIC_KEYS` (missing ones None)."""
+    return {key: values.get(key) for key in METRIC_KEYS}

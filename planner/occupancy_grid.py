@@ -1,0 +1,177 @@
+"""Evidential occupancy grid fed by sonar pings (paper eqs 1-4, SPEC 4.2).
+
+A grid per vehicle stores ``m(O)`` and ``m(E)`` (``m(Theta)`` is the rest) over the mission's
+bounding box. One ping updates only the cells of its beam: ``n_rays`` rays spread over the beam
+width (enough that neighbouring rays are less than a cell apart at the return) are walked cell by
+cell (Amanatides & Woo 1987) up to the return plus the region-I tolerance; a per-cell stamp keeps a
+cell from being fused twice in one ping. Cost per ping is therefore at most
+``n_rays * (range / cell + 2)`` cells, independent of the map size.
+
+Per cell: evidence from Murphy's model (``planner.evidence``) with ``alpha`` the angle off the beam
+axis of the cell's nearest part (a cell is wider than the beam; clipped to the half beam), the old
+evidence discounted by ``discount``, then
+Dempster's rule. A return classified as the tracked target contributes region II only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.angles import wrap_pi
+from planner.errors import PlannerError
+from planner.evidence import combine, murphy_evidence
+from planner.jit import jit
+
+__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "cell_of", "believed_occupied", "occupied_near"]
+
+MAX_RAYS_PER_PING = 16
+
+
+@dataclass(frozen=True)
+class GridLayout:
+    """Cell ``(i, j)`` covers north ``[n0 + i c, n0 + (i+1) c)``, east ``[e0 + j c, e0 + (j+1) c)``."""
+
+    origin_m: tuple[float, float]
+    cell_m: float
+    shape: tuple[int, int]
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    def cell_centres_m(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """North ``(H,)`` and east ``(W,)`` coordinates of the cell centres."""
+        north = self.origin_m[0] + (np.arange(self.shape[0]) + 0.5) * self.cell_m
+        east = self.origin_m[1] + (np.arange(self.shape[1]) + 0.5) * self.cell_m
+        return north, east
+
+
+def layout_for_bounds(lo_m: NDArray[np.float64], hi_m: NDArray[np.float64], cell_m: float,
+                      max_cells: int) -> GridLayout:
+    """A layout covering ``[lo_m, hi_m]`` (both ``(2,)``); raises if it exceeds ``max_cells``."""
+    n_i = int(math.ceil((hi_m[0] - lo_m[0]) / cell_m)) + 1
+    n_j = int(math.ceil((hi_m[1] - lo_m[1]) / cell_m)) + 1
+    if n_i * n_j > max_cells:
+        raise PlannerError(f"grid.cell_m: {n_i} x {n_j} cells exceed the limit of {max_cells}; "
+                           "use larger cells")
+    return GridLayout((float(lo_m[0]), float(lo_m[1])), float(cell_m), (n_i, n_j))
+
+
+@jit
+def cell_of(origin_n, origin_e, cell_m, n_i, n_j, north_m, east_m):
+    """Cell indices of a point, or ``(-1, -1)`` outside the grid."""
+    i = int(math.floor((north_m - origin_n) / cell_m))
+    j = int(math.floor((east_m - origin_e) / cell_m))
+    if i < 0 or j < 0 or i >= n_i or j >= n_j:
+        return -1, -1
+    return i, j
+
+
+@jit
+def believed_occupied(occ, emp, threshold):
+    """A cell is believed occupied when ``m(O) >= threshold`` and ``m(O) > m(E)``."""
+    return occ >= threshold and occ > emp
+
+
+@jit
+def occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, north_m, east_m, threshold):
+    """True if the cell of a point or one of its 8 neighbours is believed occupied.
+
+    A return is registered along the beam axis at the nearest echo of a beam wider than zero, so at
+    grazing incidence it lands up to a cell in front of the surface that produced it.
+    """
+    n_i, n_j = grid_occ.shape
+    i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, north_m, east_m)
+    if i < 0:
+        return False
+    for a in range(max(i - 1, 0), min(i + 2, n_i)):
+        for b in range(max(j - 1, 0), min(j + 2, n_j)):
+            if believed_occupied(grid_occ[a, b], grid_emp[a, b], threshold):
+                return True
+    return False
+
+
+@jit
+def _fuse_cell(grid_occ, grid_emp, i, j, ev_occ, ev_emp, keep):
+    occ = grid_occ[i, j] * keep
+    emp = grid_emp[i, j] * keep
+    occ, emp, _ = combine(occ, emp, ev_occ, ev_emp)
+    total = occ + emp
+    if total > 1.0:
+        occ /= total
+        emp /= total
+    grid_occ[i, j] = occ
+    grid_emp[i, j] = emp
+
+
+@jit
+def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
+                sensor_n, sensor_e, axis_rad, measured_m, has_return, occupied_evidence,
+                sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount):
+    """Fuse one ping into the grid ``(H, W)`` arrays in place; returns the number of cells updated.
+
+    ``measured_m`` is the reported range (used when ``has_return``); without a return the beam is
+    free to ``sonar_range_m`` (region II only). ``occupied_evidence`` False suppresses region I.
+    """
+    n_i, n_j = grid_occ.shape
+    reach = (measured_m + tolerance_m) if has_return else sonar_range_m
+    reach = min(reach, sonar_range_m)
+    keep = 1.0 - discount
+    width_at_reach = 2.0 * reach * math.tan(half_beam_rad)
+    n_rays = min(MAX_RAYS_PER_PING, 1 + int(math.ceil(width_at_reach / cell_m)))
+    updated = 0
+    for k in range(n_rays):
+        offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
+        angle = axis_rad + offset
+        d_n = math.cos(angle)
+        d_e = math.sin(angle)
+        gx = (sensor_n - origin_n) / cell_m
+        gy = (sensor_e - origin_e) / cell_m
+        i = int(math.floor(gx))
+        j = int(math.floor(gy))
+        step_i = 1 if d_n > 0.0 else -1
+        step_j = 1 if d_e > 0.0 else -1
+        t_delta_i = abs(cell_m / d_n) if abs(d_n) > 1e-12 else math.inf
+        t_delta_j = abs(cell_m / d_e) if abs(d_e) > 1e-12 else math.inf
+        if abs(d_n) > 1e-12:
+            frac = gx - i
+            t_max_i = ((1.0 - frac) if d_n > 0.0 else frac) * t_delta_i
+        else:
+            t_max_i = math.inf
+        if abs(d_e) > 1e-12:
+            frac = gy - j
+            t_max_j = ((1.0 - frac) if d_e > 0.0 else frac) * t_delta_j
+        else:
+            t_max_j = math.inf
+        t_cell = 0.0
+        while t_cell <= reach:
+            if 0 <= i < n_i and 0 <= j < n_j and stamp[i, j] != ping_id:
+                c_n = origin_n + (i + 0.5) * cell_m - sensor_n
+                c_e = origin_e + (j + 0.5) * cell_m - sensor_e
+                r = math.sqrt(c_n * c_n + c_e * c_e)
+                # angle off the axis of the cell's nearest part (cells are wider than the beam)
+                alpha = abs(wrap_pi(math.atan2(c_e, c_n) - axis_rad)) if r > 1e-9 else 0.0
+                alpha = min(max(alpha - math.atan2(0.5 * cell_m, max(r, 1e-9)), 0.0), half_beam_rad)
+                weight = murphy_evidence(r, alpha, sonar_range_m, half_beam_rad)
+                if has_return and abs(r - measured_m) < tolerance_m:
+                    if occupied_evidence:
+                        _fuse_cell(grid_occ, grid_emp, i, j, weight * max_occupied, 0.0, keep)
+                        stamp[i, j] = ping_id
+                        updated += 1
+                elif (not has_return) or r <= measured_m - tolerance_m:
+                    _fuse_cell(grid_occ, grid_emp, i, j, 0.0, weight, keep)
+                    stamp[i, j] = ping_id
+                    updated += 1
+            if t_max_i < t_max_j:
+                t_cell = t_max_i
+                t_max_i += t_delta_i
+                i += step_i
+            else:
+                t_cell = t_max_j
+                t_max_j += t_delta_j
+                j += step_j
+    return updated

@@ -1,0 +1,307 @@
+"""What the planner knows: obstacle points confirmed by the evidential grid, the followed wall.
+
+Sonar returns that the grid believes occupied go into a ring buffer per vehicle ``(K, 3)`` of
+``[north_m, east_m, t_s]``. A buffered point counts as an obstacle while it is younger than
+``max_age_s`` and its cell (or a neighbour: ``occupied_near``) is still believed occupied: evidence
+of emptiness from later pings (a moved obstacle) retires it. This gives the APF its obstacle set in
+O(K), not O(map).
+
+Wall model (wall following): the followed-side point nearest the vehicle, or the wall ahead at a
+corner turning towards the followed side (see ``estimate_wall``), anchors a local least-squares
+line through the points within ``fit_window_m`` of it. The line's normal points to the vehicle; the
+travel direction follows from the side (wall on the right for starboard). Points not protruding
+more than ``explained_m`` from that line towards the vehicle are the followed wall itself: they set
+the carrot, not the repulsion. Everything else repels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.jit import jit
+from planner.occupancy_grid import cell_of, occupied_near
+
+__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall", "N_SECTORS", "SECTOR_WIDTH_RAD",
+           "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
+           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
+
+N_SECTORS = 12
+SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
+# wall estimate row: found, line point (n, e), normal (n, e), tangent (n, e), distance of vehicle;
+# then, at a corner turning towards the wall side: flag, the corner of the offset path (n, e) and the
+# tangent of the wall after it (n, e)
+W_FOUND, W_N, W_E, W_NN, W_NE, W_TN, W_TE, W_DIST = 0, 1, 2, 3, 4, 5, 6, 7
+W_NEXT, W_CORNER_N, W_CORNER_E, W_NEXT_TN, W_NEXT_TE = 8, 9, 10, 11, 12
+W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
+N_WALL = 14
+
+
+@jit
+def push_point(points, meta, north_m, east_m, t_s):
+    """Append to the ring buffer ``points (K, 3)``; ``meta = [next slot, count]``."""
+    k = points.shape[0]
+    slot = meta[0]
+    points[slot, 0] = north_m
+    points[slot, 1] = east_m
+    points[slot, 2] = t_s
+    meta[0] = (slot + 1) % k
+    if meta[1] < k:
+        meta[1] += 1
+
+
+@jit
+def point_is_valid(points, k, t_s, max_age_s, grid_occ, grid_emp, origin_n, origin_e, cell_m,
+                   threshold):
+    """True while buffered point ``k`` is recent and the grid still believes its cell or a
+    neighbour occupied."""
+    if t_s - points[k, 2] > max_age_s:
+        return False
+    return occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, points[k, 0], points[k, 1],
+                         threshold)
+
+
+@jit
+def _fit_line(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out):
+    _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
+                     math.inf, out)
+
+
+@jit
+def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
+                     dir_e, lateral_max_m, out):
+    """Least-squares line through the valid points within ``fit_window_m`` of point ``anchor``
+    (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
+    ``dir``, so the followed wall's own points do not skew it).
+
+    When the vehicle has passed the last of those points along the travel direction, the wall seen
+    so far ends there (a corner turning away): the end point becomes the wall, with the normal
+    pointing from it to the vehicle, so the vehicle rounds the corner at the standoff.
+    """
+    anchor_n = points[anchor, 0]
+    anchor_e = points[anchor, 1]
+    w2 = fit_window_m * fit_window_m
+    member = np.zeros(count, dtype=np.bool_)
+    sum_n = 0.0
+    sum_e = 0.0
+    count_fit = 0
+    for k in range(count):
+        if valid[k]:
+            d_n = points[k, 0] - anchor_n
+            d_e = points[k, 1] - anchor_e
+            lateral = side_sign * (-dir_e * (points[k, 0] - pos_n) + dir_n * (points[k, 1] - pos_e))
+            if d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m:
+                member[k] = True
+                sum_n += points[k, 0]
+                sum_e += points[k, 1]
+                count_fit += 1
+    if count_fit == 0:
+        return
+    mean_n = sum_n / count_fit
+    mean_e = sum_e / count_fit
+    s_nn = 0.0
+    s_ne = 0.0
+    s_ee = 0.0
+    for k in range(count):
+        if member[k]:
+            a = points[k, 0] - mean_n
+            b = points[k, 1] - mean_e
+            s_nn += a * a
+            s_ne += a * b
+            s_ee += b * b
+    to_n = pos_n - mean_n
+    to_e = pos_e - mean_e
+    if count_fit >= 3 and s_nn + s_ee > 1e-6:
+        # principal axis of the 2x2 scatter matrix
+        theta = 0.5 * math.atan2(2.0 * s_ne, s_nn - s_ee)
+        normal_n = -math.sin(theta)
+        normal_e = math.cos(theta)
+    else:
+        norm = math.sqrt(to_n * to_n + to_e * to_e)
+        if norm < 1e-9:
+            return
+        normal_n = to_n / norm
+        normal_e = to_e / norm
+    dist = to_n * normal_n + to_e * normal_e
+    if abs(dist) < 0.5:
+        # on the line: the wall is on the followed side of the heading
+        left_n = math.sin(yaw) * side_sign
+        left_e = -math.cos(yaw) * side_sign
+        if normal_n * left_n + normal_e * left_e < 0.0:
+            normal_n = -normal_n
+            normal_e = -normal_e
+    elif dist < 0.0:
+        normal_n = -normal_n
+        normal_e = -normal_e
+    tangent_n = -normal_e * side_sign  # starboard: travel with the wall on the right
+    tangent_e = normal_n * side_sign
+    # past the end of the wall seen so far (a corner turning away): the end point is the wall
+    end = -1
+    end_along = -math.inf
+    for k in range(count):
+        if member[k]:
+            along = (points[k, 0] - mean_n) * tangent_n + (points[k, 1] - mean_e) * tangent_e
+            if along > end_along:
+                end_along = along
+                end = k
+    vehicle_along = to_n * tangent_n + to_e * tangent_e
+    if end >= 0 and vehicle_along > end_along + 0.5:
+        rel_n = pos_n - points[end, 0]
+        rel_e = pos_e - points[end, 1]
+        norm = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        if norm > 1e-6:
+            mean_n = points[end, 0]
+            mean_e = points[end, 1]
+            normal_n = rel_n / norm
+            normal_e = rel_e / norm
+            tangent_n = -normal_e * side_sign
+            tangent_e = normal_n * side_sign
+            to_n = rel_n
+            to_e = rel_e
+            out[W_ROUNDING] = 1.0
+    out[W_FOUND] = 1.0
+    out[W_N] = mean_n
+    out[W_E] = mean_e
+    out[W_NN] = normal_n
+    out[W_NE] = normal_e
+    out[W_TN] = tangent_n
+    out[W_TE] = tangent_e
+    out[W_DIST] = abs(to_n * normal_n + to_e * normal_e)
+
+
+@jit
+def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n, pos_e, until_m,
+                    max_gap_m):
+    """True unless the grid shows open water for more than ``max_gap_m`` along ``line`` (a wall
+    row), between abeam of the vehicle and ``until_m`` ahead: the opening at a corner turning away
+    has been seen empty, while a wall running on into a corner is occupied or unseen behind its
+    face. Samples half a metre behind the fitted face, three cells across."""
+    n_i, n_j = grid_occ.shape
+    base = (pos_n - line[W_N]) * line[W_TN] + (pos_e - line[W_E]) * line[W_TE]
+    steps = int(until_m / cell_m)
+    empty_run = 0.0
+    for k in range(steps):
+        along = base + k * cell_m
+        c_n = line[W_N] + along * line[W_TN] - 0.5 * line[W_NN]
+        c_e = line[W_E] + along * line[W_TE] - 0.5 * line[W_NE]
+        empty = True
+        for w in range(-1, 2):
+            i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, c_n - w * cell_m * line[W_NN],
+                           c_e - w * cell_m * line[W_NE])
+            if i < 0:
+                continue
+            if not (grid_emp[i, j] >= 0.3 and grid_emp[i, j] > grid_occ[i, j]):
+                empty = False
+                break
+        if empty:
+            empty_run += cell_m
+            if empty_run > max_gap_m:
+                return False
+        else:
+            empty_run = 0.0
+    return True
+
+
+@jit
+def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, side_sign, wall_distance_m,
+                  anticipation_m,
+                  reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
+                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out):
+    """Fit the followed wall; fills ``out (N_WALL,)``. ``valid (K,)`` marks usable points.
+
+    ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
+    the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
+    followed-side point nearest the vehicle
+    (plus ``switch_penalty`` times its distance to the previous line, ``has_prev``: point
+    ``prev_n, prev_e``, normal ``prev_nn, prev_ne``, so the wall being followed is kept). A wall
+    ahead closer than ``wall_distance + anticipation`` that the followed wall runs on into without a
+    gap is a corner turning towards the wall side: its line is fitted too and the corner of the
+    offset path (both lines shifted by the standoff) is reported, so the carrot can round it in time.
+    At a corner turning away the wall ahead is the opposite bank and is left alone.
+    """
+    out[:] = 0.0
+    c_yaw = course_n
+    s_yaw = course_e
+    best = -1
+    best_score = math.inf
+    front = -1
+    front_d = math.inf
+    front_half_width = max(2.0, 0.5 * wall_distance_m)
+    # a corner turning away stays the anchor while the vehicle swings round it
+    behind_m = wall_distance_m + 0.5 * (anticipation_m - wall_distance_m)
+    for k in range(count):
+        if not valid[k]:
+            continue
+        rel_n = points[k, 0] - pos_n
+        rel_e = points[k, 1] - pos_e
+        dist = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        if dist > reach_m:
+            continue
+        ahead = c_yaw * rel_n + s_yaw * rel_e
+        lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)  # > 0: on the followed side
+        if ahead > 0.0 and abs(lateral) <= front_half_width and dist < front_d:
+            front_d = dist
+            front = k
+        if lateral > 0.5 and ahead > -behind_m:
+            score = dist
+            if has_prev:
+                score += switch_penalty * abs((points[k, 0] - prev_n) * prev_nn
+                                              + (points[k, 1] - prev_e) * prev_ne)
+            if score < best_score:
+                best_score = score
+                best = k
+    if best >= 0:
+        _fit_line(points, valid, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
+    if front < 0 or front_d >= wall_distance_m + anticipation_m or front == best:
+        return
+    if out[W_ROUNDING] > 0.5:
+        return
+    if best < 0:
+        _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
+        return
+    ahead_line = np.zeros(N_WALL)
+    _fit_line_within(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
+                     course_e, front_half_width, ahead_line)
+    t1_n = out[W_TN]
+    t1_e = out[W_TE]
+    t2_n = ahead_line[W_TN]
+    t2_e = ahead_line[W_TE]
+    denom = t1_n * t2_e - t1_e * t2_n
+    if abs(denom) < 0.2:  # nearly parallel: no corner to round
+        return
+    # where the two wall faces meet, along the followed line from abeam of the vehicle
+    u_faces = ((ahead_line[W_N] - out[W_N]) * t2_e - (ahead_line[W_E] - out[W_E]) * t2_n) / denom
+    base = (pos_n - out[W_N]) * t1_n + (pos_e - out[W_E]) * t1_e
+    if u_faces - base < 0.0:
+        return
+    if not _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, out, pos_n, pos_e,
+                           u_faces - base - 1.0, 4.0):
+        return
+    # corner of the offset path: intersection of the two lines shifted by the standoff
+    p1_n = out[W_N] + wall_distance_m * out[W_NN]
+    p1_e = out[W_E] + wall_distance_m * out[W_NE]
+    p2_n = ahead_line[W_N] + wall_distance_m * ahead_line[W_NN]
+    p2_e = ahead_line[W_E] + wall_distance_m * ahead_line[W_NE]
+    u = ((p2_n - p1_n) * t2_e - (p2_e - p1_e) * t2_n) / denom
+    out[W_NEXT] = 1.0
+    out[W_CORNER_N] = p1_n + u * t1_n
+    out[W_CORNER_E] = p1_e + u * t1_e
+    out[W_NEXT_TN] = t2_n
+    out[W_NEXT_TE] = t2_e
+
+
+@jit
+def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, out):
+    """Fill ``out`` from a remembered wall line (dead reckoning while the sonar has lost it)."""
+    dist = (pos_n - line_n) * normal_n + (pos_e - line_e) * normal_e
+    if dist < 0.0:
+        return
+    out[W_FOUND] = 1.0
+    out[W_N] = line_n
+    out[W_E] = line_e
+    out[W_NN] = normal_n
+    out[W_NE] = normal_e
+    out[W_TN] = -normal_e * side_sign
+    out[W_TE] = normal_n * side_sign
+    out[W_DIST] = dist

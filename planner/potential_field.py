@@ -1,0 +1,77 @@
+"""Multilayer artificial potential field (paper eqs 5, 6, 9, 10, 12).
+
+Repulsion (eq 5, Khatib): each obstacle point ``P_o`` within ``d_max`` pushes with
+``k_rep (1/d - 1/d_max) (P_a - P_o)/d``; eq 12's velocity-relative form scales it by
+``(1 + xi |v_a - v_c|)``: we read eq 12 so that the force still vanishes continuously at ``d_max``
+and reduces to eq 5 at ``xi = 0`` (as printed, ``xi |v| / d - 1/d_max`` jumps at ``d_max``).
+Obstacle points are the nearest occupied evidence per 30 degree sector around the vehicle (at most
+12), so the force does not grow with how densely the sonar sampled a wall.
+
+Attraction (eq 9) to the goal ``P_g`` (weight ``lambda``) and the target ``P_t`` (weight
+``(1 - lambda) Theta_Ur``), switching layers at ``gamma_g`` / ``gamma_t``. Two forms, selectable:
+
+- ``conventional`` (default; Choset et al. 2005): quadratic potential inside the layer radius
+  (force ``k d``), conic outside (force ``k gamma``): continuous at the switch;
+- ``as_printed``: force magnitude ``k d`` inside and ``k d^2`` outside, as eq 9 is printed (it jumps
+  from ``k gamma`` to ``k gamma^2`` at the switch unless ``gamma = 1``).
+
+Total force eq 10: ``f = f_rep + f_att``; its magnitude is saturated at ``f_max``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from planner.errors import PlannerError
+from planner.jit import jit
+
+__all__ = ["ApfParams", "ATTRACTION_FORMS", "attraction_magnitude", "repulsion_magnitude"]
+
+ATTRACTION_FORMS = {"conventional": 0, "as_printed": 1}
+
+
+@dataclass(frozen=True)
+class ApfParams:
+    """Gains of the plain APF planner (and the defaults the fuzzy rules scale)."""
+
+    k_rep: float = 6.0
+    k_att: float = 1.0
+    d_max_m: float = 8.0
+    lambda_goal: float = 0.5
+    gamma_goal_m: float = 10.0
+    gamma_target_m: float = 10.0
+    xi: float = 0.5
+    attraction_form: Literal["conventional", "as_printed"] = "conventional"
+    f_max: float = 50.0
+
+    def __post_init__(self) -> None:
+        if self.k_rep < 0.0 or self.k_att < 0.0 or self.xi < 0.0:
+            raise PlannerError("apf gains k_rep, k_att, xi must be >= 0")
+        if not self.d_max_m > 0.0 or not self.gamma_goal_m > 0.0 or not self.gamma_target_m > 0.0:
+            raise PlannerError("apf d_max_m, gamma_goal_m, gamma_target_m must be > 0")
+        if not 0.0 <= self.lambda_goal <= 1.0:
+            raise PlannerError("apf lambda_goal must be in [0, 1]")
+        if self.attraction_form not in ATTRACTION_FORMS:
+            raise PlannerError(f"apf attraction_form must be one of {sorted(ATTRACTION_FORMS)}")
+
+    @property
+    def attraction_code(self) -> int:
+        return ATTRACTION_FORMS[self.attraction_form]
+
+
+@jit
+def attraction_magnitude(k_att, distance_m, gamma_m, form_code):
+    """Magnitude of one attraction layer of eq 9 at ``distance_m`` from its point."""
+    if form_code == 0:
+        return k_att * (distance_m if distance_m <= gamma_m else gamma_m)
+    return k_att * (distance_m if distance_m <= gamma_m else distance_m * distance_m)
+
+
+@jit
+def repulsion_magnitude(k_rep, distance_m, d_max_m, xi, relative_speed_mps):
+    """Magnitude of eq 5 / eq 12 repulsion from one obstacle point (0 beyond ``d_max``)."""
+    if distance_m >= d_max_m:
+        return 0.0
+    d = max(distance_m, 0.05)
+    return k_rep * (1.0 + xi * relative_speed_mps) * (1.0 / d - 1.0 / d_max_m)

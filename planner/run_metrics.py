@@ -1,0 +1,92 @@
+"""SPEC section 3 metrics of one vehicle of a :class:`planner.simulator.SimResult`."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planner import target_tracker as T
+from planner.closed_loop import H_E, H_N, H_RATE, H_T, H_TRACK
+from planner.evidence import evidence_layers
+from planner.metrics import (
+    clearance_series,
+    collision_entries,
+    finite_or_none,
+    grid_iou,
+    polyline_distance_series,
+    summary_dict,
+    true_occupancy,
+)
+from planner.tasks import TargetFollowingTask, WallFollowingTask
+
+if TYPE_CHECKING:
+    from planner.simulator import SimResult
+
+__all__ = ["compute_metrics", "WALL_BAND_M", "TARGET_BAND_BELOW_M", "TARGET_BAND_ABOVE_M"]
+
+WALL_BAND_M = 1.0
+TARGET_BAND_BELOW_M = 1.0
+TARGET_BAND_ABOVE_M = 1.5
+
+
+def compute_metrics(result: SimResult, b: int = 0) -> dict[str, Any]:
+    """Metrics of vehicle ``b``, from ground truth; keys as :data:`planner.metrics.METRIC_KEYS`."""
+    from planner.simulator import followed_wall_index
+
+    scenario = result.scenario
+    world = scenario.world
+    rows = result.trajectory(b)
+    times = np.ascontiguousarray(rows[:, H_T])
+    north = np.ascontiguousarray(rows[:, H_N])
+    east = np.ascontiguousarray(rows[:, H_E])
+    values: dict[str, Any] = {}
+    values["reached_goal"] = bool(result.reached_goal[b])
+    clearance = clearance_series(times, north, east, world.segments, world.circles)
+    values["collisions"] = collision_entries(clearance, scenario.vehicle.safety_radius_m)
+    values["min_clearance_m"] = finite_or_none(float(clearance.min())) if clearance.size else None
+    values["duration_s"] = float(times[-1])
+    steps = np.hypot(np.diff(north), np.diff(east))
+    values["path_length_m"] = float(steps.sum())
+    values["heading_rate_rms_dps"] = float(np.degrees(np.sqrt(np.mean(rows[:, H_RATE] ** 2))))
+    values["track_losses"] = None
+
+    task = scenario.task
+    if isinstance(task, WallFollowingTask):
+        wall = followed_wall_index(world, task, np.asarray(scenario.start.position_m, dtype=np.float64),
+                                   scenario.start.yaw_rad)
+        dist = polyline_distance_series(north, east, np.ascontiguousarray(world.wall_segments(wall)))
+        in_range = dist <= scenario.sonar.range_m
+        err = dist[in_range] - task.wall_distance_m
+        if err.size:
+            values["wall_distance_rmse_m"] = float(np.sqrt(np.mean(err**2)))
+            values["wall_distance_mae_m"] = float(np.mean(np.abs(err)))
+            values["wall_distance_max_err_m"] = float(np.max(np.abs(err)))
+            values["wall_band_frac"] = float(np.mean(np.abs(err) <= WALL_BAND_M))
+    if isinstance(task, TargetFollowingTask):
+        values["track_losses"] = int(result.track_losses[b])
+        acquired = np.nonzero(rows[:, H_TRACK] != T.STATUS_NONE)[0]
+        if acquired.size:
+            k0 = int(acquired[0])
+            truth = task.target.position_at(times[k0:])
+            dist = np.hypot(truth[:, 0] - north[k0:], truth[:, 1] - east[k0:])
+            follow = task.follow_distance_m
+            values["target_distance_rmse_m"] = float(np.sqrt(np.mean((dist - follow) ** 2)))
+            values["target_distance_min_m"] = float(dist.min())
+            values["target_distance_max_m"] = float(dist.max())
+            band = (dist >= follow - TARGET_BAND_BELOW_M) & (dist <= follow + TARGET_BAND_ABOVE_M)
+            values["target_band_frac"] = float(np.mean(band))
+
+    layout = result.grid_layout
+    occ = result.grid_occupied[b]
+    emp = result.grid_empty[b]
+    observed = evidence_layers(occ, emp)["unknown"] < 1.0 - 1e-12
+    believed = (occ >= scenario.grid.occupied_belief) & (occ > emp)
+    north_c, east_c = layout.cell_centres_m()
+    truth_cells = true_occupancy(north_c, east_c, layout.cell_m, world.segments, world.circles, observed)
+    values["grid_iou"] = grid_iou(believed, truth_cells, observed)
+    for key, value in list(values.items()):
+        if isinstance(value, float) and not math.isfinite(value):
+            values[key] = None
+    return summary_dict(values)

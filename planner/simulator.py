@@ -1,0 +1,358 @@
+"""Headless closed-loop simulator: the front door of the planner package.
+
+``simulate(scenario, rngs=...)`` flies a batch of vehicles (one per Generator) on one scenario, each
+with its own random stream and, optionally, its own fuzzy rule base (the optimiser's candidates).
+A vehicle's result does not depend on what else is in the batch: a single run is a batch of one.
+
+Observation each step (per vehicle): sonar pings registered with the pose at ping time -> evidential
+grid (``planner.occupancy_grid``) -> obstacle points confirmed by the grid and the wall model
+(``planner.perception``), target contacts -> Kalman tracker (``planner.target_tracker``) -> local
+planner (``planner.local_planner``) -> course/speed -> heading autopilot with the DVL current ->
+vehicle (``planner.vehicle``) pushed by the current field and its gust. The planner never reads the
+ground-truth ``World``; the metrics (``planner.metrics``) only read it.
+
+Episode end: the goal (last route waypoint) within ``goal_tolerance_m`` for route and wall tasks,
+the end of the target's track for target tasks, or ``sim.max_time_s``.
+
+History columns (``SimResult.history (B, T+1, 18)``), one row per step, row 0 the start:
+``t_s, north_m, east_m, yaw_rad, speed_mps, yaw_rate_rad_s, course_cmd_rad, speed_cmd_mps,
+heading_cmd_rad, wall_sensed_m, target_est_north_m, target_est_east_m, theta_ur, track_status,
+current_north_mps, current_east_mps, ground_velocity_north_mps, ground_velocity_east_mps``.
+Ping columns (``SimResult.pings[b] (P, 7)``): ``t_s, sensor_north_m, sensor_east_m, yaw_rad,
+beam_rad (relative to the bow), range_m (nan: none), flags (1 target, 2 dropout, 4 no return)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.closed_loop import (
+    A_DONE,
+    A_DONE_STEP,
+    A_HEAD_DIR,
+    A_NEXT_PING,
+    A_VG_E,
+    A_VG_N,
+    A_WALL_T,
+    N_AUX,
+    N_HISTORY,
+    N_PING,
+    advance,
+)
+from planner.current import gust_decay
+from planner.errors import PlannerError
+from planner.fuzzy import FuzzyRules, fixed_rules
+from planner.geometry import build_segment_index
+from planner.occupancy_grid import GridLayout, layout_for_bounds
+from planner.scenario import MAX_GRID_CELLS, Scenario
+from planner.tasks import TargetFollowingTask, WallFollowingTask
+from planner.vehicle import heading_gain_per_s
+from planner.world import World
+
+__all__ = ["simulate", "SimResult", "SimProgress", "FrameCallback", "followed_wall_index", "grid_layout_for",
+           "rules_for", "pack_config", "CHUNK_STEPS"]
+
+CHUNK_STEPS = 250
+FrameCallback = Callable[["SimProgress"], bool | None]
+
+
+@dataclass(frozen=True)
+class SimProgress:
+    """What ``on_frame`` sees after each chunk: return False from the callback to stop the run."""
+
+    step: int
+    n_steps: int
+    history: NDArray[np.float64]
+    grid_occupied: NDArray[np.float64]
+    grid_empty: NDArray[np.float64]
+    done: NDArray[np.bool_]
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """Outcome of a batch: ``history (B, T+1, 18)`` valid up to ``n_rows[b]`` rows per vehicle."""
+
+    scenario: Scenario
+    history: NDArray[np.float64]
+    n_rows: NDArray[np.int64]
+    pings: list[NDArray[np.float64]] | None
+    grid_layout: GridLayout
+    grid_occupied: NDArray[np.float64]
+    grid_empty: NDArray[np.float64]
+    track_losses: NDArray[np.int64]
+    reached_goal: NDArray[np.bool_]
+    stopped: bool
+    final_state: dict[str, NDArray[Any]]
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.history.shape[0])
+
+    def trajectory(self, b: int = 0) -> NDArray[np.float64]:
+        """History rows ``(n_rows[b], 18)`` of vehicle ``b``."""
+        return self.history[b, : self.n_rows[b]]
+
+    def metrics(self, b: int = 0) -> dict[str, Any]:
+        """SPEC section 3 metrics of vehicle ``b`` (see ``planner.run_metrics``)."""
+        from planner.run_metrics import compute_metrics
+
+        return compute_metrics(self, b)
+
+
+def rules_for(scenario: Scenario) -> FuzzyRules | None:
+    """The rule base a fuzzy planner flies with (None for apf/los)."""
+    cfg = scenario.planner
+    if not cfg.is_fuzzy:
+        return None
+    if cfg.rules is not None:
+        return cfg.rules
+    if cfg.kind == "fixed_fuzzy":
+        return fixed_rules()
+    raise PlannerError(f"planner.rules: planner '{cfg.kind}' needs an optimised rule set and none is "
+                       "bundled yet; give planner.rules or use fixed_fuzzy")
+
+
+def grid_layout_for(scenario: Scenario) -> GridLayout:
+    """Grid covering walls, obstacles, route, start and target track, padded by ``grid.margin_m``."""
+    parts = [scenario.world.static_points_m(), scenario.route.waypoints_m,
+             np.asarray(scenario.start.position_m, dtype=np.float64).reshape(1, 2)]
+    task = scenario.task
+    if isinstance(task, TargetFollowingTask):
+        parts.append(task.target.positions_m)
+    pts = np.concatenate([p.reshape(-1, 2) for p in parts], axis=0)
+    margin = scenario.grid.margin_m
+    return layout_for_bounds(pts.min(axis=0) - margin, pts.max(axis=0) + margin, scenario.grid.cell_m,
+                             MAX_GRID_CELLS)
+
+
+def followed_wall_index(world: World, task: WallFollowingTask, start_m: NDArray[np.float64],
+                        yaw_rad: float) -> int:
+    """Ground-truth wall the metrics score: the task's, else the nearest wall on the side."""
+    if task.wall_index is not None:
+        return task.wall_index
+    from planner.geometry import point_segment_distances
+
+    best, best_d = -1, math.inf
+    fallback, fallback_d = -1, math.inf
+    heading = np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
+    for w in range(world.n_walls):
+        segs = world.wall_segments(w)
+        d = point_segment_distances(start_m.reshape(1, 2), segs)[0]
+        s = int(np.argmin(d))
+        a, b = segs[s, 0:2], segs[s, 2:4]
+        ab = b - a
+        u = float(np.clip(np.dot(start_m - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
+        rel = a + u * ab - start_m
+        lateral = -heading[1] * rel[0] + heading[0] * rel[1]  # + starboard
+        if d[s] < fallback_d:
+            fallback, fallback_d = w, float(d[s])
+        if task.side_sign * lateral > 0.0 and d[s] < best_d:
+            best, best_d = w, float(d[s])
+    if best < 0:
+        best = fallback
+    if best < 0:
+        raise PlannerError("task: wall following needs at least one wall in environment.walls")
+    return best
+
+
+def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
+    """The kernel's flat parameter vector (``planner.config_layout``)."""
+    v, s, g, p, sim = scenario.vehicle, scenario.sonar, scenario.grid, scenario.planner, scenario.sim
+    task = scenario.task
+    cfg = np.zeros(L.N_CONFIG)
+    cfg[L.C_MAX_SPEED] = v.max_speed_mps
+    cfg[L.C_MAX_YAW_RATE] = v.max_yaw_rate_rad_s
+    cfg[L.C_SPEED_TAU] = v.speed_time_constant_s
+    cfg[L.C_YAW_TAU] = v.yaw_time_constant_s
+    cfg[L.C_HEADING_GAIN] = heading_gain_per_s(v.yaw_time_constant_s)
+    cfg[L.C_CRUISE] = v.cruise_speed_mps
+    cfg[L.C_SAFETY] = v.safety_radius_m
+    cfg[L.C_SONAR_RANGE] = s.range_m
+    cfg[L.C_HALF_BEAM] = 0.5 * s.horizontal_beam_rad
+    cfg[L.C_BEAM_WIDTH] = s.horizontal_beam_rad
+    cfg[L.C_HEAD_STEP] = s.step_rad
+    cfg[L.C_HALF_SECTOR] = 0.5 * s.sector_rad
+    cfg[L.C_FULL_CIRCLE] = 1.0 if s.full_circle else 0.0
+    cfg[L.C_RANGE_NOISE] = s.range_noise_m
+    cfg[L.C_DROPOUT] = s.dropout_prob
+    cfg[L.C_RAYS] = s.rays_per_beam
+    cfg[L.C_PING_PERIOD] = s.ping_period_s
+    cfg[L.C_TOLERANCE] = max(0.75 * g.cell_m, 2.0 * s.range_noise_m)
+    cfg[L.C_GRID_N0], cfg[L.C_GRID_E0] = layout.origin_m
+    cfg[L.C_CELL] = layout.cell_m
+    cfg[L.C_MAX_OCC] = g.max_occupied
+    cfg[L.C_DISCOUNT] = g.discount
+    cfg[L.C_OCC_BELIEF] = g.occupied_belief
+    pings_per_pass = s.sector_rad / s.step_rad
+    cfg[L.C_MAX_AGE] = max(2.5 * pings_per_pass * s.ping_period_s, 5.0)
+    cfg[L.C_EXPLAINED] = 1.5
+    cfg[L.C_GOAL_TOL] = scenario.route.goal_tolerance_m
+    cfg[L.C_LOOKAHEAD] = p.los.lookahead_m
+    cfg[L.C_GOAL_CAPTURE] = max(2.0 * p.los.lookahead_m, 3.0 * scenario.route.goal_tolerance_m)
+    cfg[L.C_WAYPOINT_ACCEPT] = max(scenario.route.goal_tolerance_m, 0.5 * p.los.lookahead_m)
+    if isinstance(task, WallFollowingTask):
+        cfg[L.C_TASK] = L.TASK_WALL
+        cfg[L.C_SIDE] = task.side_sign
+        cfg[L.C_WALL_DISTANCE] = task.wall_distance_m
+        cfg[L.C_FIT_WINDOW] = max(6.0, task.wall_distance_m + 2.0)
+        cfg[L.C_WALL_MEMORY] = 10.0
+        cfg[L.C_WALL_SWITCH_PENALTY] = 1.0
+        cfg[L.C_WALL_SEARCH_S] = 2.0 * pings_per_pass * s.ping_period_s
+    elif isinstance(task, TargetFollowingTask):
+        cfg[L.C_TASK] = L.TASK_TARGET
+        cfg[L.C_FOLLOW_DISTANCE] = task.follow_distance_m
+        cfg[L.C_TARGET_END] = task.target.end_time_s
+        cfg[L.C_TARGET_RADIUS] = task.target.radius_m
+    else:
+        cfg[L.C_TASK] = L.TASK_WAYPOINTS
+    cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS}.get(p.kind, L.KIND_FUZZY)
+    cfg[L.C_FIRING] = p.fuzzy.firing_code
+    cfg[L.C_TYPE2_SPREAD] = p.fuzzy.type2_spread
+    cfg[L.C_SENSE_RANGE] = p.fuzzy.sense_range_m
+    cfg[L.C_GOAL_SCALE] = p.fuzzy.goal_scale_m
+    cfg[L.C_K_REP] = p.apf.k_rep
+    cfg[L.C_K_ATT] = p.apf.k_att
+    cfg[L.C_D_MAX] = p.apf.d_max_m
+    cfg[L.C_LAMBDA] = p.apf.lambda_goal
+    cfg[L.C_GAMMA_GOAL] = p.apf.gamma_goal_m
+    cfg[L.C_GAMMA_TARGET] = p.apf.gamma_target_m
+    cfg[L.C_XI] = p.apf.xi
+    cfg[L.C_ATT_FORM] = p.apf.attraction_code
+    cfg[L.C_LOS_SIGMA] = p.los.integral_gain
+    cfg[L.C_LOS_LIMIT] = p.los.integral_limit_m
+    cfg[L.C_RANGE_GAIN] = 0.25
+    cfg[L.C_TRK_Q] = p.tracker.accel_noise_mps2
+    cfg[L.C_TRK_R] = p.tracker.measurement_noise_m
+    cfg[L.C_TRK_TIMEOUT] = p.tracker.timeout_s
+    cfg[L.C_TRK_REF_RADIUS] = p.tracker.reference_radius_m
+    cfg[L.C_TRK_GATE] = p.tracker.gate_m
+    cfg[L.C_DT] = sim.dt_s
+    cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
+    return cfg
+
+
+def _stack_rules(rules: Sequence[FuzzyRules | None]) -> tuple[NDArray[np.float64], ...]:
+    filled = [r if r is not None else fixed_rules() for r in rules]
+    return (np.ascontiguousarray(np.stack([r.centres for r in filled])),
+            np.ascontiguousarray(np.stack([r.widths for r in filled])),
+            np.ascontiguousarray(np.stack([r.consequents for r in filled])))
+
+
+def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None = None,
+             rules: Sequence[FuzzyRules] | None = None, record_pings: bool | None = None,
+             on_frame: FrameCallback | None = None, chunk_steps: int = CHUNK_STEPS) -> SimResult:
+    """Fly ``len(rngs)`` vehicles (default: one, seeded from ``scenario.sim.seed``).
+
+    Args:
+        rngs: one Generator per vehicle; each drives that vehicle's sonar noise, dropouts and gust.
+        rules: one rule base per vehicle for fuzzy planners (default: ``rules_for(scenario)``).
+        record_pings: keep every raw ping (default: only for a batch of one).
+        on_frame: called after every ``chunk_steps`` steps; returning False stops the run early.
+    """
+    if rngs is None:
+        rngs = [np.random.default_rng(scenario.sim.seed)]
+    n_vehicles = len(rngs)
+    if n_vehicles < 1:
+        raise PlannerError("simulate needs at least one Generator")
+    if rules is not None and len(rules) != n_vehicles:
+        raise PlannerError("simulate: give one rule base per Generator")
+    if record_pings is None:
+        record_pings = n_vehicles == 1
+    if rules is None:
+        base = rules_for(scenario)
+        rules = [base] * n_vehicles if base is not None else [fixed_rules()] * n_vehicles
+    centres, widths, consequents = _stack_rules(rules)
+
+    layout = grid_layout_for(scenario)
+    cfg = pack_config(scenario, layout)
+    world, sonar, sim = scenario.world, scenario.sonar, scenario.sim
+    index = build_segment_index(world.segments, sonar.range_m)
+    n_steps = sim.n_steps
+    slots = int(math.ceil(sim.dt_s / sonar.ping_period_s)) + 1
+    capacity = int(min(max(math.ceil(2.5 * sonar.sector_rad / sonar.step_rad), 64), 512))
+
+    start = scenario.start
+    vstate = np.zeros((n_vehicles, 5))
+    vstate[:, 0], vstate[:, 1] = start.position_m
+    vstate[:, 2] = start.yaw_rad
+    vstate[:, 3] = min(start.speed_mps, scenario.vehicle.max_speed_mps)
+    aux = np.zeros((n_vehicles, N_AUX))
+    aux[:, A_HEAD_DIR] = 1.0
+    aux[:, A_WALL_T] = -math.inf
+    aux[:, A_NEXT_PING] = 0.0
+    aux[:, A_VG_N] = vstate[:, 3] * math.cos(start.yaw_rad)
+    aux[:, A_VG_E] = vstate[:, 3] * math.sin(start.yaw_rad)
+    gust = scenario.current.gust
+    track = np.zeros((n_vehicles, T.N_TRACK))
+    grid_occ = np.zeros((n_vehicles, *layout.shape))
+    grid_emp = np.zeros((n_vehicles, *layout.shape))
+    stamp = np.full((n_vehicles, *layout.shape), -1, dtype=np.int32)
+    points = np.zeros((n_vehicles, capacity, 3))
+    pmeta = np.zeros((n_vehicles, 2), dtype=np.int64)
+    history = np.full((n_vehicles, n_steps + 1, N_HISTORY), np.nan)
+    history[:, 0, 0] = 0.0
+    history[:, 0, 1:6] = vstate
+    history[:, 0, 13] = 0.0
+    pings = np.full((n_vehicles, (n_steps * slots) if record_pings else 0, N_PING), np.nan)
+    task = scenario.task
+    if isinstance(task, TargetFollowingTask):
+        has_target = True
+        tgt_times, tgt_pos = task.target.times_s, task.target.positions_m
+    else:
+        has_target = False
+        tgt_times, tgt_pos = np.zeros(1), np.zeros((1, 2))
+    cur = scenario.current
+    start_pos = np.asarray(start.position_m, dtype=np.float64)
+    for b, rng in enumerate(rngs):  # stationary start of the gust
+        aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2)
+
+    stopped = False
+    step = 0
+    while step < n_steps:
+        chunk = min(chunk_steps, n_steps - step)
+        noise = np.empty((n_vehicles, chunk, slots))
+        uniform = np.empty((n_vehicles, chunk, slots))
+        gust_noise = np.empty((n_vehicles, chunk, 2))
+        for b, rng in enumerate(rngs):
+            noise[b] = rng.standard_normal((chunk, slots))
+            uniform[b] = rng.random((chunk, slots))
+            gust_noise[b] = rng.standard_normal((chunk, 2))
+        advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+                scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
+                index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
+                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents, noise, uniform,
+                gust_noise, history, pings, record_pings)
+        step += chunk
+        done = aux[:, A_DONE] > 0.5
+        if on_frame is not None:
+            keep_going = on_frame(SimProgress(step, n_steps, history, grid_occ, grid_emp, done))
+            if keep_going is False:
+                stopped = True
+                break
+        if np.all(done):
+            break
+
+    done = aux[:, A_DONE] > 0.5
+    last_row = np.where(done, aux[:, A_DONE_STEP], float(step)).astype(np.int64)
+    n_rows = last_row + 1
+    n_pings = aux[:, 12].astype(np.int64)
+    if isinstance(task, TargetFollowingTask):
+        reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
+    else:
+        reached = done
+    return SimResult(
+        scenario=scenario, history=history, n_rows=n_rows,
+        pings=[pings[b, : n_pings[b]] for b in range(n_vehicles)] if record_pings else None,
+        grid_layout=layout, grid_occupied=grid_occ, grid_empty=grid_emp,
+        track_losses=track[:, T.T_LOSSES].astype(np.int64), reached_goal=reached, stopped=stopped,
+        final_state={"vehicle": vstate, "aux": aux, "track": track, "points": points, "point_meta": pmeta,
+                     "config": cfg},
+    )

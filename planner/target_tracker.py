@@ -1,0 +1,131 @@
+"""Target tracking from sonar contacts: constant-velocity Kalman filter + uncertainty radius (eqs 7-8).
+
+The filter is two independent 1-D constant-velocity filters (north, east): with isotropic process and
+measurement noise and a diagonal start the 4 x 4 covariance stays block diagonal, so each axis keeps
+``[p_pp, p_pv, p_vv]``. Discrete white-noise-acceleration model with spectral density ``q^2``.
+
+Eqs 7-8 propagate the target's uncertainty radius ``Theta_tr`` with a rate that grows while the
+target is unobserved and an uncertainty rate ``Theta_Ur``. We read them as: the radius is two
+standard deviations of the filter's position estimate (it grows by the filter's prediction, the
+``M_1`` / ``M_2`` terms, and shrinks on contact), and ``Theta_Ur = r_ref / (r_ref + radius)`` in
+(0, 1] weights the target's attraction in eq 9 (1 = well tracked, towards 0 = lost).
+
+Tracker row layout ``(N_TRACK,)``: see the ``T_*`` indices.
+"""
+
+from __future__ import annotations
+
+import math
+
+from planner.jit import jit
+
+__all__ = ["N_TRACK", "T_N", "T_E", "T_VN", "T_VE", "T_LAST", "T_STATUS", "T_LOSSES", "T_FIRST",
+           "STATUS_NONE", "STATUS_TRACKING", "STATUS_LOST", "predict_track", "update_track",
+           "uncertainty_radius", "uncertainty_rate", "check_timeout"]
+
+T_N, T_E, T_VN, T_VE = 0, 1, 2, 3
+T_PN, T_PNV, T_VVN, T_PE, T_PEV, T_VVE = 4, 5, 6, 7, 8, 9
+T_LAST, T_STATUS, T_LOSSES, T_FIRST, T_TIME = 10, 11, 12, 13, 14
+N_TRACK = 15
+STATUS_NONE, STATUS_TRACKING, STATUS_LOST = 0.0, 1.0, 2.0
+INITIAL_SPEED_STD_MPS = 1.0
+
+
+@jit
+def _predict_axis(track, i_x, i_v, i_pp, i_pv, i_vv, dt, q2):
+    track[i_x] += dt * track[i_v]
+    p_pp = track[i_pp]
+    p_pv = track[i_pv]
+    p_vv = track[i_vv]
+    track[i_pp] = p_pp + dt * (2.0 * p_pv + dt * p_vv) + q2 * dt * dt * dt / 3.0
+    track[i_pv] = p_pv + dt * p_vv + q2 * dt * dt / 2.0
+    track[i_vv] = p_vv + q2 * dt
+
+
+@jit
+def _update_axis(track, i_x, i_v, i_pp, i_pv, i_vv, z, r2):
+    p_pp = track[i_pp]
+    p_pv = track[i_pv]
+    s = p_pp + r2
+    k_p = p_pp / s
+    k_v = p_pv / s
+    innovation = z - track[i_x]
+    track[i_x] += k_p * innovation
+    track[i_v] += k_v * innovation
+    track[i_pp] = (1.0 - k_p) * p_pp
+    track[i_pv] = (1.0 - k_p) * p_pv
+    track[i_vv] = track[i_vv] - k_v * p_pv
+
+
+@jit
+def predict_track(track, t_s, accel_noise_mps2):
+    """Propagate the estimate to time ``t_s`` (no-op before the first contact)."""
+    if track[T_STATUS] == STATUS_NONE:
+        track[T_TIME] = t_s
+        return
+    dt = t_s - track[T_TIME]
+    if dt <= 0.0:
+        return
+    q2 = accel_noise_mps2 * accel_noise_mps2
+    _predict_axis(track, T_N, T_VN, T_PN, T_PNV, T_VVN, dt, q2)
+    _predict_axis(track, T_E, T_VE, T_PE, T_PEV, T_VVE, dt, q2)
+    track[T_TIME] = t_s
+
+
+@jit
+def update_track(track, t_s, z_n, z_e, measurement_noise_m, accel_noise_mps2, gate_m):
+    """Fuse a contact at ``(z_n, z_e)`` seen at ``t_s``; (re)start the track if none is held.
+
+    Returns True if the contact was accepted (within the gate of a held track, or a new track).
+    """
+    r2 = measurement_noise_m * measurement_noise_m
+    if track[T_STATUS] != STATUS_TRACKING:
+        track[T_N] = z_n
+        track[T_E] = z_e
+        track[T_VN] = 0.0
+        track[T_VE] = 0.0
+        v2 = INITIAL_SPEED_STD_MPS * INITIAL_SPEED_STD_MPS
+        track[T_PN] = r2
+        track[T_PNV] = 0.0
+        track[T_VVN] = v2
+        track[T_PE] = r2
+        track[T_PEV] = 0.0
+        track[T_VVE] = v2
+        track[T_TIME] = t_s
+        track[T_LAST] = t_s
+        if track[T_STATUS] == STATUS_NONE:
+            track[T_FIRST] = t_s
+        track[T_STATUS] = STATUS_TRACKING
+        return True
+    predict_track(track, t_s, accel_noise_mps2)
+    d_n = z_n - track[T_N]
+    d_e = z_e - track[T_E]
+    gate = gate_m + 3.0 * math.sqrt(max(track[T_PN], track[T_PE]))
+    if d_n * d_n + d_e * d_e > gate * gate:
+        return False
+    _update_axis(track, T_N, T_VN, T_PN, T_PNV, T_VVN, z_n, r2)
+    _update_axis(track, T_E, T_VE, T_PE, T_PEV, T_VVE, z_e, r2)
+    track[T_LAST] = t_s
+    return True
+
+
+@jit
+def check_timeout(track, t_s, timeout_s):
+    """Mark a held track lost after ``timeout_s`` without contact; counts the loss."""
+    if track[T_STATUS] == STATUS_TRACKING and t_s - track[T_LAST] > timeout_s:
+        track[T_STATUS] = STATUS_LOST
+        track[T_LOSSES] += 1.0
+
+
+@jit
+def uncertainty_radius(track):
+    """Two standard deviations of the position estimate (eq 7's Theta_tr as we read it)."""
+    return 2.0 * math.sqrt(max(track[T_PN], track[T_PE], 0.0))
+
+
+@jit
+def uncertainty_rate(track, reference_radius_m):
+    """``Theta_Ur`` in [0, 1]: 0 without a track, ``r_ref / (r_ref + radius)`` with one."""
+    if track[T_STATUS] == STATUS_NONE:
+        return 0.0
+    return reference_radius_m / (reference_radius_m + uncertainty_radius(track))

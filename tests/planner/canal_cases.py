@@ -1,0 +1,80 @@
+"""Canals of several shapes built from a centre line, for generality tests of wall following.
+
+Each bank is the centre line offset by +/- width/2 (mitred joins), so a "sharp corner" centre line
+gives banks with real corners. Helpers return planner Scenarios directly (no JSON).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.current import CurrentField, GustParams
+from planner.scenario import PlannerConfig, Route, Scenario, SimParams
+from planner.tasks import WallFollowingTask
+from planner.vehicle import StartState
+from planner.world import build_world
+
+
+def offset_polyline(points: NDArray[np.float64], offset_m: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Offset a polyline ``(k, 2)`` [north, east] to its right (+) or left (-) with mitred joins."""
+    p = np.asarray(points, dtype=np.float64)
+    off = np.broadcast_to(np.asarray(offset_m, dtype=np.float64), (p.shape[0],))
+    seg = np.diff(p, axis=0)
+    seg /= np.linalg.norm(seg, axis=1, keepdims=True)
+    right = np.stack([-seg[:, 1], seg[:, 0]], axis=1)  # right of travel in NED
+    normals = np.zeros_like(p)
+    normals[0] = right[0]
+    normals[-1] = right[-1]
+    for k in range(1, p.shape[0] - 1):
+        bisector = right[k - 1] + right[k]
+        bisector /= np.linalg.norm(bisector)
+        normals[k] = bisector / max(np.dot(bisector, right[k]), 0.3)
+    return p + off[:, None] * normals
+
+
+def smooth_centre(length_m: float, bends: list[tuple[float, float, float]], step_m: float = 10.0) -> NDArray[np.float64]:
+    """Centre line heading north, turning by ``(at_m, turn_deg, over_m)`` bends (+ = to starboard)."""
+    n = int(length_m / step_m) + 1
+    heading = np.zeros(n)
+    s = np.arange(n) * step_m
+    for at, turn, over in bends:
+        heading += np.radians(turn) * np.clip((s - at) / over, 0.0, 1.0)
+    pts = np.zeros((n, 2))
+    for k in range(1, n):
+        pts[k] = pts[k - 1] + step_m * np.array([math.cos(heading[k - 1]), math.sin(heading[k - 1])])
+    return pts
+
+
+def canal_scenario(centre: NDArray[np.float64], width_m: float | NDArray[np.float64], side: str,
+                   standoff_m: float = 4.0, current_mps: tuple[float, float] = (0.0, 0.0),
+                   gust_sigma_mps: float = 0.0, kind: str = "fixed_fuzzy", seed: int = 0,
+                   obstacles: list[tuple[tuple[float, float], float]] | None = None,
+                   max_time_s: float | None = None) -> Scenario:
+    """A wall-following scenario along ``centre``; the vehicle starts ``standoff`` off the followed bank."""
+    width = np.broadcast_to(np.asarray(width_m, dtype=np.float64), (centre.shape[0],))
+    sign = 1.0 if side == "starboard" else -1.0
+    # extend the centre line 40 m at both ends so banks run past start and goal
+    d0 = centre[1] - centre[0]
+    d1 = centre[-1] - centre[-2]
+    ext = np.vstack([centre[0] - 40.0 * d0 / np.linalg.norm(d0), centre, centre[-1] + 40.0 * d1 / np.linalg.norm(d1)])
+    w_ext = np.concatenate([[width[0]], width, [width[-1]]])
+    right_bank = offset_polyline(ext, 0.5 * w_ext)
+    left_bank = offset_polyline(ext, -0.5 * w_ext)
+    track = offset_polyline(centre, sign * (0.5 * width - standoff_m))
+    heading = math.atan2(d0[1], d0[0])
+    circles = [(c, r, (0.0, 0.0)) for c, r in (obstacles or [])]
+    world = build_world([right_bank, left_bank], ["right bank", "left bank"], circles=circles)
+    length = float(np.sum(np.linalg.norm(np.diff(centre, axis=0), axis=1)))
+    return Scenario(
+        world=world,
+        route=Route(track[-1:].copy(), 8.0),
+        task=WallFollowingTask(side, standoff_m, wall_index=0 if side == "starboard" else 1),
+        start=StartState(tuple(track[0]), 5.0, heading, 1.0),
+        current=CurrentField.uniform(current_mps, GustParams(gust_sigma_mps, 30.0)),
+        planner=PlannerConfig(kind=kind),
+        sim=SimParams(0.2, max_time_s or 2.0 * length / 1.5 + 200.0, seed),
+        name="canal",
+    )
