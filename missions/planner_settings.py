@@ -1,0 +1,112 @@
+"""Which planner flies a mission and with what parameters (``planner``).
+
+Defaults are read from the planner's own ``*Params`` dataclasses, so each parameter is defined once.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import Discriminator, Field, StrictBool, Tag, model_validator
+
+from missions.errors import Loc, located_error
+from missions.types import FiniteFloat, MissionModel, Name, Probability
+from planner.fuzzy import CONSEQUENT_NAMES, N_CONSEQUENTS, N_INPUTS, N_RULES
+from planner.potential_field import ApfParams
+from planner.scenario import LosParams, QLearningParams
+
+__all__ = ["InlineRules", "ApfSettings", "QLearningSettings", "LosSettings", "PlannerSettings",
+           "PlannerKind", "RuleSetId"]
+
+_APF = ApfParams()
+_LOS = LosParams()
+_QL = QLearningParams()
+
+PlannerKind = Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los"]
+
+RuleSetId = Annotated[str, Field(strict=True, min_length=1, max_length=200,
+                                 description="id of a stored optimised rule set")]
+
+Centre = Annotated[FiniteFloat, Field(ge=-10.0, le=10.0)]
+Width = Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)]
+Gain = Annotated[FiniteFloat, Field(ge=0.0, le=1000.0)]
+
+
+CentreRow = Annotated[list[Centre], Field(min_length=N_INPUTS, max_length=N_INPUTS)]
+WidthRow = Annotated[list[Width], Field(min_length=N_INPUTS, max_length=N_INPUTS)]
+GainRow = Annotated[list[Gain], Field(min_length=N_CONSEQUENTS, max_length=N_CONSEQUENTS)]
+
+
+class InlineRules(MissionModel):
+    """A Takagi-Sugeno rule base written out (see ``planner.fuzzy`` for the layout)."""
+
+    name: Name = "inline"
+    centres: Annotated[list[CentreRow], Field(min_length=N_RULES, max_length=N_RULES,
+                                              description="membership centres [rule][input]")]
+    widths: Annotated[list[WidthRow], Field(min_length=N_RULES, max_length=N_RULES,
+                                            description="membership widths [rule][input]; > 50: don't care")]
+    consequents: Annotated[list[GainRow], Field(
+        min_length=N_RULES, max_length=N_RULES,
+        description="consequents [rule][" + ", ".join(CONSEQUENT_NAMES) + "]")]
+
+    @model_validator(mode="after")
+    def _consequent_ranges(self) -> InlineRules:
+        d_max, lam = CONSEQUENT_NAMES.index("d_max_m"), CONSEQUENT_NAMES.index("lambda")
+        problems: list[tuple[Loc, str]] = []
+        for p, row in enumerate(self.consequents):
+            if row[d_max] <= 0.0:
+                problems.append((("consequents", p, d_max), "d_max_m must be > 0"))
+            if row[lam] > 1.0:
+                problems.append((("consequents", p, lam), "lambda must be in [0, 1]"))
+        if problems:
+            raise located_error(problems)
+        return self
+
+
+def _rules_tag(value: Any) -> str:
+    return "id" if isinstance(value, str) else "inline"
+
+
+Rules = Annotated[Annotated[RuleSetId, Tag("id")] | Annotated[InlineRules, Tag("inline")],
+                  Discriminator(_rules_tag)]
+
+
+class ApfSettings(MissionModel):
+    """Gains of the multilayer potential field (eqs 5, 9, 10, 12)."""
+
+    k_rep: Annotated[FiniteFloat, Field(ge=0.0, le=1000.0)] = _APF.k_rep
+    k_att: Annotated[FiniteFloat, Field(ge=0.0, le=1000.0)] = _APF.k_att
+    d_max_m: Annotated[FiniteFloat, Field(gt=0.0, le=500.0)] = _APF.d_max_m
+    lambda_goal: Probability = _APF.lambda_goal
+    gamma_goal_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = _APF.gamma_goal_m
+    gamma_target_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = _APF.gamma_target_m
+    xi: Annotated[FiniteFloat, Field(ge=0.0, le=100.0)] = _APF.xi
+    attraction_form: Literal["conventional", "as_printed"] = _APF.attraction_form
+
+
+class QLearningSettings(MissionModel):
+    """Online fuzzy Q-learning (eqs 21-25), off unless enabled."""
+
+    enabled: StrictBool = _QL.enabled
+    alpha: Probability = _QL.alpha
+    gamma: Probability = _QL.gamma
+    epsilon: Probability = _QL.epsilon
+    learning_rate: Annotated[FiniteFloat, Field(gt=0.0, le=1.0)] = _QL.learning_rate
+
+
+class LosSettings(MissionModel):
+    """(Integral) line-of-sight guidance."""
+
+    lookahead_m: Annotated[FiniteFloat, Field(gt=0.0, le=500.0)] = _LOS.lookahead_m
+    integral_gain: Annotated[FiniteFloat, Field(ge=0.0, le=10.0)] = _LOS.integral_gain
+
+
+class PlannerSettings(MissionModel):
+    """The local planner; ``rules`` is an inline rule base or the id of a stored one."""
+
+    kind: PlannerKind = "fixed_fuzzy"
+    rules: Rules | None = None
+    apf: ApfSettings = ApfSettings()
+    firing: Literal["type1", "interval_type2"] = "type1"
+    q_learning: QLearningSettings = QLearningSettings()
+    los: LosSettings = LosSettings()

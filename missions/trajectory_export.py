@@ -1,0 +1,52 @@
+"""A run's trajectory in user units (degrees, as the mission JSON): columns and CSV text."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.angles import heading_deg_from_yaw_rad
+from planner.simulator import SimResult
+from planner.trajectory import HISTORY_COLUMNS
+
+__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records"]
+
+_HEADINGS = {"yaw_rad": "heading_deg", "course_cmd_rad": "course_cmd_deg",
+             "heading_cmd_rad": "heading_cmd_deg"}
+_RATES = {"yaw_rate_rad_s": "yaw_rate_dps"}
+TRAJECTORY_COLUMNS = tuple(_HEADINGS.get(c, _RATES.get(c, c)) for c in HISTORY_COLUMNS)
+
+
+def trajectory_table(result: SimResult, b: int = 0) -> NDArray[np.float64]:
+    """Rows ``(T, len(TRAJECTORY_COLUMNS))`` of vehicle ``b`` with angles in degrees."""
+    rows = result.trajectory(b).copy()
+    for k, name in enumerate(HISTORY_COLUMNS):
+        if name in _HEADINGS:
+            col = rows[:, k]
+            finite = np.isfinite(col)
+            col[finite] = heading_deg_from_yaw_rad(col[finite])
+        elif name in _RATES:
+            rows[:, k] = np.degrees(rows[:, k])
+    return rows
+
+
+def trajectory_records(result: SimResult, b: int = 0) -> list[dict[str, float | None]]:
+    """The table as JSON-safe records (NaN becomes None)."""
+    table = trajectory_table(result, b)
+    return [{name: (float(v) if math.isfinite(v) else None) for name, v in zip(TRAJECTORY_COLUMNS, row,
+                                                                            strict=True)}
+            for row in table]
+
+
+def trajectory_csv(result: SimResult, b: int = 0) -> str:
+    """The table as CSV text with a header row; missing values are empty cells."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(TRAJECTORY_COLUMNS)
+    for row in trajectory_table(result, b):
+        writer.writerow(["" if not math.isfinite(v) else repr(float(v)) for v in row])
+    return out.getvalue()
