@@ -24,6 +24,7 @@ from planner.local_planner import (
     goal_geometry,
     heading_for_course,
     sector_obstacles,
+    water_speed_for_ground_speed,
 )
 from planner.occupancy_grid import occupied_near, update_ping
 from planner.perception import (
@@ -150,7 +151,10 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
             hit_n = s_n + measured * math.cos(axis)
             hit_e = s_e + measured * math.sin(axis)
             if best_target:
-                T.update_track(track[b], tp, hit_n, hit_e, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+                # the echo comes from the near side of a target of known radius: track its centre
+                centre = measured + cfg[L.C_TARGET_RADIUS]
+                T.update_track(track[b], tp, s_n + centre * math.cos(axis), s_e + centre * math.sin(axis),
+                               cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
             else:
                 if occupied_near(grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                  hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
@@ -273,7 +277,7 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                     remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
                                   pos_n, pos_e, side, wall)
             sector_obstacles(points[b], valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
-                             sect_dist, sect_n, sect_e)
+                             cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
             # --- goal geometry and decision ---
             sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
             goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
@@ -300,9 +304,15 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                     lim = cfg[L.C_LOS_LIMIT]
                     aux[b, A_INTEGRAL] = min(max(aux[b, A_INTEGRAL], -lim), lim)
             else:
+                if task == L.TASK_TARGET:
+                    task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
+                else:
+                    task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
                 course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
-                                           tgt_e, tgt_w, sect_dist, sect_n, sect_e, fuzzy_x, firing,
-                                           centres[b], widths[b], consequents[b], v_ref)
+                                           tgt_e, tgt_w, task_distance, sect_dist, sect_n, sect_e, fuzzy_x,
+                                           firing, centres[b], widths[b], consequents[b], v_ref)
+            if task == L.TASK_TARGET and track[b, T.T_STATUS] != T.STATUS_NONE:
+                speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
             heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
             # --- vehicle ---
             for q in range(5):

@@ -4,8 +4,8 @@ Inputs ``x (9,)``, all scaled to [0, 1]:
 
 - 0-6 ``l, sfl, fl, f, fr, sfr, r``: nearest obstacle range in the sonar sectors of Figure 3,
   centred at -90, -60, -30, 0, 30, 60, 90 deg off the bow (30 deg wide), over ``sense_range_m``;
-- 7 ``goal``: distance to the goal point (route end, or the station point behind a target) over
-  ``goal_scale_m``;
+- 7 ``goal``: distance to the route's end (wall and route tasks) or the range error to the target
+  (target tasks) over ``goal_scale_m``;
 - 8 ``rel_speed``: ``|v_a - v_c|`` (speed through the water) over the vehicle's max speed.
 
 Rule ``p`` fires with the product of Gaussian memberships (eq 11 antecedents)
@@ -98,21 +98,21 @@ def fixed_rules() -> FuzzyRules:
     """The hand-written rule base (``fixed_fuzzy``): one rule per situation of Figure 3.
 
     Near means a scaled range around 0 (width 0.25), far around 1 (width 0.35); unlisted inputs are
-    "don't care". Repulsion gains are sized so that a point at 3 m pushes about as hard as the
-    goal pulls, and grow with the danger the rule names.
+    "don't care". Repulsion gains grow with the danger the rule names; the cruise rule alone is the
+    plain APF's gain set (``ApfParams`` defaults), the others add caution near obstacles.
     """
-    near, far, any_ = (0.0, 0.25), (1.0, 0.35), (0.5, DONT_CARE_WIDTH * 2)
+    near, far, any_ = (0.0, 0.4), (1.0, 0.35), (0.5, DONT_CARE_WIDTH * 2)
     left, sfl, fl, f, fr, sfr, right, goal, speed = range(N_INPUTS)
     table: list[tuple[dict[int, tuple[float, float]], tuple[float, ...]]] = [
         # antecedents                      k_att k_rep d_max xi  lambda speed
-        ({fl: far, f: far, fr: far},       (1.0, 10.0, 4.0, 0.3, 0.5, 1.00)),  # cruise
-        ({f: near},                        (0.4, 60.0, 15.0, 0.5, 0.5, 0.45)),  # front blocked
-        ({fl: near, f: far},               (0.6, 40.0, 10.0, 0.5, 0.5, 0.70)),  # front-left
-        ({fr: near, f: far},               (0.6, 40.0, 10.0, 0.5, 0.5, 0.70)),  # front-right
-        ({left: near, sfl: near},             (1.0, 25.0, 5.0, 0.3, 0.5, 0.85)),  # left close
-        ({right: near, sfr: near},             (1.0, 25.0, 5.0, 0.3, 0.5, 0.85)),  # right close
-        ({goal: near},                     (2.0, 10.0, 4.0, 0.3, 0.5, 1.00)),  # goal near
-        ({speed: far},                     (1.0, 30.0, 8.0, 0.6, 0.5, 1.00)),  # fast
+        ({fl: far, f: far, fr: far},       (1.0, 60.0, 15.0, 0.5, 0.5, 1.00)),  # cruise
+        ({f: near},                        (1.0, 90.0, 18.0, 0.5, 0.5, 0.50)),  # front blocked
+        ({fl: near, f: far},               (1.0, 75.0, 15.0, 0.5, 0.5, 0.70)),  # front-left
+        ({fr: near, f: far},               (1.0, 75.0, 15.0, 0.5, 0.5, 0.70)),  # front-right
+        ({left: near, sfl: near},          (1.0, 60.0, 8.0, 0.3, 0.5, 0.85)),  # left close
+        ({right: near, sfr: near},         (1.0, 60.0, 8.0, 0.3, 0.5, 0.85)),  # right close
+        ({goal: near},                     (1.5, 60.0, 15.0, 0.3, 0.5, 1.00)),  # goal near
+        ({speed: far},                     (1.0, 70.0, 18.0, 0.6, 0.5, 1.00)),  # fast
     ]
     centres = np.full((N_RULES, N_INPUTS), any_[0])
     widths = np.full((N_RULES, N_INPUTS), any_[1])

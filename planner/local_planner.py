@@ -14,7 +14,8 @@ off the fitted wall (this is where LOS points too); for waypoints the carrot on 
 for a target the station point ``follow_distance`` behind the target's estimate (along its
 estimated velocity), the target itself weighted by ``Theta_Ur``. The executive turns the desired
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
-``v = |v_target| + k (range - follow)``.
+``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
+DVL current (route and wall tasks fly at cruise speed through the water).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from planner.perception import (
 from planner.potential_field import attraction_magnitude, repulsion_magnitude
 
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "decide", "heading_for_course",
-           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR"]
+           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "water_speed_for_ground_speed"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
@@ -54,12 +55,13 @@ CORNER_RADIUS_FACTOR = 2.0
 
 
 @jit
-def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, explained_m,
+def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
                      sect_dist, sect_n, sect_e):
     """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none).
 
     With a wall model, points of the followed wall (not protruding more than ``explained_m`` towards
-    the vehicle) are left out: the carrot handles them.
+    the vehicle) are left out: the carrot handles them; so are points on the other side further than
+    ``standoff_m`` (the far bank of a narrow canal must not push the vehicle onto the followed one).
     """
     for s in range(N_SECTORS):
         sect_dist[s] = math.inf
@@ -71,12 +73,14 @@ def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, e
             continue
         rel_n = points[k, 0] - pos_n
         rel_e = points[k, 1] - pos_e
-        if has_wall:
-            lateral = -s_yaw * rel_n + c_yaw * rel_e
-            protrusion = (points[k, 0] - wall[W_N]) * wall[W_NN] + (points[k, 1] - wall[W_E]) * wall[W_NE]
-            if side_sign * lateral > -1.0 and protrusion < explained_m:
-                continue
         d = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        if has_wall:
+            lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)
+            protrusion = (points[k, 0] - wall[W_N]) * wall[W_NN] + (points[k, 1] - wall[W_E]) * wall[W_NE]
+            if lateral > -1.0 and protrusion < explained_m:
+                continue
+            if lateral < -1.0 and d > standoff_m:
+                continue  # the far bank repels only once nearer than the followed wall should be
         bearing = math.atan2(rel_e, rel_n) - yaw
         sector = int(math.floor((bearing + 0.5 * SECTOR_WIDTH_RAD) / SECTOR_WIDTH_RAD)) % N_SECTORS
         if d < sect_dist[sector]:
@@ -214,8 +218,14 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
 
 @jit
 def _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n, sect_e,
-           k_att, k_rep, d_max, xi, lam, gamma_goal, gamma_target, form, rel_speed):
-    """Total APF force (eq 10) for one gain set: attraction eq 9, repulsion eq 5 / eq 12."""
+           k_att, k_rep, d_max, xi, lam, gamma_goal, gamma_target, form, rel_speed, k_tangent, heading_n,
+           heading_e):
+    """Total APF force (eq 10) for one gain set: attraction eq 9, repulsion eq 5 / eq 12.
+
+    Each repulsion also gets a tangential part ``k_tangent`` times as strong, turned towards the
+    goal's side of the obstacle (a rotational field, Masoud 2007): without it an obstacle dead
+    ahead of the goal only cancels the attraction (the classic APF local minimum).
+    """
     f_n = 0.0
     f_e = 0.0
     w_goal = lam if target_weight > 0.0 else 1.0
@@ -233,31 +243,49 @@ def _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect
     for s in range(N_SECTORS):
         d = sect_dist[s]
         if d < d_max:
-            mag = repulsion_magnitude(k_rep, d, d_max, xi, rel_speed)
             dd = max(d, 1e-6)
-            f_n += mag * (pos_n - sect_n[s]) / dd
-            f_e += mag * (pos_e - sect_e[s]) / dd
+            away_n = (pos_n - sect_n[s]) / dd
+            away_e = (pos_e - sect_e[s]) / dd
+            # velocity-relative (Ge & Cui 2002): only the speed of approach scales the repulsion
+            approach = max(-(heading_n * away_n + heading_e * away_e), 0.0) * rel_speed
+            mag = repulsion_magnitude(k_rep, d, d_max, xi, approach)
+            # tangential part: slide round the obstacle on the goal's side
+            side_n = -away_e
+            side_e = away_n
+            if side_n * (goal_n - pos_n) + side_e * (goal_e - pos_e) < 0.0:
+                side_n = -side_n
+                side_e = -side_e
+            f_n += mag * (away_n + k_tangent * side_n)
+            f_e += mag * (away_e + k_tangent * side_e)
     return f_n, f_e
 
 
 @jit
 def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target_e, target_weight,
-           sect_dist, sect_n, sect_e, fuzzy_x, firing, centres, widths, consequents, v_ref):
-    """Desired course (rad) and speed (m/s) of the APF or fuzzy decider."""
+           task_distance_m, sect_dist, sect_n, sect_e, fuzzy_x, firing, centres, widths, consequents, v_ref):
+    """Desired course (rad) and speed (m/s) of the APF or fuzzy decider.
+
+    ``task_distance_m`` feeds the fuzzy ``goal`` input: the distance to the route's end (wall and
+    route tasks) or the range error to the target (target tasks), not to the carrot.
+    """
     kind = int(cfg[L.C_KIND])
     gamma_goal = cfg[L.C_GAMMA_GOAL]
     gamma_target = cfg[L.C_GAMMA_TARGET]
     form = int(cfg[L.C_ATT_FORM])
+    k_tangent = cfg[L.C_K_TANGENT]
+    heading_n = math.cos(yaw)
+    heading_e = math.sin(yaw)
     if kind == L.KIND_APF:
         f_n, f_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
                           sect_n, sect_e, cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI],
-                          cfg[L.C_LAMBDA], gamma_goal, gamma_target, form, water_speed)
+                          cfg[L.C_LAMBDA], gamma_goal, gamma_target, form, water_speed, k_tangent, heading_n,
+                          heading_e)
         speed = v_ref
     else:
         sense = cfg[L.C_SENSE_RANGE]
         for i in range(7):
             fuzzy_x[i] = min(sect_dist[FUZZY_SECTORS[i]] / sense, 1.0)
-        fuzzy_x[7] = min(math.hypot(goal_n - pos_n, goal_e - pos_e) / cfg[L.C_GOAL_SCALE], 1.0)
+        fuzzy_x[7] = min(task_distance_m / cfg[L.C_GOAL_SCALE], 1.0)
         fuzzy_x[8] = min(water_speed / cfg[L.C_MAX_SPEED], 1.0)
         fire_rules(fuzzy_x, centres, widths, int(cfg[L.C_FIRING]), cfg[L.C_TYPE2_SPREAD], firing)
         f_n = 0.0
@@ -270,7 +298,7 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
             r_n, r_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
                               sect_n, sect_e, consequents[p, 0], consequents[p, 1], consequents[p, 2],
                               consequents[p, 3], consequents[p, 4], gamma_goal, gamma_target, form,
-                              water_speed)
+                              water_speed, k_tangent, heading_n, heading_e)
             f_n += w * r_n
             f_e += w * r_e
             speed_factor += w * consequents[p, 5]
@@ -287,3 +315,16 @@ def heading_for_course(course_rad, speed_mps, current_n, current_e):
     cross = -current_n * math.sin(course_rad) + current_e * math.cos(course_rad)
     ratio = min(max(cross / u, -0.8), 0.8)
     return course_rad - math.asin(ratio)
+
+
+@jit
+def water_speed_for_ground_speed(course_rad, ground_speed_mps, current_n, current_e, max_speed_mps):
+    """Speed through the water that makes ``ground_speed_mps`` along ``course_rad`` in the current.
+
+    Solves ``|g u_c - c| = u`` for the water-relative velocity ``g u_c - c`` (``u_c`` the course unit).
+    """
+    u_n = math.cos(course_rad)
+    u_e = math.sin(course_rad)
+    w_n = ground_speed_mps * u_n - current_n
+    w_e = ground_speed_mps * u_e - current_e
+    return min(math.sqrt(w_n * w_n + w_e * w_e), max_speed_mps)

@@ -2,8 +2,10 @@
 
 Repulsion (eq 5, Khatib): each obstacle point ``P_o`` within ``d_max`` pushes with
 ``k_rep (1/d - 1/d_max) (P_a - P_o)/d``; eq 12's velocity-relative form scales it by
-``(1 + xi |v_a - v_c|)``: we read eq 12 so that the force still vanishes continuously at ``d_max``
-and reduces to eq 5 at ``xi = 0`` (as printed, ``xi |v| / d - 1/d_max`` jumps at ``d_max``).
+``(1 + xi v)``: we read eq 12 so that the force still vanishes continuously at ``d_max`` and reduces
+to eq 5 at ``xi = 0`` (as printed, ``xi |v| / d - 1/d_max`` jumps at ``d_max``), and take ``v`` as
+the speed of approach to the point, the component of ``|v_a - v_c|`` along the bow towards it (Ge &
+Cui 2002): a wall alongside repels less than an obstacle dead ahead.
 Obstacle points are the nearest occupied evidence per 30 degree sector around the vehicle (at most
 12), so the force does not grow with how densely the sonar sampled a wall.
 
@@ -15,7 +17,10 @@ Attraction (eq 9) to the goal ``P_g`` (weight ``lambda``) and the target ``P_t``
 - ``as_printed``: force magnitude ``k d`` inside and ``k d^2`` outside, as eq 9 is printed (it jumps
   from ``k gamma`` to ``k gamma^2`` at the switch unless ``gamma = 1``).
 
-Total force eq 10: ``f = f_rep + f_att``; its magnitude is saturated at ``f_max``.
+Total force eq 10: ``f = f_rep + f_att``. The planners steer along its direction, so its magnitude
+needs no saturation. Each repulsion also carries a tangential part (``k_tangent``, a rotational
+field, Masoud 2007) towards the goal's side of the obstacle, against the local minimum of an
+obstacle dead ahead (``k_tangent = 0`` is the plain field of eqs 5 and 10).
 """
 
 from __future__ import annotations
@@ -33,21 +38,22 @@ ATTRACTION_FORMS = {"conventional": 0, "as_printed": 1}
 
 @dataclass(frozen=True)
 class ApfParams:
-    """Gains of the plain APF planner (and the defaults the fuzzy rules scale)."""
+    """Gains of the plain APF planner. ``k_rep`` is sized so that a point at 3 m pushes about as
+    hard as the goal pulls from beyond ``gamma_goal_m`` (``k_att * gamma``)."""
 
-    k_rep: float = 6.0
+    k_rep: float = 60.0
     k_att: float = 1.0
-    d_max_m: float = 8.0
+    d_max_m: float = 15.0
     lambda_goal: float = 0.5
     gamma_goal_m: float = 10.0
     gamma_target_m: float = 10.0
     xi: float = 0.5
     attraction_form: Literal["conventional", "as_printed"] = "conventional"
-    f_max: float = 50.0
+    k_tangent: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.k_rep < 0.0 or self.k_att < 0.0 or self.xi < 0.0:
-            raise PlannerError("apf gains k_rep, k_att, xi must be >= 0")
+        if self.k_rep < 0.0 or self.k_att < 0.0 or self.xi < 0.0 or self.k_tangent < 0.0:
+            raise PlannerError("apf gains k_rep, k_att, xi, k_tangent must be >= 0")
         if not self.d_max_m > 0.0 or not self.gamma_goal_m > 0.0 or not self.gamma_target_m > 0.0:
             raise PlannerError("apf d_max_m, gamma_goal_m, gamma_target_m must be > 0")
         if not 0.0 <= self.lambda_goal <= 1.0:

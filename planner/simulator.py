@@ -225,6 +225,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_GAMMA_GOAL] = p.apf.gamma_goal_m
     cfg[L.C_GAMMA_TARGET] = p.apf.gamma_target_m
     cfg[L.C_XI] = p.apf.xi
+    cfg[L.C_K_TANGENT] = p.apf.k_tangent
     cfg[L.C_ATT_FORM] = p.apf.attraction_code
     cfg[L.C_LOS_SIGMA] = p.los.integral_gain
     cfg[L.C_LOS_LIMIT] = p.los.integral_limit_m
