@@ -36,5 +36,6 @@ def wrap_pi_array(angle_rad: ArrayLike) -> NDArray[np.float64]:
 
 def heading_deg_from_yaw_rad(yaw_rad: ArrayLike) -> NDArray[np.float64]:
     """Heading in degrees clockwise from north, in [0, 360) (never 360 itself)."""
-    heading = np.mod(np.degrees(np.asarray(yaw_rad, dtype=np.float64)), 360.0)
+    wrapped = np.mod(np.asarray(yaw_rad, dtype=np.float64), _TWO_PI)  # wrap first: no overflow
+    heading = np.degrees(wrapped)
     return np.where(heading >= 360.0, 0.0, heading)

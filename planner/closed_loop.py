@@ -36,6 +36,7 @@ from planner.perception import (
     W_N,
     W_NE,
     W_NN,
+    W_ROUNDING,
     estimate_wall,
     point_is_valid,
     push_point,
@@ -54,8 +55,8 @@ N_HISTORY = 18
 A_GUST_N, A_GUST_E, A_HEAD, A_HEAD_DIR, A_NEXT_PING, A_INTEGRAL, A_WAYPOINT, A_DONE, A_DONE_STEP = range(9)
 A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 # the last wall line found: point (n, e), normal (n, e), time
-A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T = range(13, 18)
-N_AUX = 18
+A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
+N_AUX = 19
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
@@ -261,10 +262,12 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                 anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
                 reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
                 has_prev = t - aux[b, A_WALL_T] <= cfg[L.C_WALL_MEMORY]
+                # no hysteresis while rounding an end point: a wall further on may take over
+                penalty = 0.0 if aux[b, A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
                 estimate_wall(points[b], valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
                               cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
                               aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
-                              cfg[L.C_WALL_SWITCH_PENALTY], grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
+                              penalty, grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
                               cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
                 if wall[W_FOUND] > 0.5:
                     aux[b, A_WALL_N] = wall[W_N]
@@ -272,6 +275,7 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                     aux[b, A_WALL_NN] = wall[W_NN]
                     aux[b, A_WALL_NE] = wall[W_NE]
                     aux[b, A_WALL_T] = t
+                    aux[b, A_WALL_ROUNDING] = wall[W_ROUNDING]
                 elif has_prev:
                     # dead reckoning on the last line for a while
                     remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],

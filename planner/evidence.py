@@ -8,8 +8,9 @@ fused with Dempster's rule (NOTES 1)::
     m(O) = (m1(O) m2(O) + m1(O) m2(T) + m1(T) m2(O)) / (1 - K)      (same for E)
     m(T) = m1(T) m2(T) / (1 - K)
 
-with ``1 - K`` guarded by ``EPSILON``. Murphy's inverse sonar model (Introduction to AI Robotics,
-sec. 11.4) turns one return into evidence for a cell at range ``r`` and ``alpha`` off the beam axis,
+with ``1 - K`` guarded by ``EPSILON``: total conflict (``K = 1``) leaves the cell vacuous.
+Murphy's inverse sonar model (Introduction to AI Robotics, sec. 11.4) turns one return into
+evidence for a cell at range ``r`` and ``alpha`` off the beam axis,
 for a sonar of range ``R`` and half beam width ``beta``::
 
     region I  (|r - s| < tolerance): m(O) = ((R - r)/R + (beta - alpha)/beta) / 2 * Max_occ
@@ -58,7 +59,7 @@ def combine_masses(m1: ArrayLike, m2: ArrayLike) -> tuple[NDArray[np.float64], N
     norm = np.maximum(1.0 - conflict, EPSILON)
     occ = (a[..., 0] * b[..., 0] + a[..., 0] * b[..., 2] + a[..., 2] * b[..., 0]) / norm
     emp = (a[..., 1] * b[..., 1] + a[..., 1] * b[..., 2] + a[..., 2] * b[..., 1]) / norm
-    unk = a[..., 2] * b[..., 2] / norm
+    unk = np.clip(1.0 - occ - emp, 0.0, 1.0)  # = m1(T) m2(T) / (1 - K); vacuous at total conflict
     return np.stack([occ, emp, unk], axis=-1), conflict
 
 
@@ -66,7 +67,7 @@ def combine_masses(m1: ArrayLike, m2: ArrayLike) -> tuple[NDArray[np.float64], N
 def murphy_evidence(range_m, alpha_rad, sonar_range_m, half_beam_rad):
     """The shared weight ``((R - r)/R + (beta - alpha)/beta) / 2`` of Murphy's model, in [0, 1]."""
     r_part = (sonar_range_m - range_m) / sonar_range_m
-    a_part = (half_beam_rad - alpha_rad) / half_beam_rad
+    a_part = (half_beam_rad - abs(alpha_rad)) / half_beam_rad
     w = 0.5 * (min(max(r_part, 0.0), 1.0) + min(max(a_part, 0.0), 1.0))
     return w
 

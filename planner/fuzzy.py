@@ -112,7 +112,7 @@ def fixed_rules() -> FuzzyRules:
         ({left: near, sfl: near},          (1.0, 60.0, 8.0, 0.3, 0.5, 0.85)),  # left close
         ({right: near, sfr: near},         (1.0, 60.0, 8.0, 0.3, 0.5, 0.85)),  # right close
         ({goal: near},                     (1.5, 60.0, 15.0, 0.3, 0.5, 1.00)),  # goal near
-        ({speed: far},                     (1.0, 70.0, 18.0, 0.6, 0.5, 1.00)),  # fast
+        ({speed: far, f: far},             (1.0, 70.0, 18.0, 0.6, 0.5, 1.00)),  # fast, clear ahead
     ]
     centres = np.full((N_RULES, N_INPUTS), any_[0])
     widths = np.full((N_RULES, N_INPUTS), any_[1])

@@ -12,7 +12,7 @@ import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numba
 
@@ -41,7 +41,7 @@ def _cache_dir() -> Path:
 try:
     _dir = _cache_dir()
     _dir.mkdir(parents=True, exist_ok=True)
-    numba.config.CACHE_DIR = str(_dir)
+    numba.config.CACHE_DIR = str(_dir)  # type: ignore[attr-defined]
     _CACHE = True
 except OSError:  # read-only home: compile every time rather than fail
     _CACHE = False
@@ -51,9 +51,9 @@ prange = numba.prange
 
 def jit(func: _F) -> _F:
     """Compile a scalar helper or serial kernel (nopython, cached, IEEE maths: bit-reproducible)."""
-    return numba.njit(cache=_CACHE, fastmath=False, nogil=True)(func)  # type: ignore[no-any-return]
+    return cast(_F, numba.njit(cache=_CACHE, fastmath=False, nogil=True)(func))
 
 
 def jit_parallel(func: _F) -> _F:
     """Compile a kernel whose outer ``prange`` loop runs over independent vehicles."""
-    return numba.njit(cache=_CACHE, fastmath=False, nogil=True, parallel=True)(func)  # type: ignore[no-any-return]
+    return cast(_F, numba.njit(cache=_CACHE, fastmath=False, nogil=True, parallel=True)(func))

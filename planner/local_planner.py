@@ -110,7 +110,9 @@ def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
     else:
         m_n = t1_e
         m_e = -t1_n
-    half = min(math.tan(0.5 * turn), 3.0)
+    half = math.tan(0.5 * turn)
+    if half > 3.0:  # a hairpin: tighten the arc so it still starts within 3 radii of the corner
+        radius_m = 3.0 * radius_m / half
     arc_in = radius_m * half  # distance from the arc's ends to the corner
     to_corner = (wall[W_CORNER_N] - foot_n) * t1_n + (wall[W_CORNER_E] - foot_e) * t1_e
     straight = to_corner - arc_in  # distance from the foot to the arc's start

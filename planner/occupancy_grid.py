@@ -5,7 +5,7 @@ bounding box. One ping updates only the cells of its beam: ``n_rays`` rays sprea
 width (enough that neighbouring rays are less than a cell apart at the return) are walked cell by
 cell (Amanatides & Woo 1987) up to the return plus the region-I tolerance; a per-cell stamp keeps a
 cell from being fused twice in one ping. Cost per ping is therefore at most
-``n_rays * (range / cell + 2)`` cells, independent of the map size.
+``n_rays * (sqrt(2) range / cell + 2)`` cells (``n_rays <= 16``), independent of the map size.
 
 Per cell: evidence from Murphy's model (``planner.evidence``) with ``alpha`` the angle off the beam
 axis of the cell's nearest part (a cell is wider than the beam; clipped to the half beam), the old
@@ -45,8 +45,8 @@ class GridLayout:
 
     def cell_centres_m(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """North ``(H,)`` and east ``(W,)`` coordinates of the cell centres."""
-        north = self.origin_m[0] + (np.arange(self.shape[0]) + 0.5) * self.cell_m
-        east = self.origin_m[1] + (np.arange(self.shape[1]) + 0.5) * self.cell_m
+        north = self.origin_m[0] + (np.arange(self.shape[0], dtype=np.float64) + 0.5) * self.cell_m
+        east = self.origin_m[1] + (np.arange(self.shape[1], dtype=np.float64) + 0.5) * self.cell_m
         return north, east
 
 

@@ -34,6 +34,7 @@ SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
 # tangent of the wall after it (n, e)
 W_FOUND, W_N, W_E, W_NN, W_NE, W_TN, W_TE, W_DIST = 0, 1, 2, 3, 4, 5, 6, 7
 W_NEXT, W_CORNER_N, W_CORNER_E, W_NEXT_TN, W_NEXT_TE = 8, 9, 10, 11, 12
+ROUNDING_MAX_RAD = math.radians(60.0)
 W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
 N_WALL = 14
 
@@ -77,7 +78,8 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
 
     When the vehicle has passed the last of those points along the travel direction, the wall seen
     so far ends there (a corner turning away): the end point becomes the wall, with the normal
-    pointing from it to the vehicle, so the vehicle rounds the corner at the standoff.
+    pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
+    ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
     """
     anchor_n = points[anchor, 0]
     anchor_e = points[anchor, 1]
@@ -151,12 +153,24 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
         rel_e = pos_e - points[end, 1]
         norm = math.sqrt(rel_n * rel_n + rel_e * rel_e)
         if norm > 1e-6:
+            fit_tn = tangent_n
+            fit_te = tangent_e
             mean_n = points[end, 0]
             mean_e = points[end, 1]
             normal_n = rel_n / norm
             normal_e = rel_e / norm
             tangent_n = -normal_e * side_sign
             tangent_e = normal_n * side_sign
+            # the wall beyond the end is unseen (a forward sonar does not look back round it): turn
+            # at most ROUNDING_MAX_RAD off the wall seen so far until more of it shows up
+            turn = math.atan2(fit_tn * tangent_e - fit_te * tangent_n,
+                              fit_tn * tangent_n + fit_te * tangent_e)
+            if abs(turn) > ROUNDING_MAX_RAD:
+                limit = ROUNDING_MAX_RAD if turn > 0.0 else -ROUNDING_MAX_RAD
+                tangent_n = fit_tn * math.cos(limit) - fit_te * math.sin(limit)
+                tangent_e = fit_tn * math.sin(limit) + fit_te * math.cos(limit)
+                normal_n = tangent_e * side_sign
+                normal_e = -tangent_n * side_sign
             to_n = rel_n
             to_e = rel_e
             out[W_ROUNDING] = 1.0

@@ -18,7 +18,8 @@ from planner.vehicle import StartState
 from planner.world import build_world
 
 
-def offset_polyline(points: NDArray[np.float64], offset_m: float | NDArray[np.float64]) -> NDArray[np.float64]:
+def offset_polyline(points: NDArray[np.float64],
+                    offset_m: float | NDArray[np.float64]) -> NDArray[np.float64]:
     """Offset a polyline ``(k, 2)`` [north, east] to its right (+) or left (-) with mitred joins."""
     p = np.asarray(points, dtype=np.float64)
     off = np.broadcast_to(np.asarray(offset_m, dtype=np.float64), (p.shape[0],))
@@ -35,7 +36,8 @@ def offset_polyline(points: NDArray[np.float64], offset_m: float | NDArray[np.fl
     return p + off[:, None] * normals
 
 
-def smooth_centre(length_m: float, bends: list[tuple[float, float, float]], step_m: float = 10.0) -> NDArray[np.float64]:
+def smooth_centre(length_m: float, bends: list[tuple[float, float, float]],
+                  step_m: float = 10.0) -> NDArray[np.float64]:
     """Centre line heading north, turning by ``(at_m, turn_deg, over_m)`` bends (+ = to starboard)."""
     n = int(length_m / step_m) + 1
     heading = np.zeros(n)
@@ -59,7 +61,8 @@ def canal_scenario(centre: NDArray[np.float64], width_m: float | NDArray[np.floa
     # extend the centre line 40 m at both ends so banks run past start and goal
     d0 = centre[1] - centre[0]
     d1 = centre[-1] - centre[-2]
-    ext = np.vstack([centre[0] - 40.0 * d0 / np.linalg.norm(d0), centre, centre[-1] + 40.0 * d1 / np.linalg.norm(d1)])
+    ext = np.vstack([centre[0] - 40.0 * d0 / np.linalg.norm(d0), centre,
+                     centre[-1] + 40.0 * d1 / np.linalg.norm(d1)])
     w_ext = np.concatenate([[width[0]], width, [width[-1]]])
     right_bank = offset_polyline(ext, 0.5 * w_ext)
     left_bank = offset_polyline(ext, -0.5 * w_ext)

@@ -1,0 +1,67 @@
+"""Wall and target following on missions the planners were never tuned on.
+
+Canals of other shapes (S-bends, 90-degree corners turning either way, narrowing, a moored boat
+sticking out from the followed wall), the wall on either side, cross currents up to 0.3 m/s; targets
+up to 1.5 m/s that turn back. Each case asserts the task-level outcome a user would check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.simulator import simulate
+from tests.planner.canal_cases import canal_scenario, smooth_centre
+from tests.planner.target_cases import curving_track, target_scenario
+
+CANALS = {
+    "s_bends": (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]), 20.0,
+                1.0),
+    "corner_right": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0, 4.0),
+    "corner_left": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0, 4.0),
+    "narrowing": (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61), 2.0),
+}
+
+
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "los", "apf"])
+@pytest.mark.parametrize("side", ["starboard", "port"])
+@pytest.mark.parametrize("canal", sorted(CANALS))
+def test_wall_following_on_unseen_canals(canal: str, side: str, kind: str) -> None:
+    centre, width, rmse_limit_m = CANALS[canal]
+    current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
+    scenario = canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05, kind=kind)
+    metrics = simulate(scenario).metrics()
+    assert metrics["reached_goal"]
+    assert metrics["collisions"] == 0
+    assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
+
+
+@pytest.mark.parametrize("side", ["starboard", "port"])
+def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
+    sign = 1.0 if side == "starboard" else -1.0
+    boat = ((150.0, sign * 8.5), 2.5)  # 2.5 m radius, 4 m out from the followed bank
+    scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
+                              current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
+    metrics = simulate(scenario).metrics()
+    assert metrics["reached_goal"]
+    assert metrics["collisions"] == 0
+    assert metrics["min_clearance_m"] > 2.0
+
+
+TRACKS = {
+    "s_curve_1.0": curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
+    "fast_1.5": curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
+    "turn_back_1.5": curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
+    "turn_back_left_1.0": curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
+}
+
+
+@pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
+@pytest.mark.parametrize("track", sorted(TRACKS))
+def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float) -> None:
+    times, positions = TRACKS[track]
+    scenario = target_scenario(times, positions, current_mps=(0.0, cross_current_mps))
+    metrics = simulate(scenario).metrics()
+    assert metrics["track_losses"] == 0
+    assert metrics["target_band_frac"] >= 0.8
+    assert metrics["reached_goal"]

@@ -1,0 +1,192 @@
+"""Local planner geometry (planner.local_planner): the corner carrot on the line-arc-line path,
+the crab angle against a cross current, and the water speed for a requested ground speed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from planner.local_planner import corner_carrot, heading_for_course, water_speed_for_ground_speed
+from planner.perception import N_WALL, W_CORNER_E, W_CORNER_N, W_NEXT, W_NEXT_TE, W_NEXT_TN, W_TE, W_TN
+
+FAST = settings(max_examples=200, deadline=None)
+
+
+def _wall(heading_rad: float, turn_rad: float, corner: tuple[float, float]) -> np.ndarray:
+    """Wall row: first line along ``heading``, then turned by ``turn`` (+ = to starboard) at ``corner``."""
+    wall = np.zeros(N_WALL)
+    wall[W_TN], wall[W_TE] = math.cos(heading_rad), math.sin(heading_rad)
+    wall[W_NEXT] = 1.0
+    wall[W_NEXT_TN], wall[W_NEXT_TE] = math.cos(heading_rad + turn_rad), math.sin(heading_rad + turn_rad)
+    wall[W_CORNER_N], wall[W_CORNER_E] = corner
+    return wall
+
+
+def _rotate(vector: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Rotate [north, east] by ``angle`` towards starboard (clockwise seen from above)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([c * vector[0] - s * vector[1], s * vector[0] + c * vector[1]])
+
+
+def _path_point(heading: float, turn: float, corner: np.ndarray, radius: float, s: float) -> np.ndarray:
+    """Point at arc length ``s`` from the arc's start on the tangent line-arc-line path round a corner."""
+    t1 = np.array([math.cos(heading), math.sin(heading)])
+    t2 = np.array([math.cos(heading + turn), math.sin(heading + turn)])
+    side = math.copysign(1.0, turn)
+    arc_in = radius * math.tan(0.5 * abs(turn))  # tangent length of the fillet
+    start = corner - arc_in * t1
+    centre = start + radius * _rotate(t1, side * 0.5 * math.pi)
+    arc_len = radius * abs(turn)
+    if s <= 0.0:
+        return start + s * t1
+    if s <= arc_len:
+        return centre + _rotate(start - centre, side * s / radius)
+    return corner + arc_in * t2 + (s - arc_len) * t2
+
+
+# ---- the 90 degree corner by hand: first line north along east = 0, corner at (100, 0), turn to east --
+
+RIGHT_ANGLE = _wall(0.0, 0.5 * math.pi, (100.0, 0.0))
+RADIUS = 10.0  # arc from (90, 0) to (100, 10) round the centre (90, 10)
+CENTRE = np.array([90.0, 10.0])
+
+
+@pytest.mark.parametrize(("foot_n", "lookahead", "expected"),
+                         [(0.0, 20.0, (20.0, 0.0)), (50.0, 40.0, (90.0, 0.0)), (-30.0, 5.0, (-25.0, 0.0))])
+def test_far_before_the_corner_carrot_is_straight_ahead(foot_n: float, lookahead: float,
+                                                        expected: tuple[float, float]) -> None:
+    assert corner_carrot(RIGHT_ANGLE, foot_n, 0.0, lookahead, RADIUS) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("travelled", [0.5, 5.0, 7.853981633974483, 12.0, 15.7])
+def test_carrot_on_the_arc_of_a_right_angle(travelled: float) -> None:
+    """``travelled`` past the arc's start (90, 0): angle phi = travelled / R round (90, 10)."""
+    foot_n = 90.0 - 20.0 + travelled
+    carrot = np.array(corner_carrot(RIGHT_ANGLE, foot_n, 0.0, 20.0, RADIUS))
+    assert float(np.hypot(*(carrot - CENTRE))) == pytest.approx(RADIUS, abs=1e-9)
+    phi = travelled / RADIUS
+    np.testing.assert_allclose(carrot, [90.0 + RADIUS * math.sin(phi), 10.0 - RADIUS * math.cos(phi)],
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize("beyond", [0.01, 3.0, 25.0])
+def test_carrot_beyond_the_arc_is_on_the_second_line(beyond: float) -> None:
+    arc_len = RADIUS * 0.5 * math.pi
+    foot_n = 90.0 - 20.0 + arc_len + beyond
+    carrot = corner_carrot(RIGHT_ANGLE, foot_n, 0.0, 20.0, RADIUS)
+    assert carrot == pytest.approx((100.0, 10.0 + beyond), abs=1e-9)
+
+
+def test_port_turn_mirrors_the_starboard_turn() -> None:
+    port = _wall(0.0, -0.5 * math.pi, (100.0, 0.0))
+    for foot_n in (0.0, 75.0, 85.0, 95.0):
+        n_s, e_s = corner_carrot(RIGHT_ANGLE, foot_n, 0.0, 20.0, RADIUS)
+        n_p, e_p = corner_carrot(port, foot_n, 0.0, 20.0, RADIUS)
+        assert (n_p, e_p) == pytest.approx((n_s, -e_s), abs=1e-9)
+
+
+@FAST
+@given(st.floats(-math.pi, math.pi), st.floats(math.radians(5.0), math.radians(140.0)), st.booleans(),
+       st.floats(-100.0, 100.0), st.floats(-100.0, 100.0), st.floats(1.0, 30.0), st.floats(-50.0, 150.0),
+       st.floats(0.5, 60.0))
+def test_carrot_is_lookahead_along_the_path(heading: float, turn_mag: float, starboard: bool,
+                                            c_n: float, c_e: float, radius: float, before_m: float,
+                                            lookahead: float) -> None:
+    """For any corner (rotated, either side, 5-140 deg), a foot ``before_m`` ahead of the corner on the
+    first line gives the path point ``lookahead`` further along line, fillet arc and next line."""
+    turn = turn_mag if starboard else -turn_mag
+    corner = np.array([c_n, c_e])
+    t1 = np.array([math.cos(heading), math.sin(heading)])
+    foot = corner - before_m * t1
+    carrot = corner_carrot(_wall(heading, turn, (c_n, c_e)), foot[0], foot[1], lookahead, radius)
+    arc_in = radius * math.tan(0.5 * turn_mag)
+    expected = _path_point(heading, turn, corner, radius, lookahead - (before_m - arc_in))
+    np.testing.assert_allclose(carrot, expected, atol=1e-7)
+
+
+@pytest.mark.parametrize("turn_deg", [30.0, 90.0, -90.0, 140.0])
+def test_carrot_moves_continuously_with_progress(turn_deg: float) -> None:
+    """Along the path the carrot moves no faster than the foot: |dc| <= |d foot| (arc length)."""
+    wall = _wall(0.3, math.radians(turn_deg), (40.0, 10.0))
+    t1 = np.array([math.cos(0.3), math.sin(0.3)])
+    befores = np.linspace(80.0, -60.0, 7001)
+    carrots = np.array([corner_carrot(wall, *(np.array([40.0, 10.0]) - b * t1), 25.0, 8.0) for b in befores])
+    steps = np.hypot(*np.diff(carrots, axis=0).T)
+    assert np.all(steps <= abs(befores[1] - befores[0]) + 1e-9)
+    assert np.all(steps >= 0.99 * abs(befores[1] - befores[0]))
+
+
+def test_carrot_continuous_round_a_hairpin() -> None:
+    wall = _wall(0.0, math.radians(160.0), (100.0, 0.0))
+    lookaheads = np.linspace(0.0, 200.0, 20001)
+    carrots = np.array([corner_carrot(wall, 0.0, 0.0, lookahead, 10.0) for lookahead in lookaheads])
+    steps = np.hypot(*np.diff(carrots, axis=0).T)
+    assert float(steps.max()) <= (lookaheads[1] - lookaheads[0]) + 1e-9
+
+
+# ---- crab angle and speed through the water ---------------------------------------------------------
+
+@FAST
+@given(st.floats(-math.pi, math.pi), st.floats(0.5, 3.0), st.floats(-0.799, 0.799), st.floats(-1.0, 1.0))
+def test_crab_angle_cancels_the_cross_current(course: float, speed: float, cross_frac: float,
+                                              along: float) -> None:
+    """Cross current c (to starboard of the course) and any along-course part: u sin(course - heading) = c,
+    so the ground track has no cross-course velocity."""
+    cross = cross_frac * speed
+    u_c = np.array([math.cos(course), math.sin(course)])
+    starboard = np.array([-math.sin(course), math.cos(course)])
+    current = along * u_c + cross * starboard
+    heading = heading_for_course(course, speed, current[0], current[1])
+    assert speed * math.sin(course - heading) == pytest.approx(cross, abs=1e-12)
+    assert math.cos(course - heading) > 0.0  # pointing ahead, into the current
+    ground = speed * np.array([math.cos(heading), math.sin(heading)]) + current
+    assert float(ground @ starboard) == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(("course_deg", "current", "expected_deg"),
+                         [(0.0, (0.0, 0.0), 0.0), (0.0, (0.0, 0.5), -30.0), (90.0, (-0.5, 0.0), 60.0),
+                          (0.0, (0.7, 0.0), 0.0), (45.0, (0.0, 0.0), 45.0)])
+def test_crab_angle_worked_examples(course_deg: float, current: tuple[float, float],
+                                    expected_deg: float) -> None:
+    """Speed 1 m/s, cross current 0.5 m/s: crab 30 deg into it (sin 30 = 0.5)."""
+    heading = heading_for_course(math.radians(course_deg), 1.0, *current)
+    assert math.degrees(heading) == pytest.approx(expected_deg, abs=1e-9)
+
+
+def test_crab_angle_limited_when_the_current_is_too_strong() -> None:
+    heading = heading_for_course(0.0, 1.0, 0.0, 2.0)  # cross current twice the speed
+    assert heading == pytest.approx(-math.asin(0.8), abs=1e-12)
+
+
+@FAST
+@given(st.floats(-math.pi, math.pi), st.floats(0.6, 3.0), st.floats(-1.0, 1.0), st.floats(-1.5, 1.5))
+def test_water_speed_gives_the_ground_speed_along_the_course(course: float, ground_speed: float,
+                                                             along: float, cross: float) -> None:
+    """Fly heading_for_course at water_speed_for_ground_speed: water velocity + current = g u_course."""
+    assume(along < ground_speed - 0.05)  # the vehicle needs to head forward
+    assume(abs(cross) <= 0.8 * math.hypot(ground_speed - along, cross) - 1e-6)  # crab limit
+    u_c = np.array([math.cos(course), math.sin(course)])
+    starboard = np.array([-math.sin(course), math.cos(course)])
+    current = along * u_c + cross * starboard
+    water_speed = water_speed_for_ground_speed(course, ground_speed, current[0], current[1], 100.0)
+    assume(water_speed >= 0.5)  # heading_for_course floors the speed at 0.5 m/s
+    assert water_speed == pytest.approx(math.hypot(ground_speed - along, cross), rel=1e-12)
+    heading = heading_for_course(course, water_speed, current[0], current[1])
+    ground = water_speed * np.array([math.cos(heading), math.sin(heading)]) + current
+    np.testing.assert_allclose(ground, ground_speed * u_c, atol=1e-9)
+
+
+@pytest.mark.parametrize(("course_deg", "ground", "current", "max_speed", "expected"),
+                         [(0.0, 1.5, (0.5, 0.0), 3.0, 1.0),  # following current
+                          (0.0, 1.5, (-0.5, 0.0), 3.0, 2.0),  # head current
+                          (90.0, 1.2, (0.0, 0.0), 3.0, 1.2),
+                          (0.0, 2.0, (0.0, 1.5), 3.0, 2.5),  # 3-4-5 with the cross current
+                          (0.0, 2.0, (-1.0, 0.0), 2.57, 2.57)])  # clipped to max speed
+def test_water_speed_worked_examples(course_deg: float, ground: float, current: tuple[float, float],
+                                     max_speed: float, expected: float) -> None:
+    speed = water_speed_for_ground_speed(math.radians(course_deg), ground, *current, max_speed)
+    assert speed == pytest.approx(expected, abs=1e-12)

@@ -1,0 +1,235 @@
+"""Evidential occupancy grid (planner.occupancy_grid): one ping's footprint against Murphy's model,
+Dempster's rule on repeated pings, the per-ping stamp, and the cost bound per ping."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.errors import PlannerError
+from planner.evidence import combine
+from planner.occupancy_grid import cell_of, layout_for_bounds, occupied_near, update_ping
+
+SONAR_RANGE_M = 60.0
+HALF_BEAM = math.radians(1.5)
+TOLERANCE_M = 0.5
+MAX_OCC = 0.98
+SENSOR = (50.5, 50.5)  # centre of cell (50, 50) of a 100 x 100 grid of 1 m cells at the origin
+
+
+def _grid(n: int = 100) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros((n, n)), np.zeros((n, n)), np.full((n, n), -1, dtype=np.int32)
+
+
+def _ping(grid: tuple[np.ndarray, np.ndarray, np.ndarray], ping_id: int, *,
+          sensor: tuple[float, float] = SENSOR, axis_rad: float = 0.0, measured_m: float = 20.0,
+          has_return: bool = True, occupied: bool = True, sonar_range_m: float = SONAR_RANGE_M,
+          half_beam_rad: float = HALF_BEAM, discount: float = 0.0, cell_m: float = 1.0) -> int:
+    occ, emp, stamp = grid
+    return int(update_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis_rad,
+                           measured_m, has_return, occupied, sonar_range_m, half_beam_rad, TOLERANCE_M,
+                           MAX_OCC, discount))
+
+
+def _murphy(r_m: float, alpha_rad: float = 0.0) -> float:
+    return ((SONAR_RANGE_M - r_m) / SONAR_RANGE_M + (HALF_BEAM - alpha_rad) / HALF_BEAM) / 2.0
+
+
+def test_single_ping_footprint_along_north() -> None:
+    grid = _grid()
+    occ, emp, stamp = grid
+    updated = _ping(grid, 1)
+    assert updated > 0
+    axis = 50  # column of the beam axis; rows are north
+    for row in range(51, 70):  # cell centres at 1 .. 19 m: r <= 20 - tol -> region II
+        assert occ[row, axis] == 0.0
+        assert emp[row, axis] == pytest.approx(_murphy(row - 50.0), abs=1e-12)
+    assert emp[60, axis] == pytest.approx((50.0 / 60.0 + 1.0) / 2.0, abs=1e-12)  # r = 10 m: 0.91667
+    assert occ[70, axis] == pytest.approx(MAX_OCC * (40.0 / 60.0 + 1.0) / 2.0, abs=1e-12)  # 0.81667
+    assert emp[70, axis] == 0.0
+    # beyond the return + tolerance and behind the sensor: untouched (vacuous)
+    assert np.all(occ[71:] == 0.0) and np.all(emp[71:] == 0.0)
+    assert np.all(occ[:50] == 0.0) and np.all(emp[:50] == 0.0)
+    assert np.all(stamp[:50] == -1) and np.all(stamp[71:] == -1)
+    # the footprint is a narrow beam: nothing far off the axis
+    assert np.all(emp[:, :47] == 0.0) and np.all(emp[:, 54:] == 0.0)
+    assert int(np.count_nonzero(stamp == 1)) == updated
+    assert np.all(occ + emp <= 1.0 + 1e-12)
+
+
+def test_same_ping_id_is_fused_once() -> None:
+    grid = _grid()
+    _ping(grid, 1)
+    before = [a.copy() for a in grid]
+    assert _ping(grid, 1) == 0
+    for a, b in zip(grid, before, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_new_ping_id_fuses_by_dempsters_rule() -> None:
+    grid = _grid()
+    occ, emp, _ = grid
+    _ping(grid, 1)
+    first_e, first_o = emp[60, 50], occ[70, 50]
+    _ping(grid, 2)
+    # region II twice: m(E) = 1 - (1 - w)^2 ; region I twice: m(O) = 1 - (1 - m)^2
+    expected_e = combine(0.0, first_e, 0.0, first_e)[1]
+    assert emp[60, 50] == pytest.approx(expected_e, abs=1e-12)
+    assert emp[60, 50] == pytest.approx(1.0 - (1.0 - first_e) ** 2, abs=1e-12)
+    assert occ[70, 50] == pytest.approx(combine(first_o, 0.0, first_o, 0.0)[0], abs=1e-12)
+    assert occ[60, 50] == 0.0
+
+
+def test_conflicting_ping_against_hand_combined_value() -> None:
+    """A return at 20 m, then a free beam through it: the cell's masses follow combine()."""
+    grid = _grid()
+    occ, emp, _ = grid
+    _ping(grid, 1)
+    o1 = occ[70, 50]
+    _ping(grid, 2, measured_m=30.0)  # now cell (70, 50) at 20 m is region II
+    w = _murphy(20.0)
+    o2, e2, _ = combine(o1, 0.0, 0.0, w)
+    assert (occ[70, 50], emp[70, 50]) == pytest.approx((o2, e2), abs=1e-12)
+    assert o2 < o1 and e2 > 0.0
+
+
+def test_discount_fades_old_evidence() -> None:
+    grid = _grid()
+    occ, emp, _ = grid
+    _ping(grid, 1)
+    first = emp[60, 50]
+    _ping(grid, 2, discount=0.3)
+    assert emp[60, 50] == pytest.approx(combine(0.0, 0.7 * first, 0.0, first)[1], abs=1e-12)
+
+
+def test_no_return_marks_empty_to_full_range() -> None:
+    grid = _grid()
+    occ, emp, stamp = grid
+    _ping(grid, 1, has_return=False, measured_m=5.0, sonar_range_m=30.0)
+    assert np.all(occ == 0.0)
+    for row in range(51, 81):  # 1 .. 30 m along the axis
+        assert emp[row, 50] > 0.0
+    assert np.all(emp[82:] == 0.0) and np.all(stamp[82:] == -1)
+
+
+def test_occupied_evidence_off_gives_region_two_only() -> None:
+    grid = _grid()
+    occ, emp, _ = grid
+    _ping(grid, 1, occupied=False)
+    assert np.all(occ == 0.0)
+    assert emp[69, 50] > 0.0
+    assert emp[70, 50] == 0.0
+
+
+@pytest.mark.parametrize("axis_deg", [0.0, 37.0, 90.0, 135.0, 180.0, -60.0])
+def test_cost_independent_of_map_size(axis_deg: float) -> None:
+    small, large = _grid(100), _grid(2000)
+    offset = 950.0  # the same ping, moved into the middle of the large map
+    n_small = _ping(small, 1, axis_rad=math.radians(axis_deg), measured_m=40.0)
+    n_large = _ping(large, 1, axis_rad=math.radians(axis_deg), measured_m=40.0,
+                    sensor=(SENSOR[0] + offset, SENSOR[1] + offset))
+    assert n_small == n_large
+    window = slice(950, 1050)
+    np.testing.assert_array_equal(large[1][window, window], small[1])
+    np.testing.assert_array_equal(large[0][window, window], small[0])
+    reach = 40.0 + TOLERANCE_M
+    rays = min(16, 1 + math.ceil(2.0 * reach * math.tan(HALF_BEAM)))
+    assert n_small <= rays * (SONAR_RANGE_M / 1.0 + 2)
+
+
+def _geometric_bound(reach_m: float, half_beam_rad: float, cell_m: float) -> float:
+    """Each ray of length reach crosses at most |di| + |dj| + 1 <= sqrt(2) reach / cell + 2 cells."""
+    rays = min(16, 1 + math.ceil(2.0 * reach_m * math.tan(half_beam_rad) / cell_m))
+    return rays * (math.sqrt(2.0) * reach_m / cell_m + 2.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(1.0, 70.0), st.booleans(), st.floats(0.5, 30.0),
+       st.floats(0.25, 3.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_cells_per_ping_bounded(axis: float, measured: float, has_return: bool, half_beam_deg: float,
+                                cell_m: float, frac_n: float, frac_e: float) -> None:
+    grid = _grid(400)
+    sensor = ((200.0 + frac_n) * cell_m, (200.0 + frac_e) * cell_m)
+    updated = _ping(grid, 1, sensor=sensor, axis_rad=axis, measured_m=measured, has_return=has_return,
+                    half_beam_rad=math.radians(half_beam_deg), cell_m=cell_m)
+    reach = min(measured + TOLERANCE_M if has_return else SONAR_RANGE_M, SONAR_RANGE_M)
+    assert updated <= _geometric_bound(reach, math.radians(half_beam_deg), cell_m)
+    assert updated == int(np.count_nonzero(grid[2] == 1))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(1.0, 70.0), st.booleans(), st.floats(0.5, 5.0),
+       st.floats(0.5, 3.0))
+def test_documented_bound_for_narrow_beams(axis: float, measured: float, has_return: bool,
+                                           half_beam_deg: float, cell_m: float) -> None:
+    """``n_rays * (range / cell + 2)`` (module docstring) holds while the rays are < a cell apart."""
+    grid = _grid(400)
+    updated = _ping(grid, 1, sensor=(200.3 * cell_m, 200.6 * cell_m), axis_rad=axis, measured_m=measured,
+                    has_return=has_return, half_beam_rad=math.radians(half_beam_deg), cell_m=cell_m)
+    reach = min(measured + TOLERANCE_M if has_return else SONAR_RANGE_M, SONAR_RANGE_M)
+    rays = min(16, 1 + math.ceil(2.0 * reach * math.tan(math.radians(half_beam_deg)) / cell_m))
+    assert updated <= rays * (SONAR_RANGE_M / cell_m + 2)
+
+
+def test_documented_bound_for_a_wide_beam() -> None:
+    grid = _grid(300)
+    updated = _ping(grid, 1, sensor=(150.3, 150.7), axis_rad=math.radians(45.0), has_return=False,
+                    half_beam_rad=math.radians(30.0))
+    assert updated <= 16 * (math.sqrt(2.0) * SONAR_RANGE_M + 2)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.floats(5.0, 25.0), st.floats(5.0, 25.0), st.floats(-math.pi, math.pi),
+                          st.floats(0.5, 40.0), st.booleans(), st.floats(0.0, 0.5)),
+                min_size=1, max_size=15))
+def test_masses_stay_a_bpa(pings: list[tuple[float, float, float, float, bool, float]]) -> None:
+    grid = _grid(30)
+    occ, emp, _ = grid
+    for ping_id, (n, e, axis, measured, has_return, discount) in enumerate(pings):
+        _ping(grid, ping_id, sensor=(n, e), axis_rad=axis, measured_m=measured, has_return=has_return,
+              sonar_range_m=20.0, half_beam_rad=math.radians(5.0), discount=discount)
+        assert np.all(occ >= 0.0) and np.all(emp >= 0.0)
+        assert np.all(occ + emp <= 1.0 + 1e-12)
+
+
+def test_layout_for_bounds_shape_and_limit() -> None:
+    layout = layout_for_bounds(np.array([-10.0, 0.0]), np.array([90.0, 50.0]), 2.0, max_cells=10_000)
+    assert layout.shape == (51, 26)
+    assert layout.n_cells == 51 * 26
+    north, east = layout.cell_centres_m()
+    assert north[0] == pytest.approx(-9.0) and east[-1] == pytest.approx(51.0)
+    with pytest.raises(PlannerError, match=r"grid\.cell_m"):
+        layout_for_bounds(np.array([0.0, 0.0]), np.array([1000.0, 1000.0]), 1.0, max_cells=1_000_000)
+
+
+@pytest.mark.parametrize(("point", "cell"), [((0.5, 0.5), (0, 0)), ((9.99, 19.99), (4, 9)),
+                                             ((-0.01, 3.0), (-1, -1)), ((10.0, 3.0), (-1, -1)),
+                                             ((3.0, 20.0), (-1, -1))])
+def test_cell_of(point: tuple[float, float], cell: tuple[int, int]) -> None:
+    assert cell_of(0.0, 0.0, 2.0, 5, 10, *point) == cell
+
+
+@pytest.mark.parametrize(
+    ("point", "occ", "emp", "threshold", "expected"),
+    [
+        ((5.5, 5.5), 0.9, 0.0, 0.5, True),  # the cell itself
+        ((6.5, 6.5), 0.9, 0.0, 0.5, True),  # diagonal neighbour
+        ((4.2, 5.9), 0.9, 0.0, 0.5, True),
+        ((7.5, 5.5), 0.9, 0.0, 0.5, False),  # two cells away
+        ((5.5, 3.5), 0.9, 0.0, 0.5, False),
+        ((5.5, 5.5), 0.9, 0.0, 0.95, False),  # below the threshold
+        ((5.5, 5.5), 0.5, 0.5, 0.5, False),  # m(O) must exceed m(E)
+        ((-1.0, 5.5), 0.9, 0.0, 0.5, False),  # outside the grid
+    ],
+)
+def test_occupied_near_is_a_3x3_check(point: tuple[float, float], occ: float, emp: float, threshold: float,
+                                      expected: bool) -> None:
+    grid_occ = np.zeros((10, 10))
+    grid_emp = np.zeros((10, 10))
+    grid_occ[5, 5] = occ
+    grid_emp[5, 5] = emp
+    assert occupied_near(grid_occ, grid_emp, 0.0, 0.0, 1.0, point[0], point[1], threshold) is expected

@@ -1,0 +1,124 @@
+"""Closed-loop simulator: determinism, batch independence, episode ends, results without NaN."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planner.errors import PlannerError
+from planner.fuzzy import fixed_rules
+from planner.metrics import METRIC_KEYS
+from planner.scenario import PlannerConfig
+from planner.simulator import simulate
+from tests.planner.canal_cases import canal_scenario, smooth_centre
+from tests.planner.target_cases import curving_track, target_scenario
+
+
+@pytest.fixture(scope="module")
+def short_canal():
+    centre = smooth_centre(260.0, [(80.0, 30.0, 80.0)])
+    scenario = canal_scenario(centre, 20.0, "starboard", current_mps=(0.1, -0.1), gust_sigma_mps=0.05)
+    return replace(scenario, sim=replace(scenario.sim, max_time_s=120.0))
+
+
+def test_same_seed_gives_identical_history_and_metrics(short_canal):
+    first = simulate(short_canal, rngs=[np.random.default_rng(7)])
+    second = simulate(short_canal, rngs=[np.random.default_rng(7)])
+    np.testing.assert_array_equal(first.history, second.history)
+    np.testing.assert_array_equal(first.grid_occupied, second.grid_occupied)
+    assert first.metrics() == second.metrics()
+
+
+def test_different_seeds_give_different_noise(short_canal):
+    a = simulate(short_canal, rngs=[np.random.default_rng(1)]).trajectory()
+    b = simulate(short_canal, rngs=[np.random.default_rng(2)]).trajectory()
+    assert not np.array_equal(a, b)
+
+
+def test_a_vehicle_does_not_depend_on_the_rest_of_its_batch(short_canal):
+    alone = simulate(short_canal, rngs=[np.random.default_rng(5)])
+    batch = simulate(short_canal, rngs=[np.random.default_rng(s) for s in (3, 5, 9)])
+    np.testing.assert_array_equal(alone.trajectory(0), batch.trajectory(1))
+    assert alone.metrics(0) == batch.metrics(1)
+
+
+def test_per_vehicle_rule_bases_match_single_runs(short_canal):
+    rules = fixed_rules()
+    bolder = replace(rules, consequents=rules.consequents * np.array([1.0, 0.5, 1.0, 1.0, 1.0, 1.2]))
+    batch = simulate(short_canal, rngs=[np.random.default_rng(0), np.random.default_rng(0)],
+                     rules=[rules, bolder])
+    single = simulate(short_canal, rngs=[np.random.default_rng(0)], rules=[bolder])
+    np.testing.assert_array_equal(batch.trajectory(1), single.trajectory(0))
+    assert not np.array_equal(batch.trajectory(0), batch.trajectory(1))
+
+
+def test_metrics_have_every_key_and_are_json_safe(short_canal):
+    metrics = simulate(short_canal).metrics()
+    assert tuple(metrics) == METRIC_KEYS
+    text = json.dumps(metrics, allow_nan=False)
+    assert json.loads(text) == metrics
+    assert metrics["target_band_frac"] is None  # not a target task
+
+
+def test_pings_are_registered_at_ping_time_with_the_sonar_period(short_canal):
+    result = simulate(short_canal, record_pings=True)
+    pings = result.pings[0]
+    period = short_canal.sonar.ping_period_s
+    np.testing.assert_allclose(np.diff(pings[:, 0]), period, rtol=1e-9, atol=1e-9)
+    dropouts = np.mean(pings[:, 6] == 2.0)
+    assert dropouts == pytest.approx(short_canal.sonar.dropout_prob, abs=0.01)
+    # the sonar position of each ping lies on the vehicle's path between the two steps around it
+    history = result.trajectory()
+    k = np.searchsorted(history[:, 0], pings[:, 0], side="right") - 1
+    frac = (pings[:, 0] - history[k, 0]) / short_canal.sim.dt_s
+    expected_n = history[k, 1] + frac * (history[k + 1, 1] - history[k, 1])
+    np.testing.assert_allclose(pings[:, 1], expected_n, atol=1e-9)
+
+
+def test_on_frame_can_stop_the_run(short_canal):
+    seen = []
+
+    def stop_after_first(progress):
+        seen.append(progress.step)
+        return False
+
+    result = simulate(short_canal, on_frame=stop_after_first, chunk_steps=50)
+    assert seen == [50]
+    assert result.stopped
+    assert result.n_rows[0] == 51
+
+
+def test_wall_run_ends_at_the_goal():
+    centre = np.array([[0.0, 0.0], [150.0, 0.0]])
+    scenario = canal_scenario(centre, 20.0, "port")
+    result = simulate(scenario)
+    metrics = result.metrics()
+    assert metrics["reached_goal"]
+    final = result.trajectory()[-1]
+    goal = scenario.route.goal_m
+    assert math.hypot(final[1] - goal[0], final[2] - goal[1]) <= scenario.route.goal_tolerance_m
+    assert metrics["duration_s"] < scenario.sim.max_time_s
+
+
+def test_target_run_ends_with_the_track():
+    times, positions = curving_track(1.0, 120.0, [(40.0, 2.0)])
+    scenario = target_scenario(times, positions)
+    metrics = simulate(scenario).metrics()
+    assert metrics["duration_s"] == pytest.approx(120.0)
+    assert metrics["track_losses"] == 0
+    assert metrics["reached_goal"]
+
+
+def test_optimised_planner_without_rules_is_a_clear_error(short_canal):
+    scenario = replace(short_canal, planner=PlannerConfig(kind="aco_pso_fuzzy"))
+    with pytest.raises(PlannerError, match="planner.rules"):
+        simulate(scenario)
+
+
+def test_batch_needs_one_rule_base_per_vehicle(short_canal):
+    with pytest.raises(PlannerError, match="one rule base per Generator"):
+        simulate(short_canal, rngs=[np.random.default_rng(0)] * 2, rules=[fixed_rules()])

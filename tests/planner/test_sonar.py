@@ -1,0 +1,107 @@
+"""Mechanically scanned sonar (planner.sonar): ping period from the sound speed, parameter
+validation, and the head's sweep (bounce within the sector, or round and round at 360 degrees)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.errors import PlannerError
+from planner.sonar import SOUND_SPEED_MPS, SonarParams, advance_head, beam_offsets
+
+
+@pytest.mark.parametrize(("range_m", "min_period_s", "expected_s"),
+                         [(60.0, 0.0, 0.08), (150.0, 0.0, 0.2), (7.5, 0.0, 0.01), (60.0, 0.5, 0.5),
+                          (60.0, 0.05, 0.08), (300.0, 0.4, 0.4)])
+def test_ping_period_is_two_way_travel_time(range_m: float, min_period_s: float, expected_s: float) -> None:
+    assert SOUND_SPEED_MPS == 1500.0
+    params = SonarParams(range_m=range_m, min_ping_period_s=min_period_s)
+    assert params.ping_period_s == pytest.approx(expected_s, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"range_m": 0.0}, "sonar.range_m"),
+        ({"range_m": -5.0}, "sonar.range_m"),
+        ({"sector_rad": 0.0}, "sonar.sector"),
+        ({"sector_rad": 2.0 * math.pi + 0.01}, "sonar.sector"),
+        ({"step_rad": 0.0}, "sonar.step"),
+        ({"sector_rad": math.radians(10.0), "step_rad": math.radians(12.0)}, "sonar.step"),
+        ({"dropout_prob": 1.0}, "sonar.dropout_prob"),
+        ({"dropout_prob": -0.1}, "sonar.dropout_prob"),
+        ({"range_noise_m": -0.1}, "sonar.range_noise_m"),
+        ({"horizontal_beam_rad": 0.0}, "beam width"),
+        ({"rays_per_beam": 0}, "sonar.rays_per_beam"),
+        ({"rays_per_beam": 17}, "sonar.rays_per_beam"),
+    ],
+)
+def test_sonar_params_validation(kwargs: dict[str, float], match: str) -> None:
+    with pytest.raises(PlannerError, match=match):
+        SonarParams(**kwargs)
+
+
+@pytest.mark.parametrize(("sector_deg", "full"), [(180.0, False), (359.0, False), (360.0, True)])
+def test_full_circle_flag(sector_deg: float, full: bool) -> None:
+    assert SonarParams(sector_rad=math.radians(sector_deg)).full_circle is full
+
+
+def _sweep(sector_deg: float, step_deg: float, pings: int) -> np.ndarray:
+    params = SonarParams(sector_rad=math.radians(sector_deg), step_rad=math.radians(step_deg))
+    angle, direction = 0.0, 1.0
+    angles = [angle]
+    for _ in range(pings):
+        angle, direction = advance_head(angle, direction, params.step_rad, 0.5 * params.sector_rad,
+                                        params.full_circle)
+        angles.append(angle)
+    return np.array(angles)
+
+
+@pytest.mark.parametrize(("sector_deg", "step_deg"), [(180.0, 1.8), (90.0, 0.9), (120.0, 3.0), (60.0, 6.0)])
+def test_sector_sweep_bounces_at_the_edges(sector_deg: float, step_deg: float) -> None:
+    cycle = round(2.0 * sector_deg / step_deg)  # pings per back-and-forth cycle
+    angles = _sweep(sector_deg, step_deg, 3 * cycle)
+    half = math.radians(0.5 * sector_deg)
+    step = math.radians(step_deg)
+    assert np.all(np.abs(angles) <= half + 1e-9)  # never beyond the half sector
+    assert angles.max() == pytest.approx(half, abs=1e-9)
+    assert angles.min() == pytest.approx(-half, abs=1e-9)
+    np.testing.assert_allclose(np.abs(np.diff(angles)), step, atol=1e-9)  # one step per ping, no dwell
+    # 0 -> +half, bounce, -> -half, bounce, -> 0: first return to the start heading forward after `cycle`
+    quarter = cycle // 4
+    assert angles[quarter] == pytest.approx(half, abs=1e-9)
+    assert angles[3 * quarter] == pytest.approx(-half, abs=1e-9)
+    np.testing.assert_allclose(angles[cycle:], angles[:-cycle], atol=1e-9)
+    returns = [k for k in range(1, len(angles) - 1) if abs(angles[k]) < 1e-9 and angles[k + 1] > angles[k]]
+    assert returns[0] == cycle
+
+
+def test_paper_sonar_sweep_is_200_pings_per_cycle() -> None:
+    angles = _sweep(180.0, 1.8, 200)
+    assert np.degrees(angles[50]) == pytest.approx(90.0, abs=1e-9)
+    assert np.degrees(angles[51]) == pytest.approx(88.2, abs=1e-9)
+    assert np.degrees(angles[150]) == pytest.approx(-90.0, abs=1e-9)
+    assert angles[200] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_full_circle_wraps_in_minus_pi_to_pi() -> None:
+    angles = _sweep(360.0, 1.8, 1000)
+    assert np.all((angles >= -math.pi) & (angles < math.pi))
+    steps = (np.diff(angles) + math.pi) % (2.0 * math.pi) - math.pi  # always one step forward
+    np.testing.assert_allclose(steps, math.radians(1.8), atol=1e-9)
+    np.testing.assert_allclose(angles[200::200], 0.0, atol=1e-9)  # one revolution per 200 pings
+
+
+def test_full_circle_keeps_direction() -> None:
+    assert advance_head(3.1, 1.0, 0.1, math.pi, True) == pytest.approx((3.2 - 2.0 * math.pi, 1.0))
+    assert advance_head(0.0, -1.0, 0.1, math.pi, True) == pytest.approx((0.1, -1.0))
+
+
+@pytest.mark.parametrize(("width_deg", "rays", "expected_deg"),
+                         [(3.0, 1, [0.0]), (3.0, 3, [-1.5, 0.0, 1.5]), (6.0, 4, [-3.0, -1.0, 1.0, 3.0])])
+def test_beam_offsets_span_the_beam(width_deg: float, rays: int, expected_deg: list[float]) -> None:
+    out = np.empty(rays)
+    beam_offsets(math.radians(width_deg), rays, out)
+    np.testing.assert_allclose(np.degrees(out), expected_deg, atol=1e-12)

@@ -1,0 +1,167 @@
+"""Constant-velocity target tracker (planner.target_tracker): convergence on a noiseless
+constant-velocity target, the Kalman covariance algebra, the uncertainty radius/rate, time-outs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import target_tracker as T
+
+MEAS_NOISE_M = 0.5
+ACCEL_NOISE = 0.05
+GATE_M = 5.0
+VELOCITY = (1.2, -0.5)
+START = (10.0, 20.0)
+
+
+def _new_track() -> np.ndarray:
+    track = np.zeros(T.N_TRACK)
+    assert track[T.T_STATUS] == T.STATUS_NONE
+    return track
+
+
+def _update(track: np.ndarray, t_s: float, z_n: float, z_e: float) -> bool:
+    return bool(T.update_track(track, t_s, z_n, z_e, MEAS_NOISE_M, ACCEL_NOISE, GATE_M))
+
+
+def _target(t_s: float) -> tuple[float, float]:
+    return START[0] + VELOCITY[0] * t_s, START[1] + VELOCITY[1] * t_s
+
+
+def _tracked(until_s: float = 60.0) -> np.ndarray:
+    track = _new_track()
+    for k in range(int(until_s) + 1):
+        if k > 0:
+            T.predict_track(track, k - 0.5, ACCEL_NOISE)
+        assert _update(track, float(k), *_target(float(k)))
+    return track
+
+
+def test_first_contact_starts_a_track() -> None:
+    track = _new_track()
+    assert _update(track, 3.0, 7.0, -2.0)
+    assert track[T.T_STATUS] == T.STATUS_TRACKING
+    assert (track[T.T_N], track[T.T_E], track[T.T_VN], track[T.T_VE]) == (7.0, -2.0, 0.0, 0.0)
+    assert track[T.T_FIRST] == 3.0 and track[T.T_LAST] == 3.0
+    # the radius starts at two measurement standard deviations
+    assert T.uncertainty_radius(track) == pytest.approx(2.0 * MEAS_NOISE_M)
+    assert T.uncertainty_rate(track, 4.0) == pytest.approx(4.0 / (4.0 + 2.0 * MEAS_NOISE_M))
+
+
+def test_converges_on_a_constant_velocity_target() -> None:
+    track = _tracked(60.0)
+    assert track[T.T_VN] == pytest.approx(VELOCITY[0], abs=0.05)
+    assert track[T.T_VE] == pytest.approx(VELOCITY[1], abs=0.05)
+    n, e = _target(60.0)
+    assert math.hypot(track[T.T_N] - n, track[T.T_E] - e) < 0.1
+    # predicting ahead extrapolates along the estimated velocity
+    T.predict_track(track, 70.0, ACCEL_NOISE)
+    n, e = _target(70.0)
+    assert math.hypot(track[T.T_N] - n, track[T.T_E] - e) < 0.6
+
+
+def test_predict_covariance_matches_the_white_noise_acceleration_model() -> None:
+    """P' = F P F^T + Q, F = [[1, dt], [0, 1]], Q = q^2 [[dt^3/3, dt^2/2], [dt^2/2, dt]]."""
+    track = _new_track()
+    _update(track, 0.0, 0.0, 0.0)
+    dt, q = 2.0, 0.3
+    T.predict_track(track, dt, q)
+    p0 = np.diag([MEAS_NOISE_M**2, T.INITIAL_SPEED_STD_MPS**2])
+    f = np.array([[1.0, dt], [0.0, 1.0]])
+    qm = q**2 * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+    p = f @ p0 @ f.T + qm
+    for i_pp, i_pv, i_vv in ((T.T_PN, T.T_PNV, T.T_VVN), (T.T_PE, T.T_PEV, T.T_VVE)):
+        expected = (p[0, 0], p[0, 1], p[1, 1])
+        assert (track[i_pp], track[i_pv], track[i_vv]) == pytest.approx(expected, rel=1e-12)
+    assert T.uncertainty_radius(track) == pytest.approx(2.0 * math.sqrt(p[0, 0]), rel=1e-12)
+
+
+def test_update_matches_the_kalman_equations() -> None:
+    track = _new_track()
+    _update(track, 0.0, 0.0, 0.0)
+    T.predict_track(track, 1.0, ACCEL_NOISE)
+    p = np.array([[track[T.T_PN], track[T.T_PNV]], [track[T.T_PNV], track[T.T_VVN]]])
+    x = np.array([track[T.T_N], track[T.T_VN]])
+    h = np.array([[1.0, 0.0]])
+    s = h @ p @ h.T + MEAS_NOISE_M**2
+    gain = p @ h.T / s
+    x_new = x + (gain * (1.5 - x[0])).ravel()
+    p_new = (np.eye(2) - gain @ h) @ p
+    assert _update(track, 1.0, 1.5, 0.0)
+    assert (track[T.T_N], track[T.T_VN]) == pytest.approx(tuple(x_new), rel=1e-12)
+    assert (track[T.T_PN], track[T.T_PNV], track[T.T_VVN]) == pytest.approx(
+        (p_new[0, 0], p_new[0, 1], p_new[1, 1]), rel=1e-12)
+
+
+def test_radius_grows_while_predicting_and_shrinks_on_contact() -> None:
+    track = _tracked(10.0)
+    radii = [T.uncertainty_radius(track)]
+    rates = [T.uncertainty_rate(track, 5.0)]
+    for k in range(1, 41):
+        T.predict_track(track, 10.0 + 0.5 * k, ACCEL_NOISE)
+        radii.append(T.uncertainty_radius(track))
+        rates.append(T.uncertainty_rate(track, 5.0))
+    assert np.all(np.diff(radii) > 0.0)
+    assert np.all(np.diff(rates) < 0.0)
+    assert all(0.0 < r <= 1.0 for r in rates)
+    before = T.uncertainty_radius(track)
+    assert _update(track, 30.0, *_target(30.0))
+    assert T.uncertainty_radius(track) < before
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 1e4), st.floats(1e-3, 1e3))
+def test_uncertainty_rate_in_unit_interval(horizon_s: float, reference_m: float) -> None:
+    track = _new_track()
+    assert T.uncertainty_rate(track, reference_m) == 0.0  # no track
+    _update(track, 0.0, 1.0, 2.0)
+    T.predict_track(track, horizon_s, ACCEL_NOISE)
+    rate = T.uncertainty_rate(track, reference_m)
+    assert 0.0 < rate <= 1.0
+    assert rate == pytest.approx(reference_m / (reference_m + T.uncertainty_radius(track)))
+
+
+def test_predict_before_a_track_is_a_no_op() -> None:
+    track = _new_track()
+    T.predict_track(track, 5.0, ACCEL_NOISE)
+    assert track[T.T_STATUS] == T.STATUS_NONE
+    assert np.all(np.delete(track, T.T_TIME) == 0.0)
+
+
+def test_timeout_marks_lost_once_and_restart_keeps_first_time() -> None:
+    track = _new_track()
+    _update(track, 2.0, 0.0, 0.0)
+    T.check_timeout(track, 7.0, 10.0)
+    T.check_timeout(track, 12.0, 10.0)  # exactly timeout_s: still held
+    assert track[T.T_STATUS] == T.STATUS_TRACKING
+    T.check_timeout(track, 12.5, 10.0)
+    assert track[T.T_STATUS] == T.STATUS_LOST
+    assert track[T.T_LOSSES] == 1.0
+    for t in (13.0, 20.0, 100.0):
+        T.check_timeout(track, t, 10.0)
+    assert track[T.T_LOSSES] == 1.0  # counted once
+    assert _update(track, 30.0, 50.0, 60.0)  # far from the old estimate: a new track, no gate
+    assert track[T.T_STATUS] == T.STATUS_TRACKING
+    assert (track[T.T_N], track[T.T_E]) == (50.0, 60.0)
+    assert track[T.T_FIRST] == 2.0
+    assert track[T.T_LAST] == 30.0
+    T.check_timeout(track, 41.0, 10.0)
+    assert track[T.T_LOSSES] == 2.0
+
+
+def test_contact_outside_the_gate_is_rejected() -> None:
+    track = _tracked(20.0)
+    last = track[T.T_LAST]
+    n, e = _target(21.0)
+    assert not _update(track, 21.0, n + 30.0, e)
+    assert track[T.T_STATUS] == T.STATUS_TRACKING
+    assert track[T.T_LAST] == last
+    # the gate is gate_m + 3 sigma of the predicted position
+    sigma = math.sqrt(max(track[T.T_PN], track[T.T_PE]))
+    assert _update(track, 21.0, n + 0.9 * (GATE_M + 3.0 * sigma), e)
+    assert track[T.T_LAST] == 21.0

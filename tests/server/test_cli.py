@@ -1,0 +1,98 @@
+"""``auv-studio validate`` and ``run``: results on stdout, clear errors and exit codes on bad input."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from missions.trajectory_export import TRAJECTORY_COLUMNS
+from server.cli import main
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
+TARGET = EXAMPLES / "target_following.json"
+
+
+def _short_target(tmp_path: Path, **changes: object) -> Path:
+    doc = json.loads(TARGET.read_text())
+    doc["sim"]["max_time_s"] = 40.0
+    doc.update(changes)
+    path = tmp_path / "mission.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_validate_accepts_every_example(capsys: pytest.CaptureFixture[str]) -> None:
+    for path in sorted(EXAMPLES.glob("*.json")):
+        assert main(["validate", str(path)]) == 0
+    assert "valid auv-mission/1" in capsys.readouterr().out
+
+
+def test_run_json_prints_the_result(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(_short_target(tmp_path)), "--json", "--quiet", "--seed", "3"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["status"] == "succeeded"
+    assert result["seed"] == 3
+    assert result["planner"] == "fixed_fuzzy"
+    assert {"reached_goal", "collisions", "target_band_frac", "grid_iou"} <= set(result["metrics"])
+
+
+def test_same_seed_same_metrics_and_planner_override(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(_short_target(tmp_path))
+    runs = []
+    for planner in ("los", "los", "apf"):
+        assert main(["run", path, "--json", "--quiet", "--seed", "1", "--planner", planner]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0]["metrics"] == runs[1]["metrics"]
+    assert runs[2]["planner"] == "apf"
+
+
+def test_run_writes_the_trajectory_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "trajectory.csv"
+    assert main(["run", str(_short_target(tmp_path)), "--quiet", "--out", str(out)]) == 0
+    assert "target_band_frac" in capsys.readouterr().out
+    rows = list(csv.reader(io.StringIO(out.read_text())))
+    assert tuple(rows[0]) == TRAJECTORY_COLUMNS
+    assert len(rows) == 1 + 40.0 / 0.2 + 1  # header, start row, one row per step
+    heading = [float(r[TRAJECTORY_COLUMNS.index("heading_deg")]) for r in rows[1:]]
+    assert all(0.0 <= h < 360.0 for h in heading)
+
+
+@pytest.mark.parametrize(("change", "path_in_message"), [
+    ({"sim": {"dt_s": 0.2, "max_time_s": 40.0, "seed": 0, "speed": 3}}, "sim.speed"),
+    ({"vehicle": {"max_speed_mps": -1.0}}, "vehicle.max_speed_mps"),
+    ({"format": "auv-mission/9"}, "format"),
+])
+def test_bad_mission_exits_2_naming_the_field(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                              change: dict, path_in_message: str) -> None:
+    path = _short_target(tmp_path, **change)
+    for command in ("validate", "run"):
+        assert main([command, str(path)]) == 2
+        err = capsys.readouterr().err
+        assert path_in_message in err
+        assert "Traceback" not in err
+
+
+def test_nan_and_missing_file_are_clear_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = TARGET.read_text().replace('"follow_distance_m": 8.5', '"follow_distance_m": NaN')
+    assert "NaN" in text
+    bad = tmp_path / "nan.json"
+    bad.write_text(text)
+    assert main(["run", str(bad)]) == 2
+    assert "task.follow_distance_m" in capsys.readouterr().err
+    assert main(["validate", str(tmp_path / "absent.json")]) == 2
+    assert "absent.json" in capsys.readouterr().err
+
+
+def test_console_entry_point_runs_as_a_process(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, "-m", "server", "run", str(_short_target(tmp_path)), "--json"],
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["metrics"]["track_losses"] == 0
+    assert "step" in done.stderr  # progress goes to stderr

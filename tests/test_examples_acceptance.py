@@ -1,0 +1,48 @@
+"""The shipped examples meet the figures issue 2 asks for (paper Figs 5 and 7 as missions)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from missions import load_mission
+from missions.compile import compile_mission
+from planner.simulator import simulate
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "missions" / "examples"
+SEEDS = (0, 1, 2)
+
+
+def _metrics(name: str, planner: str, seed: int) -> dict:
+    scenario = compile_mission(load_mission(EXAMPLES / name), planner_kind=planner, seed=seed)
+    return simulate(scenario, rngs=[np.random.default_rng(seed)]).metrics()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(("planner", "rmse_limit_m"), [("los", 1.0), ("fixed_fuzzy", 1.5), ("apf", None)])
+def test_canal_wall_following(planner: str, rmse_limit_m: float | None, seed: int) -> None:
+    metrics = _metrics("canal_wall_following.json", planner, seed)
+    assert metrics["reached_goal"]
+    assert metrics["collisions"] == 0
+    if rmse_limit_m is not None:
+        assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_target_following_keeps_the_band(seed: int) -> None:
+    metrics = _metrics("target_following.json", "fixed_fuzzy", seed)
+    assert metrics["target_band_frac"] >= 0.7
+    assert metrics["track_losses"] == 0
+
+
+@pytest.mark.parametrize("name", ["cluttered_transit.json", "coverage_survey.json"])
+def test_route_examples_reach_their_goal(name: str) -> None:
+    scenario = compile_mission(load_mission(EXAMPLES / name))
+    metrics = simulate(scenario).metrics()
+    assert metrics["reached_goal"]
+    if name == "coverage_survey.json":  # the lawnmower is flown: every lane's length is covered
+        lanes = scenario.route.waypoints_m
+        lane_length = float(np.sum(np.linalg.norm(np.diff(lanes, axis=0), axis=1)))
+        assert metrics["path_length_m"] >= 0.95 * lane_length
