@@ -82,6 +82,7 @@ class ApfSettings(MissionModel):
     gamma_target_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = _APF.gamma_target_m
     xi: Annotated[FiniteFloat, Field(ge=0.0, le=100.0)] = _APF.xi
     attraction_form: Literal["conventional", "as_printed"] = _APF.attraction_form
+    k_tangent: Annotated[FiniteFloat, Field(ge=0.0, le=100.0)] = _APF.k_tangent
 
 
 class QLearningSettings(MissionModel):

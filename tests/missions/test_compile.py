@@ -149,13 +149,13 @@ def test_coverage_route_follows_transit_waypoints(minimal: dict[str, Any]) -> No
 def test_planner_settings(minimal: dict[str, Any]) -> None:
     minimal["planner"] = {"kind": "pso_fuzzy", "rules": RULES, "firing": "interval_type2",
                           "apf": {"k_rep": 3, "attraction_form": "as_printed"},
-                          "q_learning": {"enabled": True, "epsilon": 0.2}, "los": {"lookahead_m": 12}}
+                          "q_learning": {"enabled": False, "epsilon": 0.2}, "los": {"lookahead_m": 12}}
     config = _compile(minimal).planner
     assert config.kind == "pso_fuzzy" and config.fuzzy.firing == "interval_type2"
     assert isinstance(config.rules, FuzzyRules) and config.rules.name == "mine"
     assert config.rules.centres.shape == (8, 9) and config.rules.consequents.shape == (8, 6)
     assert (config.apf.k_rep, config.apf.k_att, config.apf.attraction_form) == (3.0, 1.0, "as_printed")
-    assert config.q_learning.enabled and config.q_learning.epsilon == 0.2
+    assert not config.q_learning.enabled and config.q_learning.epsilon == 0.2
     assert (config.los.lookahead_m, config.los.integral_gain) == (12.0, 0.2)
 
 
@@ -241,3 +241,18 @@ def test_planner_errors_become_mission_errors(minimal: dict[str, Any], monkeypat
         _compile(minimal)
     assert info.value.errors == [{"path": path, "message": message}]
     assert isinstance(info.value.__cause__, PlannerError)
+
+
+def test_q_learning_enabled_is_refused_until_it_is_flown() -> None:
+    import json
+    from pathlib import Path
+
+    from missions import MissionError, load_mission
+    from missions.compile import compile_mission
+
+    example = Path(__file__).resolve().parents[2] / "missions" / "examples" / "canal_wall_following.json"
+    doc = json.loads(example.read_text())
+    doc["planner"]["q_learning"] = {"enabled": True}
+    with pytest.raises(MissionError) as info:
+        compile_mission(load_mission(doc))
+    assert info.value.errors[0]["path"] == "planner.q_learning.enabled"

@@ -73,7 +73,7 @@ VALID = [
                  id="inline-rules"),
     pytest.param({"planner": {"kind": "aco_pso_fuzzy", "rules": "rules-2024-01"}}, id="rule-id"),
     pytest.param({"planner": {"kind": "apf", "apf": {"k_rep": 3, "attraction_form": "as_printed"},
-                              "q_learning": {"enabled": True}}}, id="apf"),
+                              "q_learning": {"enabled": False, "alpha": 0.2}}}, id="apf"),
     pytest.param({"route.a_star": {}, "sim": {"dt_s": 0.005, "max_time_s": 1000}}, id="a-star-and-steps"),
     pytest.param({"start.heading_deg": 359.99, "sonar.sector_deg": 360}, id="angle-limits"),
     pytest.param({"sim.seed": 2**32 - 1}, id="largest-seed"),
