@@ -35,6 +35,7 @@ from planner.perception import (
     W_FOUND,
     W_N,
     W_NE,
+    W_NEXT,
     W_NN,
     W_ROUNDING,
     estimate_wall,
@@ -50,7 +51,8 @@ __all__ = ["advance", "target_position", "H_T", "N_HISTORY", "N_AUX", "N_PING"]
 # history columns
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
 H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
-N_HISTORY = 18
+H_WALL_MODE = 18  # 0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead
+N_HISTORY = 19
 # aux columns
 A_GUST_N, A_GUST_E, A_HEAD, A_HEAD_DIR, A_NEXT_PING, A_INTEGRAL, A_WAYPOINT, A_DONE, A_DONE_STEP = range(9)
 A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
@@ -59,6 +61,7 @@ A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 
 N_AUX = 19
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
+VALIDITY_EVERY_STEPS = 5
 PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
 
 
@@ -107,7 +110,7 @@ def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts
 @jit
 def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
-          ray_offsets, noise, uniform, pings, record_pings):
+          ray_offsets, noise, uniform, pings, record_pings, grid_ok):
     """One sonar ping at time ``tp`` (fraction ``frac`` through the step) of vehicle ``b``."""
     s_n = prev[0] + frac * (vstate[b, 0] - prev[0])
     s_e = prev[1] + frac * (vstate[b, 1] - prev[1])
@@ -132,8 +135,8 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
     dropout = uniform[slot] < cfg[L.C_DROPOUT]
     measured = math.nan
     flags = 0.0
-    ping_id = int(aux[b, A_PING_ID])
     aux[b, A_PING_ID] += 1.0
+    ping_id = int(aux[b, A_PING_ID])  # from 1: a stamp of 0 means no ping yet
     if dropout:
         flags = PING_DROPOUT
     else:
@@ -159,6 +162,7 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
             else:
                 if occupied_near(grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                  hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
+                    grid_ok[int(pmeta[b, 0])] = True  # the slot push_point fills
                     push_point(points[b], pmeta[b], hit_n, hit_e, tp)
     if record_pings:
         row = int(aux[b, A_N_PINGS])
@@ -219,6 +223,7 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
     for b in prange(n_vehicles):
         prev = np.empty(5)
         valid = np.zeros(points.shape[1], dtype=np.bool_)
+        grid_ok = np.ones(points.shape[1], dtype=np.bool_)
         wall = np.zeros(N_WALL)
         sect_dist = np.empty(N_SECTORS)
         sect_n = np.zeros(N_SECTORS)
@@ -242,10 +247,14 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
             c_e += aux[b, A_GUST_E]
             # --- perception ---
             count = int(pmeta[b, 1])
+            if step % VALIDITY_EVERY_STEPS == 0:
+                # the grid's verdict on old points changes slowly: re-check it once a second
+                for q in range(count):
+                    grid_ok[q] = point_is_valid(points[b], q, t, math.inf, grid_occ[b], grid_emp[b],
+                                                cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                                cfg[L.C_OCC_BELIEF] * 0.75)
             for q in range(count):
-                valid[q] = point_is_valid(points[b], q, t, cfg[L.C_MAX_AGE], grid_occ[b], grid_emp[b],
-                                          cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
-                                          cfg[L.C_OCC_BELIEF] * 0.75)
+                valid[q] = grid_ok[q] and t - points[b, q, 2] <= cfg[L.C_MAX_AGE]
             vg_n = aux[b, A_VG_N]
             vg_e = aux[b, A_VG_E]
             vg = math.hypot(vg_n, vg_e)
@@ -334,7 +343,7 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                 frac = (tp - t) / dt
                 _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points,
                       pmeta, segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times,
-                      tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings)
+                      tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings, grid_ok)
                 aux[b, A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
                 slot += 1
             if task == L.TASK_TARGET:
@@ -346,6 +355,11 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
             wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
             _record(history, b, step + 1, t_end, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed,
                     track, c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
+            if wall[W_FOUND] > 0.5:
+                mode = 3.0 if wall[W_NEXT] > 0.5 else (2.0 if wall[W_ROUNDING] > 0.5 else 1.0)
+            else:
+                mode = 0.0
+            history[b, step + 1, H_WALL_MODE] = mode
             # --- route progress and end conditions ---
             new_n = vstate[b, 0]
             new_e = vstate[b, 1]

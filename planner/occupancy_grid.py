@@ -8,7 +8,8 @@ cell from being fused twice in one ping. Cost per ping is therefore at most
 ``n_rays * (sqrt(2) range / cell + 2)`` cells (``n_rays <= 16``), independent of the map size.
 
 Per cell: evidence from Murphy's model (``planner.evidence``) with ``alpha`` the angle off the beam
-axis of the cell's nearest part (a cell is wider than the beam; clipped to the half beam), the old
+axis of the cell's nearest part (a cell is wider than the beam; small-angle form, clipped to the
+half beam), the old
 evidence discounted by ``discount``, then
 Dempster's rule. A return classified as the tracked target contributes region II only.
 """
@@ -21,7 +22,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.angles import wrap_pi
 from planner.errors import PlannerError
 from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
@@ -121,16 +121,24 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
     reach = (measured_m + tolerance_m) if has_return else sonar_range_m
     reach = min(reach, sonar_range_m)
     keep = 1.0 - discount
+    axis_n = math.cos(axis_rad)
+    axis_e = math.sin(axis_rad)
     width_at_reach = 2.0 * reach * math.tan(half_beam_rad)
-    n_rays = min(MAX_RAYS_PER_PING, 1 + int(math.ceil(width_at_reach / cell_m)))
+    # an odd count keeps a ray on the axis; neighbours at most a cell apart at the far end
+    n_rays = min(MAX_RAYS_PER_PING - 1, 1 + 2 * int(math.ceil(0.5 * width_at_reach / cell_m)))
     updated = 0
     for k in range(n_rays):
         offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
         angle = axis_rad + offset
         d_n = math.cos(angle)
         d_e = math.sin(angle)
-        gx = (sensor_n - origin_n) / cell_m
-        gy = (sensor_e - origin_e) / cell_m
+        # an off-axis ray only adds cells once it is half a cell away from the axis
+        start = 0.0 if offset == 0.0 else 0.5 * cell_m / math.tan(abs(offset))
+        if start > reach:
+            continue
+        # walk the cells from there (distances along the ray still count from the sensor)
+        gx = (sensor_n + start * d_n - origin_n) / cell_m
+        gy = (sensor_e + start * d_e - origin_e) / cell_m
         i = int(math.floor(gx))
         j = int(math.floor(gy))
         step_i = 1 if d_n > 0.0 else -1
@@ -139,23 +147,24 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
         t_delta_j = abs(cell_m / d_e) if abs(d_e) > 1e-12 else math.inf
         if abs(d_n) > 1e-12:
             frac = gx - i
-            t_max_i = ((1.0 - frac) if d_n > 0.0 else frac) * t_delta_i
+            t_max_i = start + ((1.0 - frac) if d_n > 0.0 else frac) * t_delta_i
         else:
             t_max_i = math.inf
         if abs(d_e) > 1e-12:
             frac = gy - j
-            t_max_j = ((1.0 - frac) if d_e > 0.0 else frac) * t_delta_j
+            t_max_j = start + ((1.0 - frac) if d_e > 0.0 else frac) * t_delta_j
         else:
             t_max_j = math.inf
-        t_cell = 0.0
+        t_cell = start
         while t_cell <= reach:
             if 0 <= i < n_i and 0 <= j < n_j and stamp[i, j] != ping_id:
                 c_n = origin_n + (i + 0.5) * cell_m - sensor_n
                 c_e = origin_e + (j + 0.5) * cell_m - sensor_e
                 r = math.sqrt(c_n * c_n + c_e * c_e)
-                # angle off the axis of the cell's nearest part (cells are wider than the beam)
-                alpha = abs(wrap_pi(math.atan2(c_e, c_n) - axis_rad)) if r > 1e-9 else 0.0
-                alpha = min(max(alpha - math.atan2(0.5 * cell_m, max(r, 1e-9)), 0.0), half_beam_rad)
+                # angle off the axis of the cell's nearest part (cells are wider than the beam):
+                # (distance of the centre from the axis - half a cell) / range, small-angle form
+                off_axis = abs(c_e * axis_n - c_n * axis_e) - 0.5 * cell_m
+                alpha = min(max(off_axis, 0.0) / max(r, 1e-9), half_beam_rad)
                 weight = murphy_evidence(r, alpha, sonar_range_m, half_beam_rad)
                 if has_return and abs(r - measured_m) < tolerance_m:
                     if occupied_evidence:

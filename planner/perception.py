@@ -149,6 +149,18 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
                 end = k
     vehicle_along = to_n * tangent_n + to_e * tangent_e
     if end >= 0 and vehicle_along > end_along + 0.5:
+        # an end only if no wall point continues the line beyond it (points just outside the fit
+        # window, seen at grazing incidence, say the wall goes on)
+        for k in range(count):
+            if valid[k] and not member[k]:
+                rel_n = points[k, 0] - mean_n
+                rel_e = points[k, 1] - mean_e
+                along = rel_n * tangent_n + rel_e * tangent_e
+                if end_along < along <= end_along + 2.0 * fit_window_m and \
+                        abs(rel_n * normal_n + rel_e * normal_e) < 1.5:
+                    end = -1
+                    break
+    if end >= 0 and vehicle_along > end_along + 0.5:
         rel_n = pos_n - points[end, 0]
         rel_e = pos_e - points[end, 1]
         norm = math.sqrt(rel_n * rel_n + rel_e * rel_e)

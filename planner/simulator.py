@@ -14,10 +14,11 @@ ground-truth ``World``; the metrics (``planner.metrics``) only read it.
 Episode end: the goal (last route waypoint) within ``goal_tolerance_m`` for route and wall tasks,
 the end of the target's track for target tasks, or ``sim.max_time_s``.
 
-History columns (``SimResult.history (B, T+1, 18)``), one row per step, row 0 the start:
+History columns (``SimResult.history (B, T+1, 19)``), one row per step, row 0 the start:
 ``t_s, north_m, east_m, yaw_rad, speed_mps, yaw_rate_rad_s, course_cmd_rad, speed_cmd_mps,
 heading_cmd_rad, wall_sensed_m, target_est_north_m, target_est_east_m, theta_ur, track_status,
-current_north_mps, current_east_mps, ground_velocity_north_mps, ground_velocity_east_mps``.
+current_north_mps, current_east_mps, ground_velocity_north_mps, ground_velocity_east_mps,
+wall_mode`` (0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead).
 Ping columns (``SimResult.pings[b] (P, 7)``): ``t_s, sensor_north_m, sensor_east_m, yaw_rad,
 beam_rad (relative to the bow), range_m (nan: none), flags (1 target, 2 dropout, 4 no return)``.
 """
@@ -78,7 +79,7 @@ class SimProgress:
 
 @dataclass(frozen=True, eq=False)
 class SimResult:
-    """Outcome of a batch: ``history (B, T+1, 18)`` valid up to ``n_rows[b]`` rows per vehicle."""
+    """Outcome of a batch: ``history (B, T+1, 19)`` valid up to ``n_rows[b]`` rows per vehicle."""
 
     scenario: Scenario
     history: NDArray[np.float64]
@@ -293,15 +294,19 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     aux[:, A_VG_E] = vstate[:, 3] * math.sin(start.yaw_rad)
     gust = scenario.current.gust
     track = np.zeros((n_vehicles, T.N_TRACK))
-    grid_occ = np.zeros((n_vehicles, *layout.shape))
-    grid_emp = np.zeros((n_vehicles, *layout.shape))
-    stamp = np.full((n_vehicles, *layout.shape), -1, dtype=np.int32)
+    # m(O), m(E) and the last ping that touched a cell, side by side: one cache line per cell visit
+    # (zeros: untouched pages stay unallocated; ping ids start at 1)
+    grid = np.zeros((n_vehicles, *layout.shape, 3))
+    grid_occ = grid[..., 0]
+    grid_emp = grid[..., 1]
+    stamp = grid[..., 2]
     points = np.zeros((n_vehicles, capacity, 3))
     pmeta = np.zeros((n_vehicles, 2), dtype=np.int64)
     history = np.full((n_vehicles, n_steps + 1, N_HISTORY), np.nan)
     history[:, 0, 0] = 0.0
     history[:, 0, 1:6] = vstate
     history[:, 0, 13] = 0.0
+    history[:, 0, 18] = 0.0
     pings = np.full((n_vehicles, (n_steps * slots) if record_pings else 0, N_PING), np.nan)
     task = scenario.task
     if isinstance(task, TargetFollowingTask):

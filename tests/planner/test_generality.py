@@ -45,7 +45,7 @@ def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
     metrics = simulate(scenario).metrics()
     assert metrics["reached_goal"]
     assert metrics["collisions"] == 0
-    assert metrics["min_clearance_m"] > 2.0
+    assert metrics["min_clearance_m"] >= scenario.vehicle.safety_radius_m
 
 
 TRACKS = {
