@@ -39,6 +39,7 @@ from planner.perception import (
     W_NN,
     W_ROUNDING,
     estimate_wall,
+    limit_wall_turn,
     point_is_valid,
     push_point,
     remember_wall,
@@ -59,6 +60,7 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 # the last wall line found: point (n, e), normal (n, e), time
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
+WALL_TURN_RATE_FRACTION = 1.0  # round an end no faster than the vehicle can turn (share of r_max)
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
@@ -279,6 +281,9 @@ def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, 
                               penalty, grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
                               cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
                 if wall[W_FOUND] > 0.5:
+                    if has_prev and (wall[W_ROUNDING] > 0.5 or aux[b, A_WALL_ROUNDING] > 0.5):
+                        limit_wall_turn(wall, aux[b, A_WALL_NN], aux[b, A_WALL_NE], side,
+                                        WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
                     aux[b, A_WALL_N] = wall[W_N]
                     aux[b, A_WALL_E] = wall[W_E]
                     aux[b, A_WALL_NN] = wall[W_NN]

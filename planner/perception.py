@@ -23,7 +23,8 @@ import numpy as np
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near
 
-__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall", "N_SECTORS", "SECTOR_WIDTH_RAD",
+__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall", "limit_wall_turn", "N_SECTORS",
+           "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
 
@@ -331,3 +332,26 @@ def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, o
     out[W_TN] = -normal_e * side_sign
     out[W_TE] = normal_n * side_sign
     out[W_DIST] = dist
+
+
+@jit
+def limit_wall_turn(wall, prev_nn, prev_ne, side_sign, max_turn_rad, pos_n, pos_e):
+    """Turn the wall's normal towards the followed side by at most ``max_turn_rad`` from the last
+    one, in place: the reference the vehicle follows may bend round a corner turning away no faster
+    than the vehicle can turn, so it swings wide enough for the sonar to see what lies beyond (a bank
+    hidden behind a moored boat). Turns away from the wall side (corners ahead) are not limited."""
+    tn_prev = -prev_ne * side_sign
+    te_prev = prev_nn * side_sign
+    turn = math.atan2(tn_prev * wall[W_TE] - te_prev * wall[W_TN],
+                      tn_prev * wall[W_TN] + te_prev * wall[W_TE])
+    # for starboard (+1) a turn towards the wall is clockwise (turn > 0)
+    if side_sign * turn <= max_turn_rad:
+        return
+    limit = max_turn_rad * side_sign
+    t_n = tn_prev * math.cos(limit) - te_prev * math.sin(limit)
+    t_e = tn_prev * math.sin(limit) + te_prev * math.cos(limit)
+    wall[W_TN] = t_n
+    wall[W_TE] = t_e
+    wall[W_NN] = t_e * side_sign
+    wall[W_NE] = -t_n * side_sign
+    wall[W_DIST] = abs((pos_n - wall[W_N]) * wall[W_NN] + (pos_e - wall[W_E]) * wall[W_NE])

@@ -36,12 +36,16 @@ def test_wall_following_on_unseen_canals(canal: str, side: str, kind: str) -> No
     assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
 
 
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf"])
 @pytest.mark.parametrize("side", ["starboard", "port"])
-def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
+def test_rounds_a_moored_boat(side: str, kind: str) -> None:
+    """The boat hides the bank behind it from a forward-looking sonar. (LOS, which has no obstacle
+    avoidance, still clips the bank on the starboard case: a known limit of the baseline.)"""
     sign = 1.0 if side == "starboard" else -1.0
     boat = ((150.0, sign * 8.5), 2.5)  # 2.5 m radius, 4 m out from the followed bank
     scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
-                              current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
+                              current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat],
+                              kind=kind)
     metrics = simulate(scenario).metrics()
     assert metrics["reached_goal"]
     assert metrics["collisions"] == 0
