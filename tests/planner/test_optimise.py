@@ -1,0 +1,151 @@
+"""The minimisers: exact budgets, determinism, resume, and quality on standard functions against
+the reference figures of NOTES section 2 (60 x 150 = 9000 evaluations; median of seeds)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.errors import PlannerError
+from planner.optimise import AcoParams, AcoPsoParams, PsoParams, constriction_factor, minimise
+from planner.optimise.aco import rank_weights
+from planner.optimise.hybrid import ant_count, elite_count
+
+
+def sphere(x: np.ndarray) -> np.ndarray:
+    return np.sum(x**2, axis=1)
+
+
+def rosenbrock(x: np.ndarray) -> np.ndarray:
+    return np.sum(100.0 * (x[:, 1:] - x[:, :-1] ** 2) ** 2 + (1.0 - x[:, :-1]) ** 2, axis=1)
+
+
+def rastrigin(x: np.ndarray) -> np.ndarray:
+    return 10.0 * x.shape[1] + np.sum(x**2 - 10.0 * np.cos(2.0 * np.pi * x), axis=1)
+
+
+def ackley(x: np.ndarray) -> np.ndarray:
+    n = x.shape[1]
+    return (-20.0 * np.exp(-0.2 * np.sqrt(np.sum(x**2, axis=1) / n))
+            - np.exp(np.sum(np.cos(2.0 * np.pi * x), axis=1) / n) + 20.0 + math.e)
+
+
+FUNCTIONS = {"sphere": (sphere, 100.0), "rosenbrock": (rosenbrock, 30.0), "rastrigin": (rastrigin, 5.12),
+             "ackley": (ackley, 32.768)}
+# NOTES 2, D = 10: PSO (pyswarms, w .7298 c 1.49618) and ACO_R with Socha's q = 1e-4, xi = .85
+REFERENCE_D10 = {
+    ("pso", "sphere"): 5.1e-05, ("pso", "rosenbrock"): 7.1, ("pso", "rastrigin"): 8.8,
+    ("pso", "ackley"): 2.4e-03,
+    ("aco", "sphere"): 2.0e-09, ("aco", "rosenbrock"): 7.6, ("aco", "rastrigin"): 35.0,
+    ("aco", "ackley"): 2.3e-05,
+}
+METHOD_PARAMS = {"pso": PsoParams(), "aco": AcoParams(), "aco_pso": AcoPsoParams()}
+
+
+def _median_cost(function: str, method: str, dim: int = 10, seeds: int = 5, shift: float = 0.0) -> float:
+    f, bound = FUNCTIONS[function]
+    costs = [minimise(lambda x: f(x - shift), [[-bound, bound]] * dim, method=method,
+                      params=METHOD_PARAMS[method], iterations=150, rng=np.random.default_rng(s)).cost
+             for s in range(seeds)]
+    return float(np.median(costs))
+
+
+@pytest.mark.parametrize(("method", "function"), sorted(REFERENCE_D10))
+def test_within_an_order_of_magnitude_of_the_reference(method: str, function: str) -> None:
+    assert _median_cost(function, method) <= 10.0 * REFERENCE_D10[(method, function)]
+
+
+@pytest.mark.parametrize("method", ["pso", "aco", "aco_pso"])
+def test_no_leakage_from_the_box_centre(method: str) -> None:
+    """Far better than the reference could be the optimum sitting at the box centre: shift it."""
+    centred = _median_cost("sphere", method, seeds=3)
+    shifted = _median_cost("sphere", method, seeds=3, shift=37.0)
+    assert shifted <= 1e-2
+    assert math.log10(max(shifted, 1e-300)) <= math.log10(max(centred, 1e-300)) + 3.0
+
+
+@pytest.mark.parametrize("method", ["pso", "aco", "aco_pso"])
+def test_hybrid_and_baselines_beat_random_search_at_d30(method: str) -> None:
+    best_random = float(sphere(np.random.default_rng(0).uniform(-100, 100, (9000, 30))).min())
+    assert _median_cost("sphere", method, dim=30, seeds=3) < 0.1 * best_random
+
+
+@pytest.mark.parametrize("method", ["pso", "aco", "aco_pso"])
+def test_budget_is_exact_and_bounds_hold(method: str) -> None:
+    calls: list[int] = []
+    lo, hi = -3.0, 5.0
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        assert np.all(x >= lo) and np.all(x <= hi)
+        calls.append(x.shape[0])
+        return sphere(x)
+
+    result = minimise(cost, [[lo, hi]] * 7, method=method, params=METHOD_PARAMS[method], iterations=40,
+                      rng=np.random.default_rng(1))
+    assert calls == [60] * 40
+    assert result.evaluations == 2400 == result.history.shape[0]
+    assert np.all(np.diff(result.history) <= 0.0)
+    assert result.cost == result.history[-1] == pytest.approx(float(sphere(result.x[None, :])[0]))
+    assert result.success
+
+
+@pytest.mark.parametrize("method", ["pso", "aco", "aco_pso"])
+def test_same_seed_same_run_and_resume_is_seamless(method: str) -> None:
+    bounds = [[-5.0, 5.0]] * 6
+    params = METHOD_PARAMS[method]
+    full = minimise(rastrigin, bounds, method=method, params=params, iterations=30,
+                    rng=np.random.default_rng(9))
+    again = minimise(rastrigin, bounds, method=method, params=params, iterations=30,
+                     rng=np.random.default_rng(9))
+    np.testing.assert_array_equal(full.history, again.history)
+
+    stopped = minimise(rastrigin, bounds, method=method, params=params, iterations=30,
+                       rng=np.random.default_rng(9), callback=lambda p: p.iteration < 12)
+    assert not stopped.success and stopped.evaluations == 12 * 60
+    resumed = minimise(rastrigin, bounds, method=method, params=params, state=stopped.state)
+    np.testing.assert_array_equal(resumed.history, full.history)
+    np.testing.assert_array_equal(resumed.x, full.x)
+
+
+def test_constriction_factor_matches_clerc_kennedy() -> None:
+    assert constriction_factor(4.1) == pytest.approx(0.7298, abs=1e-4)
+    # the paper's chi = 0.7 corresponds to phi ~ 4.128
+    assert constriction_factor(4.128) == pytest.approx(0.70, abs=2e-3)
+    with pytest.raises(PlannerError):
+        constriction_factor(4.0)
+
+
+def test_rank_weights_are_socha_gaussians() -> None:
+    w = rank_weights(50, 0.1)
+    assert w[0] == pytest.approx(1.0 / (0.1 * 50 * math.sqrt(2.0 * math.pi)))
+    assert w[5] / w[0] == pytest.approx(math.exp(-25.0 / (2.0 * 0.01 * 2500.0)))
+    assert np.all(np.diff(w) < 0.0)
+
+
+@pytest.mark.parametrize(("iteration", "ants"), [(0, 10), (75, 30), (149, 49), (150, 50)])
+def test_ant_count_rises_linearly_per_eq_14(iteration: int, ants: int) -> None:
+    assert ant_count(AcoPsoParams(), iteration, 150) == ants
+
+
+def test_elite_grows_per_eq_18() -> None:
+    assert elite_count(10, 0, 150, 60) == 1
+    assert elite_count(30, 75, 150, 60) == 15
+    assert elite_count(50, 150, 150, 60) == 50
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"bounds": [[1.0, 0.0]]}, {"bounds": [[0.0, math.inf]]}, {"bounds": [0.0, 1.0]},
+    {"iterations": 0}, {"method": "ga"},
+])
+def test_bad_arguments_are_clear_errors(kwargs: dict) -> None:
+    args = {"bounds": [[0.0, 1.0]], "iterations": 2, "method": "pso"} | kwargs
+    with pytest.raises(PlannerError):
+        minimise(sphere, args.pop("bounds"), rng=np.random.default_rng(0), **args)
+
+
+def test_cost_of_wrong_shape_is_a_clear_error() -> None:
+    with pytest.raises(PlannerError, match="cost returned"):
+        minimise(lambda x: np.zeros(x.shape[0] + 1), [[0.0, 1.0]] * 2, method="pso", iterations=2,
+                 rng=np.random.default_rng(0))
