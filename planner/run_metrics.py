@@ -31,8 +31,11 @@ TARGET_BAND_BELOW_M = 1.0
 TARGET_BAND_ABOVE_M = 1.5
 
 
-def compute_metrics(result: SimResult, b: int = 0) -> dict[str, Any]:
-    """Metrics of vehicle ``b``, from ground truth; keys as :data:`planner.metrics.METRIC_KEYS`."""
+def compute_metrics(result: SimResult, b: int = 0, *, with_grid: bool = True) -> dict[str, Any]:
+    """Metrics of vehicle ``b``, from ground truth; keys as :data:`planner.metrics.METRIC_KEYS`.
+
+    ``with_grid=False`` skips ``grid_iou`` (None), the one metric that scans the whole grid.
+    """
     from planner.simulator import followed_wall_index
 
     scenario = result.scenario
@@ -78,6 +81,8 @@ def compute_metrics(result: SimResult, b: int = 0) -> dict[str, Any]:
             band = (dist >= follow - TARGET_BAND_BELOW_M) & (dist <= follow + TARGET_BAND_ABOVE_M)
             values["target_band_frac"] = float(np.mean(band))
 
+    if not with_grid:
+        return summary_dict(_finite(values))
     layout = result.grid_layout
     occ = result.grid_occupied[b]
     emp = result.grid_empty[b]
@@ -86,7 +91,8 @@ def compute_metrics(result: SimResult, b: int = 0) -> dict[str, Any]:
     north_c, east_c = layout.cell_centres_m()
     truth_cells = true_occupancy(north_c, east_c, layout.cell_m, world.segments, world.circles, observed)
     values["grid_iou"] = grid_iou(believed, truth_cells, observed)
-    for key, value in list(values.items()):
-        if isinstance(value, float) and not math.isfinite(value):
-            values[key] = None
-    return summary_dict(values)
+    return summary_dict(_finite(values))
+
+
+def _finite(values: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in values.items()}

@@ -1,4 +1,4 @@
-"""``auv-studio``: validate and fly missions headless.
+"""``auv-studio``: validate, fly and optimise missions headless.
 
 Results go to stdout (JSON with ``--json``), progress and errors to stderr. Exit codes: 0 success,
 1 the run itself failed, 2 bad input (the message names the field).
@@ -10,7 +10,8 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -18,8 +19,11 @@ import numpy as np
 
 from missions import MissionError, load_mission
 from missions.compile import compile_mission
+from missions.rules_file import load_rules, mission_sha256, rules_document
 from missions.trajectory_export import trajectory_csv
 from planner.errors import PlannerError
+from planner.optimise import OptimiseProgress
+from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules
 from planner.scenario import PLANNER_KINDS
 from planner.simulator import SimProgress, simulate
 
@@ -39,8 +43,34 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_seed, help="override sim.seed (0 .. 2**32-1)")
     run.add_argument("--json", action="store_true", help="print the result as JSON")
     run.add_argument("--out", type=Path, help="write the trajectory as CSV to this file")
+    run.add_argument("--rules", type=Path, help="fly this auv-rules/1 rule set (from optimize)")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    opt = sub.add_parser("optimize", help="optimise the fuzzy rules for a mission (ACO-PSO, PSO or ACO_R)")
+    opt.add_argument("mission", help="mission JSON file")
+    opt.add_argument("--method", choices=("aco_pso", "pso", "aco"), default="aco_pso")
+    opt.add_argument("--population", type=_bounded(4, 1000, "population"), default=60)
+    opt.add_argument("--iterations", type=_bounded(1, 10_000, "iterations"), default=150)
+    opt.add_argument("--seed", type=_seed, default=0, help="the optimiser's seed")
+    opt.add_argument("--episodes", type=_bounded(1, 20, "episodes"), default=2,
+                     help="seeds every candidate flies (common random numbers), default 2")
+    opt.add_argument("--train-time", type=float, default=None,
+                     help="fly candidates for at most this many seconds of mission time")
+    opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
+    opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return parser
+
+
+def _bounded(low: int, high: int, name: str) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{name} must be in {low} .. {high}")
+        return value
+
+    return parse
 
 
 def _seed(text: str) -> int:
@@ -90,7 +120,14 @@ def _validate(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     mission = load_mission(Path(args.mission))
-    scenario = compile_mission(mission, planner_kind=args.planner, seed=args.seed)
+    rules = None
+    planner_kind = args.planner
+    if args.rules is not None:
+        rules, document = load_rules(args.rules)
+        planner_kind = planner_kind or document.provenance.planner_kind
+        if not planner_kind.endswith("_fuzzy"):
+            return _error(f"--rules needs a fuzzy planner, not {planner_kind}")
+    scenario = compile_mission(mission, planner_kind=planner_kind, seed=args.seed, rules=rules)
     progress = _Progress(sys.stderr, enabled=not args.quiet)
     started = time.perf_counter()
     result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], on_frame=progress)
@@ -123,11 +160,60 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _optimize(args: argparse.Namespace) -> int:
+    mission = load_mission(Path(args.mission))
+    scenario = compile_mission(mission, planner_kind="fixed_fuzzy")
+    if args.train_time is not None:
+        if not 1.0 <= args.train_time <= scenario.sim.max_time_s:
+            return _error(f"--train-time must be in 1 .. {scenario.sim.max_time_s:g} s")
+        scenario = replace(scenario, sim=replace(scenario.sim, max_time_s=args.train_time))
+    seeds = [int(s) for s in np.random.default_rng(args.seed).integers(0, 2**32, size=args.episodes)]
+    history: list[float] = []
+    started = time.perf_counter()
+    budget = args.population * args.iterations
+
+    def progress(p: OptimiseProgress) -> bool:
+        history.append(p.best_cost)
+        if not args.quiet:
+            frac = p.evaluations / budget
+            line = (f"[{'#' * int(30 * frac):<30}] it {p.iteration}/{p.iterations} evals {p.evaluations}/"
+                    f"{budget} best {p.best_cost:.4f} ({time.perf_counter() - started:.0f} s)")
+            sys.stderr.write(("\r" + line) if sys.stderr.isatty() else (line + "\n"))
+            sys.stderr.flush()
+        return True
+
+    rules, result = optimise_rules(scenario, method=args.method, population=args.population,
+                                   iterations=args.iterations, seeds=seeds,
+                                   rng=np.random.default_rng(args.seed), callback=progress)
+    if not args.quiet and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    provenance = {
+        "mission_name": mission.name, "mission_sha256": mission_sha256(mission), "method": args.method,
+        "planner_kind": PLANNER_OF_METHOD[args.method], "seed": args.seed, "seeds": seeds,
+        "population": args.population, "iterations": args.iterations, "evaluations": result.evaluations,
+        "best_fitness": result.cost, "fitness_history": history,
+        "training_time_s": round(time.perf_counter() - started, 3),
+    }
+    text = json.dumps(rules_document(rules, provenance), indent=2, allow_nan=False) + "\n"
+    if args.out is None:
+        sys.stdout.write(text)
+        return EXIT_OK
+    try:
+        args.out.write_text(text)
+    except OSError as exc:
+        return _error(f"--out: cannot write {args.out}: {exc.strerror}")
+    sys.stdout.write(f"{args.out}: {args.method} rules for {mission.name}, best fitness {result.cost:.4f} "
+                     f"after {result.evaluations} evaluations\n")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "validate":
             return _validate(args)
+        if args.command == "optimize":
+            return _optimize(args)
         return _run(args)
     except MissionError as exc:
         return _error(str(exc))

@@ -96,3 +96,32 @@ def test_console_entry_point_runs_as_a_process(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["metrics"]["track_losses"] == 0
     assert "step" in done.stderr  # progress goes to stderr
+
+
+def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    from missions.rules_file import load_rules
+
+    mission = _short_target(tmp_path)
+    out = tmp_path / "rules.json"
+    assert main(["optimize", str(mission), "--method", "pso", "--population", "4", "--iterations", "2",
+                 "--episodes", "1", "--seed", "5", "--out", str(out), "--quiet"]) == 0
+    assert "best fitness" in capsys.readouterr().out
+    rules, document = load_rules(out)
+    provenance = document.provenance
+    assert (provenance.method, provenance.population, provenance.evaluations) == ("pso", 4, 8)
+    assert len(provenance.fitness_history) == 2 and provenance.planner_kind == "pso_fuzzy"
+    assert main(["run", str(mission), "--rules", str(out), "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["planner"] == "pso_fuzzy"
+
+
+def test_bad_rules_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "rules.json"
+    bad.write_text(json.dumps({"format": "auv-rules/1", "name": "x"}))
+    assert main(["run", str(_short_target(tmp_path)), "--rules", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "provenance" in err and "Traceback" not in err
+    with pytest.raises(SystemExit) as info:  # argparse: out-of-range population
+        main(["optimize", str(_short_target(tmp_path)), "--population", "2"])
+    assert info.value.code == 2
+    assert "population must be in 4 .. 1000" in capsys.readouterr().err

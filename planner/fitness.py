@@ -1,0 +1,46 @@
+"""The fitness the rule optimisers minimise, frozen here (and in docs) before any tuning
+(Doitsidis et al. 2009: the fitness formula decides the result).
+
+Per episode, from the run's ground-truth metrics (``planner.run_metrics``):
+
+- wall following: ``rmse + 50 collisions + 20 [goal not reached] + 0.002 duration_s
+  + 0.2 heading_rate_rms_dps`` (wall-distance RMSE in m; an episode that never sensed the wall
+  scores its RMSE as 20 m);
+- target following: ``rmse + 10 (1 - band_frac) + 20 track_losses + 50 collisions`` (range RMSE
+  in m, 20 m if the target was never acquired);
+- route tasks: ``0.01 path_length_m + 50 collisions + 20 [goal not reached] + 0.002 duration_s``.
+
+A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
+candidate of a run meets the same seeds).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from planner.tasks import TargetFollowingTask, Task, WallFollowingTask
+
+__all__ = ["episode_fitness"]
+
+COLLISION_PENALTY = 50.0
+MISSED_GOAL_PENALTY = 20.0
+NO_SIGNAL_ERROR_M = 20.0
+
+
+def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
+    value = metrics.get(key)
+    return float(value) if value is not None else missing
+
+
+def episode_fitness(task: Task, metrics: dict[str, Any]) -> float:
+    """Fitness of one episode (lower is better); see the module docstring for the formulas."""
+    collisions = COLLISION_PENALTY * float(metrics["collisions"])
+    missed = 0.0 if metrics["reached_goal"] else MISSED_GOAL_PENALTY
+    if isinstance(task, WallFollowingTask):
+        return (_value(metrics, "wall_distance_rmse_m", NO_SIGNAL_ERROR_M) + collisions + missed
+                + 0.002 * float(metrics["duration_s"]) + 0.2 * float(metrics["heading_rate_rms_dps"]))
+    if isinstance(task, TargetFollowingTask):
+        return (_value(metrics, "target_distance_rmse_m", NO_SIGNAL_ERROR_M)
+                + 10.0 * (1.0 - _value(metrics, "target_band_frac", 0.0))
+                + 20.0 * float(metrics["track_losses"] or 0) + collisions)
+    return 0.01 * float(metrics["path_length_m"]) + collisions + missed + 0.002 * float(metrics["duration_s"])

@@ -1,0 +1,78 @@
+"""Optimise a mission's fuzzy rule base: every candidate of an iteration flown as one batch.
+
+``rule_cost(scenario, encoding, seeds)`` is a vectorised cost ``(S, N) -> (S,)`` for
+``planner.optimise.minimise``: candidate ``s`` decodes to a rule base and is flown on every seed in
+``seeds`` (common random numbers), all ``S x len(seeds)`` episodes in one ``simulate`` call; its cost
+is the mean ``planner.fitness.episode_fitness``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.errors import PlannerError
+from planner.fitness import episode_fitness
+from planner.fuzzy import FuzzyRules
+from planner.optimise import OptimiseProgress, OptimiseResult, minimise
+from planner.rule_encoding import RuleEncoding
+from planner.run_metrics import compute_metrics
+from planner.scenario import PlannerConfig, Scenario
+from planner.simulator import simulate
+
+__all__ = ["rule_cost", "optimise_rules", "PLANNER_OF_METHOD"]
+
+PLANNER_OF_METHOD = {"aco_pso": "aco_pso_fuzzy", "pso": "pso_fuzzy", "aco": "aco_pso_fuzzy"}
+
+
+def rule_cost(scenario: Scenario, encoding: RuleEncoding,
+              seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """The vectorised fitness of rule vectors on ``scenario`` (flown with a fuzzy planner)."""
+    if not seeds:
+        raise PlannerError("rule optimisation needs at least one seed per candidate")
+    fuzzy = scenario if scenario.planner.is_fuzzy else replace(
+        scenario, planner=replace(scenario.planner, kind="fixed_fuzzy"))
+    n_seeds = len(seeds)
+
+    def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
+        rules = encoding.decode_population(population)
+        batch_rules = [r for r in rules for _ in range(n_seeds)]
+        rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
+        result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False)
+        scores = np.array([episode_fitness(fuzzy.task, compute_metrics(result, b, with_grid=False))
+                           for b in range(len(batch_rules))])
+        return scores.reshape(len(rules), n_seeds).mean(axis=1)
+
+    return cost
+
+
+def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: int = 60,
+                   iterations: int = 150, seeds: Sequence[int] = (0, 1), rng: np.random.Generator,
+                   encoding: RuleEncoding | None = None,
+                   callback: Callable[[OptimiseProgress], bool | None] | None = None
+                   ) -> tuple[FuzzyRules, OptimiseResult]:
+    """Optimise the rule base of ``scenario``; returns the best rules and the optimiser's result."""
+    from planner.optimise import AcoParams, AcoPsoParams, PsoParams
+
+    encoding = encoding or RuleEncoding.default()
+    if method == "aco_pso":
+        params: object = AcoPsoParams(population=population, ants_start=population // 6,
+                                      ants_end=(5 * population) // 6)
+    elif method == "pso":
+        params = PsoParams(population=population)
+    elif method == "aco":
+        params = AcoParams(archive_size=max(2, (5 * population) // 6), ants=population)
+    else:
+        raise PlannerError("method must be one of aco_pso, pso, aco")
+    result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(), method=method,  # type: ignore[arg-type]
+                      params=params, iterations=iterations, rng=rng, callback=callback)
+    rules = encoding.decode(result.x, name=f"{method}-optimised")
+    return rules, result
+
+
+def planner_for(method: str) -> PlannerConfig:
+    """The planner that flies rules optimised with ``method``."""
+    return PlannerConfig(kind=PLANNER_OF_METHOD[method])  # type: ignore[arg-type]

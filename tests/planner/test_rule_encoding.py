@@ -1,0 +1,68 @@
+"""Rule vectors <-> rule bases, and the frozen fitness formulas."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner.errors import PlannerError
+from planner.fitness import episode_fitness
+from planner.fuzzy import DONT_CARE_WIDTH, fixed_rules
+from planner.rule_encoding import CONSEQUENT_BOUNDS, WIDTH_BOUNDS, RuleEncoding
+from planner.tasks import TargetFollowingTask, WallFollowingTask, WaypointsTask
+from planner.world import TargetTrack
+
+
+def test_fixed_template_gives_78_dimensions_and_round_trips() -> None:
+    encoding = RuleEncoding.default()
+    assert encoding.size == 2 * 15 + 8 * 6 == 78
+    assert encoding.bounds().shape == (78, 2)
+    rules = encoding.decode(encoding.encode(fixed_rules()))
+    np.testing.assert_array_equal(rules.centres, fixed_rules().centres)
+    np.testing.assert_array_equal(rules.widths, fixed_rules().widths)
+    np.testing.assert_array_equal(rules.consequents, fixed_rules().consequents)
+
+
+def test_decode_keeps_dont_care_inputs_and_respects_bounds() -> None:
+    encoding = RuleEncoding.default()
+    box = encoding.bounds()
+    rng = np.random.default_rng(3)
+    for vector in rng.uniform(box[:, 0], box[:, 1], size=(20, box.shape[0])):
+        rules = encoding.decode(vector)
+        np.testing.assert_array_equal(rules.widths >= DONT_CARE_WIDTH, ~encoding.used)
+        used = encoding.used
+        assert np.all(rules.widths[used] >= WIDTH_BOUNDS[0])
+        for c, (lo, hi) in enumerate(CONSEQUENT_BOUNDS):
+            assert np.all((rules.consequents[:, c] >= lo) & (rules.consequents[:, c] <= hi))
+        np.testing.assert_allclose(encoding.encode(rules), vector)
+
+
+def test_bad_vectors_are_clear_errors() -> None:
+    encoding = RuleEncoding.default()
+    with pytest.raises(PlannerError, match="needs 78"):
+        encoding.decode(np.zeros(77))
+    other = fixed_rules()
+    widths = other.widths.copy()
+    widths[0, 0] = 0.3  # rule 0 now uses input 0: another structure
+    with pytest.raises(PlannerError, match="structure"):
+        encoding.encode(type(other)(other.centres, widths, other.consequents))
+
+
+WALL = WallFollowingTask("starboard", 4.0)
+TARGET = TargetFollowingTask(TargetTrack(np.array([0.0, 10.0]), np.zeros((2, 2))), 8.5)
+BASE = {"collisions": 0, "reached_goal": True, "duration_s": 500.0, "heading_rate_rms_dps": 1.0,
+        "path_length_m": 700.0, "track_losses": None}
+
+
+@pytest.mark.parametrize(("task", "extra", "expected"), [
+    (WALL, {"wall_distance_rmse_m": 0.5}, 0.5 + 0.002 * 500 + 0.2 * 1.0),
+    (WALL, {"wall_distance_rmse_m": 0.5, "collisions": 2, "reached_goal": False},
+     0.5 + 100.0 + 20.0 + 1.0 + 0.2),
+    (WALL, {"wall_distance_rmse_m": None}, 20.0 + 1.0 + 0.2),
+    (TARGET, {"target_distance_rmse_m": 0.4, "target_band_frac": 0.9, "track_losses": 1},
+     0.4 + 10.0 * 0.1 + 20.0),
+    (TARGET, {"target_distance_rmse_m": None, "target_band_frac": None, "track_losses": 0}, 20.0 + 10.0),
+    (WaypointsTask(), {}, 0.01 * 700 + 0.002 * 500),
+])
+def test_episode_fitness_follows_the_frozen_formulas(task, extra: dict, expected: float) -> None:
+    assert episode_fitness(task, BASE | extra) == pytest.approx(expected)

@@ -1,0 +1,50 @@
+"""Rule optimisation flies every candidate on the same seeds, as one batch."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planner.fitness import episode_fitness
+from planner.rule_encoding import RuleEncoding
+from planner.rule_optimisation import optimise_rules, rule_cost
+from planner.run_metrics import compute_metrics
+from planner.simulator import simulate
+from tests.planner.canal_cases import canal_scenario
+
+
+@pytest.fixture(scope="module")
+def short_canal():
+    scenario = canal_scenario(np.array([[0.0, 0.0], [200.0, 0.0]]), 20.0, "starboard")
+    return replace(scenario, sim=replace(scenario.sim, max_time_s=60.0))
+
+
+def test_cost_is_the_mean_fitness_over_common_seeds(short_canal) -> None:
+    encoding = RuleEncoding.default()
+    fixed = encoding.encode(encoding.template)
+    other = encoding.bounds().mean(axis=1)
+    costs = rule_cost(short_canal, encoding, seeds=(4, 5))(np.stack([fixed, other]))
+    assert costs.shape == (2,)
+    expected = []
+    for vector in (fixed, other):
+        scores = []
+        for seed in (4, 5):
+            result = simulate(short_canal, rngs=[np.random.default_rng(seed)],
+                              rules=[encoding.decode(vector)])
+            scores.append(episode_fitness(short_canal.task, compute_metrics(result, 0)))
+        expected.append(np.mean(scores))
+    np.testing.assert_allclose(costs, expected)
+
+
+def test_optimise_rules_spends_the_budget_and_returns_its_best(short_canal) -> None:
+    seen = []
+    rules, result = optimise_rules(short_canal, method="pso", population=6, iterations=3, seeds=(0,),
+                                   rng=np.random.default_rng(2),
+                                   callback=lambda p: seen.append(p.evaluations))
+    assert seen == [6, 12, 18] and result.evaluations == 18
+    encoding = RuleEncoding.default()
+    again = rule_cost(short_canal, encoding, seeds=(0,))(encoding.encode(rules)[None, :])[0]
+    assert again == pytest.approx(result.cost)
+    assert rules.name == "pso-optimised"
