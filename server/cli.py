@@ -22,10 +22,12 @@ from missions.compile import compile_mission
 from missions.rules_file import load_rules, mission_sha256, rules_document
 from missions.trajectory_export import trajectory_csv
 from planner.errors import PlannerError
+from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseProgress
 from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules
 from planner.scenario import PLANNER_KINDS
 from planner.simulator import SimProgress, simulate
+from server.comparison import compare_planners, headline_metrics
 
 __all__ = ["main", "build_parser"]
 
@@ -57,6 +59,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="fly candidates for at most this many seconds of mission time")
     opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
     opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")
+    cmp_.add_argument("mission", help="mission JSON file")
+    cmp_.add_argument("--seeds", type=_bounded(1, 200, "seeds"), default=10, help="paired seeds 0..N-1")
+    cmp_.add_argument("--planners", default="fixed_fuzzy,apf,los",
+                      help="comma-separated planner kinds (optimised kinds need --rules)")
+    cmp_.add_argument("--rules", type=Path, action="append", default=[],
+                      help="an auv-rules/1 file; flies as its planner kind (repeatable)")
+    cmp_.add_argument("--json", action="store_true", help="print the comparison as JSON")
     return parser
 
 
@@ -207,6 +217,44 @@ def _optimize(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compare(args: argparse.Namespace) -> int:
+    mission = load_mission(Path(args.mission))
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    unknown = [p for p in planners if p not in PLANNER_KINDS]
+    if unknown or not planners:
+        return _error(f"--planners: unknown planner {', '.join(unknown) or '(none)'}; "
+                      f"choose from {', '.join(PLANNER_KINDS)}")
+    rules: dict[str, FuzzyRules] = {}
+    for path in args.rules:
+        rule_set, document = load_rules(path)
+        rules[document.provenance.planner_kind] = rule_set
+        if document.provenance.planner_kind not in planners:
+            planners.append(document.provenance.planner_kind)
+    missing = [p for p in planners if p in ("pso_fuzzy", "aco_pso_fuzzy") and p not in rules
+               and mission.planner.rules is None]
+    if missing:
+        return _error(f"{', '.join(missing)} needs an optimised rule set: give --rules RULES.json")
+    seeds = list(range(args.seeds))
+    summaries = compare_planners(mission, planners, seeds, rules)
+    columns = headline_metrics(mission.task.kind)
+    if args.json:
+        payload = {"mission": mission.name, "seeds": seeds, "planners": [
+            {"planner": s.planner, "median": s.median, "iqr": s.iqr, "p_value_vs_fixed": s.p_value_vs_fixed,
+             "per_seed": s.per_seed} for s in summaries]}
+        sys.stdout.write(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+        return EXIT_OK
+    sys.stdout.write(f"{mission.name}: {len(seeds)} paired seeds, median [IQR]\n")
+    sys.stdout.write(f"{'planner':<15}" + "".join(f"{c:>28}" for c in columns) + f"{'p vs fixed':>12}\n")
+    for s in summaries:
+        cells = []
+        for c in columns:
+            m, q = s.median.get(c), s.iqr.get(c)
+            cells.append(f"{'-' if m is None else f'{m:.3f} [{q:.3f}]':>28}")
+        p = "-" if s.p_value_vs_fixed is None else f"{s.p_value_vs_fixed:.3g}"
+        sys.stdout.write(f"{s.planner:<15}" + "".join(cells) + f"{p:>12}\n")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -214,6 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _validate(args)
         if args.command == "optimize":
             return _optimize(args)
+        if args.command == "compare":
+            return _compare(args)
         return _run(args)
     except MissionError as exc:
         return _error(str(exc))

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from missions.trajectory_export import TRAJECTORY_COLUMNS
@@ -125,3 +126,29 @@ def test_bad_rules_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureF
         main(["optimize", str(_short_target(tmp_path)), "--population", "2"])
     assert info.value.code == 2
     assert "population must be in 4 .. 1000" in capsys.readouterr().err
+
+
+def test_compare_pairs_seeds_and_reports_median_iqr(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(_short_target(tmp_path))
+    assert main(["compare", path, "--seeds", "5", "--planners", "fixed_fuzzy,los", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["seeds"] == [0, 1, 2, 3, 4]
+    by_planner = {p["planner"]: p for p in report["planners"]}
+    assert set(by_planner) == {"fixed_fuzzy", "los"}
+    bands = [run["target_band_frac"] for run in by_planner["los"]["per_seed"]]
+    assert by_planner["los"]["median"]["target_band_frac"] == pytest.approx(float(np.median(bands)))
+    q1, q3 = np.percentile(bands, [25, 75])
+    assert by_planner["los"]["iqr"]["target_band_frac"] == pytest.approx(q3 - q1)
+    # the same seed is the same run: compare's fixed_fuzzy seed 3 equals a plain run with seed 3
+    assert main(["run", path, "--seed", "3", "--json", "--quiet"]) == 0
+    single = json.loads(capsys.readouterr().out)["metrics"]
+    assert by_planner["fixed_fuzzy"]["per_seed"][3] == single
+
+
+def test_compare_needs_rules_for_optimised_planners(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", str(_short_target(tmp_path)), "--planners", "aco_pso_fuzzy"]) == 2
+    assert "--rules" in capsys.readouterr().err
+    assert main(["compare", str(_short_target(tmp_path)), "--planners", "magic"]) == 2
+    assert "unknown planner magic" in capsys.readouterr().err

@@ -1,0 +1,86 @@
+"""Compare planners on one mission over paired seeds (the paper's Figures 5 and 7, with statistics).
+
+Every planner flies the same seeds (paired: seed ``k`` means the same sonar noise, dropouts and
+gust for each planner), in one batch per planner. Each metric is summarised by its median and
+inter-quartile range; a planner's headline metric is compared with ``fixed_fuzzy``'s by the
+Wilcoxon signed-rank test over the seeds (two-sided; None when it cannot be computed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.stats import wilcoxon
+
+from missions.compile import compile_mission
+from missions.schema import Mission
+from planner.fuzzy import FuzzyRules
+from planner.simulator import simulate
+
+__all__ = ["PlannerSummary", "compare_planners", "headline_metrics"]
+
+HEADLINES = {
+    "wall_following": ("wall_distance_rmse_m", "wall_distance_max_err_m", "heading_rate_rms_dps",
+                       "duration_s", "collisions", "reached_goal"),
+    "target_following": ("target_band_frac", "target_distance_rmse_m", "target_distance_min_m",
+                         "target_distance_max_m", "track_losses", "heading_rate_rms_dps"),
+    "waypoints": ("path_length_m", "duration_s", "min_clearance_m", "collisions", "reached_goal",
+                  "heading_rate_rms_dps"),
+}
+
+
+def headline_metrics(task_kind: str) -> tuple[str, ...]:
+    """The metrics a comparison table shows for a task kind (coverage as waypoints)."""
+    return HEADLINES.get(task_kind, HEADLINES["waypoints"])
+
+
+@dataclass(frozen=True)
+class PlannerSummary:
+    """One planner's runs: per-seed metrics and, per metric, median and IQR (None if no values)."""
+
+    planner: str
+    per_seed: list[dict[str, Any]]
+    median: dict[str, float | None]
+    iqr: dict[str, float | None]
+    p_value_vs_fixed: float | None
+
+
+def _numbers(runs: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
+    values = [float(r[key]) for r in runs if r.get(key) is not None]
+    return np.array(values, dtype=np.float64)
+
+
+def compare_planners(mission: Mission, planners: Sequence[str], seeds: Sequence[int],
+                     rules: Mapping[str, FuzzyRules] | None = None) -> list[PlannerSummary]:
+    """Fly ``planners`` on ``mission`` with each of ``seeds``; ``rules`` gives rule sets per kind."""
+    rules = rules or {}
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for kind in planners:
+        scenario = compile_mission(mission, planner_kind=kind, rules=rules.get(kind))
+        result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+        runs[kind] = [result.metrics(b) for b in range(len(seeds))]
+    headline = headline_metrics(mission.task.kind)[0]
+    summaries = []
+    for kind, per_seed in runs.items():
+        median: dict[str, float | None] = {}
+        iqr: dict[str, float | None] = {}
+        for key in per_seed[0]:
+            values = _numbers(per_seed, key)
+            if values.size:
+                q1, q2, q3 = np.percentile(values, [25.0, 50.0, 75.0])
+                median[key], iqr[key] = float(q2), float(q3 - q1)
+            else:
+                median[key], iqr[key] = None, None
+        p_value = None
+        if kind != "fixed_fuzzy" and "fixed_fuzzy" in runs:
+            ours = [r.get(headline) for r in per_seed]
+            base = [r.get(headline) for r in runs["fixed_fuzzy"]]
+            pairs = [(a, b) for a, b in zip(ours, base, strict=True) if a is not None and b is not None]
+            diffs = [a - b for a, b in pairs]
+            if len(pairs) >= 5 and any(d != 0.0 for d in diffs):
+                p_value = float(wilcoxon([a for a, _ in pairs], [b for _, b in pairs]).pvalue)
+        summaries.append(PlannerSummary(kind, per_seed, median, iqr, p_value))
+    return summaries
