@@ -36,6 +36,7 @@ SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
 W_FOUND, W_N, W_E, W_NN, W_NE, W_TN, W_TE, W_DIST = 0, 1, 2, 3, 4, 5, 6, 7
 W_NEXT, W_CORNER_N, W_CORNER_E, W_NEXT_TN, W_NEXT_TE = 8, 9, 10, 11, 12
 ROUNDING_MAX_RAD = math.radians(60.0)
+SIDE_MIN_TAN = math.tan(math.radians(20.0))
 W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
 N_WALL = 14
 
@@ -270,7 +271,9 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
         if ahead > 0.0 and abs(lateral) <= front_half_width and dist < front_d:
             front_d = dist
             front = k
-        if lateral > 0.5 and ahead > -behind_m:
+        # a side point lies at least 20 deg off the course: far ahead, the side of a point is
+        # a matter of a degree or two of crab angle (the bank ahead is the corner logic's)
+        if lateral > max(0.5, SIDE_MIN_TAN * ahead) and ahead > -behind_m:
             score = dist
             if has_prev:
                 score += switch_penalty * abs((points[k, 0] - prev_n) * prev_nn
@@ -285,7 +288,10 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
     if out[W_ROUNDING] > 0.5:
         return
     if best < 0:
-        _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
+        # no followed wall yet: a wall ahead is taken only when near (far ahead it may well be
+        # the opposite bank, which the course points at while crabbing across a current)
+        if front_d < wall_distance_m + 0.25 * anticipation_m:
+            _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
         return
     ahead_line = np.zeros(N_WALL)
     _fit_line_within(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
