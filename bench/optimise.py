@@ -56,7 +56,8 @@ def main() -> None:
     for vector in candidates:  # the same job, one candidate at a time
         run = simulate(scenario, rngs=[np.random.default_rng(0)], rules=[encoding.decode(vector)],
                        record_pings=False)
-        episode_fitness(scenario.task, compute_metrics(run, 0, with_grid=False))
+        episode_fitness(scenario.task, compute_metrics(run, 0, with_grid=False),
+                        scenario.vehicle.cruise_speed_mps)
     per_iteration_unbatched = time.perf_counter() - started
 
     print("Rule optimisation, canal example, ACO-PSO, 60 candidates x 1 episode per iteration")

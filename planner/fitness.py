@@ -3,12 +3,13 @@
 
 Per episode, from the run's ground-truth metrics (``planner.run_metrics``):
 
-- wall following: ``rmse + 50 collisions + 20 [goal not reached] + 0.002 duration_s
+- wall following: ``rmse + 50 collisions + 20 [goal not reached] + 5 slowness
   + 0.2 heading_rate_rms_dps`` (wall-distance RMSE in m; an episode that never sensed the wall
-  scores its RMSE as 20 m);
+  scores its RMSE as 20 m; ``slowness = max(0, 1 - (path_length / duration) / cruise)``, so that a
+  run cut short for training, which cannot reach the goal, still pays for crawling);
 - target following: ``rmse + 10 (1 - band_frac) + 20 track_losses + 50 collisions`` (range RMSE
   in m, 20 m if the target was never acquired);
-- route tasks: ``0.01 path_length_m + 50 collisions + 20 [goal not reached] + 0.002 duration_s``.
+- route tasks: ``0.01 path_length_m + 50 collisions + 20 [goal not reached] + 5 slowness``.
 
 A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
 candidate of a run meets the same seeds).
@@ -25,6 +26,7 @@ __all__ = ["episode_fitness"]
 COLLISION_PENALTY = 50.0
 MISSED_GOAL_PENALTY = 20.0
 NO_SIGNAL_ERROR_M = 20.0
+SLOWNESS_WEIGHT = 5.0
 
 
 def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
@@ -32,15 +34,17 @@ def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
     return float(value) if value is not None else missing
 
 
-def episode_fitness(task: Task, metrics: dict[str, Any]) -> float:
+def episode_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float) -> float:
     """Fitness of one episode (lower is better); see the module docstring for the formulas."""
     collisions = COLLISION_PENALTY * float(metrics["collisions"])
     missed = 0.0 if metrics["reached_goal"] else MISSED_GOAL_PENALTY
+    duration = max(float(metrics["duration_s"]), 1e-9)
+    slowness = max(0.0, 1.0 - float(metrics["path_length_m"]) / duration / cruise_speed_mps)
     if isinstance(task, WallFollowingTask):
         return (_value(metrics, "wall_distance_rmse_m", NO_SIGNAL_ERROR_M) + collisions + missed
-                + 0.002 * float(metrics["duration_s"]) + 0.2 * float(metrics["heading_rate_rms_dps"]))
+                + SLOWNESS_WEIGHT * slowness + 0.2 * float(metrics["heading_rate_rms_dps"]))
     if isinstance(task, TargetFollowingTask):
         return (_value(metrics, "target_distance_rmse_m", NO_SIGNAL_ERROR_M)
                 + 10.0 * (1.0 - _value(metrics, "target_band_frac", 0.0))
                 + 20.0 * float(metrics["track_losses"] or 0) + collisions)
-    return 0.01 * float(metrics["path_length_m"]) + collisions + missed + 0.002 * float(metrics["duration_s"])
+    return 0.01 * float(metrics["path_length_m"]) + collisions + missed + SLOWNESS_WEIGHT * slowness

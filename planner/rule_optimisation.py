@@ -42,7 +42,8 @@ def rule_cost(scenario: Scenario, encoding: RuleEncoding,
         batch_rules = [r for r in rules for _ in range(n_seeds)]
         rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
         result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False)
-        scores = np.array([episode_fitness(fuzzy.task, compute_metrics(result, b, with_grid=False))
+        cruise = fuzzy.vehicle.cruise_speed_mps
+        scores = np.array([episode_fitness(fuzzy.task, compute_metrics(result, b, with_grid=False), cruise)
                            for b in range(len(batch_rules))])
         return scores.reshape(len(rules), n_seeds).mean(axis=1)
 
@@ -67,8 +68,10 @@ def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: i
         params = AcoParams(archive_size=max(2, (5 * population) // 6), ants=population)
     else:
         raise PlannerError("method must be one of aco_pso, pso, aco")
+    # the hand-written rules seed the first population: the paper optimises its preliminary rules
+    start = encoding.encode(encoding.template)[None, :]
     result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(), method=method,  # type: ignore[arg-type]
-                      params=params, iterations=iterations, rng=rng, callback=callback)
+                      params=params, iterations=iterations, rng=rng, callback=callback, initial=start)
     rules = encoding.decode(result.x, name=f"{method}-optimised")
     return rules, result
 

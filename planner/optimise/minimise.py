@@ -162,7 +162,7 @@ def _default_params(method: str) -> Any:
 def minimise(cost: Cost, bounds: ArrayLike, *, method: Method = "aco_pso", params: Any = None,
              iterations: int = 150, rng: np.random.Generator | None = None,
              callback: Callable[[OptimiseProgress], bool | None] | None = None,
-             state: OptimiseState | None = None) -> OptimiseResult:
+             state: OptimiseState | None = None, initial: ArrayLike | None = None) -> OptimiseResult:
     """Minimise ``cost`` over the box ``bounds (N, 2)`` with exactly ``population * iterations``
     evaluations (``params.population``; ACO_R: ``params.ants``).
 
@@ -173,6 +173,8 @@ def minimise(cost: Cost, bounds: ArrayLike, *, method: Method = "aco_pso", param
         rng: the random stream (required unless resuming from ``state``).
         callback: called after every iteration; return False to stop (the result says so).
         state: resume a stopped run (same method; params must be the same).
+        initial: candidates ``(M, N)`` (``M <= population``, inside the box) that take the first rows
+            of iteration 0 instead of uniform samples (e.g. a hand-made solution to improve on).
     """
     if method not in METHODS:
         raise PlannerError(f"optimise method must be one of {', '.join(METHODS)}")
@@ -201,6 +203,11 @@ def minimise(cost: Cost, bounds: ArrayLike, *, method: Method = "aco_pso", param
     while state.iteration < iterations:
         if state.iteration == 0:
             x = lo + (hi - lo) * stream.random((population, lo.shape[0]))
+            if initial is not None:
+                seeds = np.atleast_2d(np.asarray(initial, dtype=np.float64))
+                if seeds.shape[1] != lo.shape[0] or seeds.shape[0] > population:
+                    raise PlannerError("initial must be (M <= population, N) candidates")
+                x[: seeds.shape[0]] = np.clip(seeds, lo, hi)
             f = _evaluate(cost, x)
             _initial(method, params, x, f, state.arrays)
         else:

@@ -149,3 +149,20 @@ def test_cost_of_wrong_shape_is_a_clear_error() -> None:
     with pytest.raises(PlannerError, match="cost returned"):
         minimise(lambda x: np.zeros(x.shape[0] + 1), [[0.0, 1.0]] * 2, method="pso", iterations=2,
                  rng=np.random.default_rng(0))
+
+
+def test_initial_candidates_open_the_first_population() -> None:
+    seen: list[np.ndarray] = []
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        seen.append(x.copy())
+        return sphere(x)
+
+    start = np.array([[0.5, -0.25, 0.125]])
+    result = minimise(cost, [[-1.0, 1.0]] * 3, method="aco_pso", iterations=3, initial=start,
+                      rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(seen[0][0], start[0])
+    assert result.history[0] == pytest.approx(float(sphere(start)[0]))
+    with pytest.raises(PlannerError, match="initial"):
+        minimise(sphere, [[-1.0, 1.0]] * 3, method="pso", iterations=2, initial=np.zeros((1, 2)),
+                 rng=np.random.default_rng(0))

@@ -52,17 +52,19 @@ WALL = WallFollowingTask("starboard", 4.0)
 TARGET = TargetFollowingTask(TargetTrack(np.array([0.0, 10.0]), np.zeros((2, 2))), 8.5)
 BASE = {"collisions": 0, "reached_goal": True, "duration_s": 500.0, "heading_rate_rms_dps": 1.0,
         "path_length_m": 700.0, "track_losses": None}
+SLOW = 5.0 * (1.0 - 700.0 / 500.0 / 2.0)  # cruise 2 m/s, 1.4 m/s made good
 
 
 @pytest.mark.parametrize(("task", "extra", "expected"), [
-    (WALL, {"wall_distance_rmse_m": 0.5}, 0.5 + 0.002 * 500 + 0.2 * 1.0),
+    (WALL, {"wall_distance_rmse_m": 0.5}, 0.5 + SLOW + 0.2 * 1.0),
     (WALL, {"wall_distance_rmse_m": 0.5, "collisions": 2, "reached_goal": False},
-     0.5 + 100.0 + 20.0 + 1.0 + 0.2),
-    (WALL, {"wall_distance_rmse_m": None}, 20.0 + 1.0 + 0.2),
+     0.5 + 100.0 + 20.0 + SLOW + 0.2),
+    (WALL, {"wall_distance_rmse_m": None}, 20.0 + SLOW + 0.2),
+    (WALL, {"wall_distance_rmse_m": 0.5, "path_length_m": 1500.0}, 0.5 + 0.0 + 0.2),
     (TARGET, {"target_distance_rmse_m": 0.4, "target_band_frac": 0.9, "track_losses": 1},
      0.4 + 10.0 * 0.1 + 20.0),
     (TARGET, {"target_distance_rmse_m": None, "target_band_frac": None, "track_losses": 0}, 20.0 + 10.0),
-    (WaypointsTask(), {}, 0.01 * 700 + 0.002 * 500),
+    (WaypointsTask(), {}, 0.01 * 700 + SLOW),
 ])
 def test_episode_fitness_follows_the_frozen_formulas(task, extra: dict, expected: float) -> None:
-    assert episode_fitness(task, BASE | extra) == pytest.approx(expected)
+    assert episode_fitness(task, BASE | extra, 2.0) == pytest.approx(expected)

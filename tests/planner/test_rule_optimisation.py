@@ -33,7 +33,8 @@ def test_cost_is_the_mean_fitness_over_common_seeds(short_canal) -> None:
         for seed in (4, 5):
             result = simulate(short_canal, rngs=[np.random.default_rng(seed)],
                               rules=[encoding.decode(vector)])
-            scores.append(episode_fitness(short_canal.task, compute_metrics(result, 0)))
+            scores.append(episode_fitness(short_canal.task, compute_metrics(result, 0),
+                                          short_canal.vehicle.cruise_speed_mps))
         expected.append(np.mean(scores))
     np.testing.assert_allclose(costs, expected)
 
