@@ -47,7 +47,8 @@ from planner.perception import (
 from planner.sonar import advance_head
 from planner.vehicle import step_vehicle
 
-__all__ = ["advance", "target_position", "H_T", "N_HISTORY", "N_AUX", "N_PING"]
+__all__ = ["advance", "advance_serial", "advance_parallel", "target_position", "H_T", "N_HISTORY", "N_AUX",
+           "N_PING"]
 
 # history columns
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
@@ -206,182 +207,217 @@ def _record(history, b, row, t_s, vstate, aux, course, speed_cmd, heading_cmd, w
     h[H_VG_E] = aux[b, A_VG_E]
 
 
-@jit_parallel
-def advance(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
-            waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
-            tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
-            consequents, noise, uniform, gust_noise, history, pings, record_pings):
-    """Advance every vehicle ``n_steps`` steps from global step ``step0``.
-
-    ``noise``/``uniform`` are ``(B, n_steps, P)`` per ping slot, ``gust_noise`` ``(B, n_steps, 2)``;
-    ``history`` rows ``step0 + 1 ... step0 + n_steps`` are written (row 0 is the initial state).
-    """
-    n_vehicles = vstate.shape[0]
+@jit
+def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+                     waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
+                     tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
+                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings):
+    """Advance vehicle ``b`` by ``n_steps`` steps from global step ``step0`` (see ``advance``)."""
     dt = cfg[L.C_DT]
     task = int(cfg[L.C_TASK])
     kind = int(cfg[L.C_KIND])
     side = cfg[L.C_SIDE]
     n_rays = int(cfg[L.C_RAYS])
-    for b in prange(n_vehicles):
-        prev = np.empty(5)
-        valid = np.zeros(points.shape[1], dtype=np.bool_)
-        grid_ok = np.ones(points.shape[1], dtype=np.bool_)
-        wall = np.zeros(N_WALL)
-        sect_dist = np.empty(N_SECTORS)
-        sect_n = np.zeros(N_SECTORS)
-        sect_e = np.zeros(N_SECTORS)
-        fuzzy_x = np.zeros(9)
-        firing = np.zeros(centres.shape[1])
-        ray_offsets = np.empty(n_rays)
-        for k in range(n_rays):
-            ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
-        for k in range(n_steps):
-            if aux[b, A_DONE] > 0.5:
-                break
-            step = step0 + k
-            t = step * dt
-            pos_n = vstate[b, 0]
-            pos_e = vstate[b, 1]
-            yaw = vstate[b, 2]
-            # --- environment at the vehicle (the DVL measures it) ---
-            c_n, c_e = sample_current(cur_times, cur_origin, cur_cell, cur_north, cur_east, t, pos_n, pos_e)
-            c_n += aux[b, A_GUST_N]
-            c_e += aux[b, A_GUST_E]
-            # --- perception ---
-            count = int(pmeta[b, 1])
-            if step % VALIDITY_EVERY_STEPS == 0:
-                # the grid's verdict on old points changes slowly: re-check it once a second
-                for q in range(count):
-                    grid_ok[q] = point_is_valid(points[b], q, t, math.inf, grid_occ[b], grid_emp[b],
-                                                cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
-                                                cfg[L.C_OCC_BELIEF] * 0.75)
+    prev = np.empty(5)
+    valid = np.zeros(points.shape[1], dtype=np.bool_)
+    grid_ok = np.ones(points.shape[1], dtype=np.bool_)
+    wall = np.zeros(N_WALL)
+    sect_dist = np.empty(N_SECTORS)
+    sect_n = np.zeros(N_SECTORS)
+    sect_e = np.zeros(N_SECTORS)
+    fuzzy_x = np.zeros(9)
+    firing = np.zeros(centres.shape[1])
+    ray_offsets = np.empty(n_rays)
+    for k in range(n_rays):
+        ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
+    for k in range(n_steps):
+        if aux[b, A_DONE] > 0.5:
+            break
+        step = step0 + k
+        t = step * dt
+        pos_n = vstate[b, 0]
+        pos_e = vstate[b, 1]
+        yaw = vstate[b, 2]
+        # --- environment at the vehicle (the DVL measures it) ---
+        c_n, c_e = sample_current(cur_times, cur_origin, cur_cell, cur_north, cur_east, t, pos_n, pos_e)
+        c_n += aux[b, A_GUST_N]
+        c_e += aux[b, A_GUST_E]
+        # --- perception ---
+        count = int(pmeta[b, 1])
+        if step % VALIDITY_EVERY_STEPS == 0:
+            # the grid's verdict on old points changes slowly: re-check it once a second
             for q in range(count):
-                valid[q] = grid_ok[q] and t - points[b, q, 2] <= cfg[L.C_MAX_AGE]
-            vg_n = aux[b, A_VG_N]
-            vg_e = aux[b, A_VG_E]
-            vg = math.hypot(vg_n, vg_e)
-            if vg > 0.2:
-                course_n = vg_n / vg
-                course_e = vg_e / vg
-            else:
-                course_n = math.cos(yaw)
-                course_e = math.sin(yaw)
-            wall[W_FOUND] = 0.0
-            if task == L.TASK_WALL:
-                # look for a corner ahead early enough to round it on its arc
-                turn_radius = max(vstate[b, 3], 0.5) / cfg[L.C_MAX_YAW_RATE]
-                anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
-                reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
-                has_prev = t - aux[b, A_WALL_T] <= cfg[L.C_WALL_MEMORY]
-                # no hysteresis while rounding an end point: a wall further on may take over
-                penalty = 0.0 if aux[b, A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
-                estimate_wall(points[b], valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
-                              cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
-                              aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
-                              penalty, grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
-                              cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
-                if wall[W_FOUND] > 0.5:
-                    if has_prev and (wall[W_ROUNDING] > 0.5 or aux[b, A_WALL_ROUNDING] > 0.5):
-                        limit_wall_turn(wall, aux[b, A_WALL_NN], aux[b, A_WALL_NE], side,
-                                        WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
-                    aux[b, A_WALL_N] = wall[W_N]
-                    aux[b, A_WALL_E] = wall[W_E]
-                    aux[b, A_WALL_NN] = wall[W_NN]
-                    aux[b, A_WALL_NE] = wall[W_NE]
-                    aux[b, A_WALL_T] = t
-                    aux[b, A_WALL_ROUNDING] = wall[W_ROUNDING]
-                elif has_prev:
-                    # dead reckoning on the last line for a while
-                    remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
-                                  pos_n, pos_e, side, wall)
-            sector_obstacles(points[b], valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
-                             cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
-            # --- goal geometry and decision ---
-            sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
-            goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
-                cfg, t, pos_n, pos_e, yaw, wall, waypoints, aux[b, A_WAYPOINT], start_pos[0], start_pos[1],
-                track[b], sigma, aux[b, A_INTEGRAL])
-            v_ref = cfg[L.C_CRUISE]
-            if task == L.TASK_TARGET:
-                if track[b, T.T_STATUS] == T.STATUS_NONE:
-                    v_ref = 0.5 * cfg[L.C_CRUISE]
-                else:
-                    rng_t = math.hypot(track[b, T.T_N] - pos_n, track[b, T.T_E] - pos_e)
-                    v_t = math.hypot(track[b, T.T_VN], track[b, T.T_VE])
-                    v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
-                    v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
-            if kind == L.KIND_LOS:
-                aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
-                aim_e = tgt_e if task == L.TASK_TARGET and tgt_w > 0.0 else goal_e
-                course = math.atan2(aim_e - pos_e, aim_n - pos_n)
-                speed_cmd = v_ref
-                if has_path and sigma > 0.0:
-                    look = cfg[L.C_LOOKAHEAD]
-                    shifted = cross + sigma * aux[b, A_INTEGRAL]
-                    aux[b, A_INTEGRAL] += dt * look * cross / (shifted * shifted + look * look)
-                    lim = cfg[L.C_LOS_LIMIT]
-                    aux[b, A_INTEGRAL] = min(max(aux[b, A_INTEGRAL], -lim), lim)
-            else:
-                if task == L.TASK_TARGET:
-                    task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
-                else:
-                    task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
-                course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
-                                           tgt_e, tgt_w, task_distance, sect_dist, sect_n, sect_e, fuzzy_x,
-                                           firing, centres[b], widths[b], consequents[b], v_ref)
-            if task == L.TASK_TARGET and track[b, T.T_STATUS] != T.STATUS_NONE:
-                speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
-            heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
-            # --- vehicle ---
-            for q in range(5):
-                prev[q] = vstate[b, q]
-            step_vehicle(vstate[b], speed_cmd, heading_cmd, c_n, c_e, cfg[L.C_MAX_SPEED],
-                         cfg[L.C_MAX_YAW_RATE], cfg[L.C_SPEED_TAU], cfg[L.C_YAW_TAU],
-                         cfg[L.C_HEADING_GAIN], dt)
-            aux[b, A_VG_N] = (vstate[b, 0] - prev[0]) / dt
-            aux[b, A_VG_E] = (vstate[b, 1] - prev[1]) / dt
-            # --- sonar pings during the step, each with its own pose ---
-            slot = 0
-            t_end = t + dt
-            while aux[b, A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
-                tp = aux[b, A_NEXT_PING]
-                frac = (tp - t) / dt
-                _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points,
-                      pmeta, segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times,
-                      tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings, grid_ok)
-                aux[b, A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
-                slot += 1
-            if task == L.TASK_TARGET:
-                T.predict_track(track[b], t_end, cfg[L.C_TRK_Q])
-                T.check_timeout(track[b], t_end, cfg[L.C_TRK_TIMEOUT])
-            # --- gust (Gauss-Markov) ---
-            aux[b, A_GUST_N] = cfg[L.C_GUST_A] * aux[b, A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
-            aux[b, A_GUST_E] = cfg[L.C_GUST_A] * aux[b, A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
-            wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
-            _record(history, b, step + 1, t_end, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed,
-                    track, c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
+                grid_ok[q] = point_is_valid(points[b], q, t, math.inf, grid_occ[b], grid_emp[b],
+                                            cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                            cfg[L.C_OCC_BELIEF] * 0.75)
+        for q in range(count):
+            valid[q] = grid_ok[q] and t - points[b, q, 2] <= cfg[L.C_MAX_AGE]
+        vg_n = aux[b, A_VG_N]
+        vg_e = aux[b, A_VG_E]
+        vg = math.hypot(vg_n, vg_e)
+        if vg > 0.2:
+            course_n = vg_n / vg
+            course_e = vg_e / vg
+        else:
+            course_n = math.cos(yaw)
+            course_e = math.sin(yaw)
+        wall[W_FOUND] = 0.0
+        if task == L.TASK_WALL:
+            # look for a corner ahead early enough to round it on its arc
+            turn_radius = max(vstate[b, 3], 0.5) / cfg[L.C_MAX_YAW_RATE]
+            anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
+            reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
+            has_prev = t - aux[b, A_WALL_T] <= cfg[L.C_WALL_MEMORY]
+            # no hysteresis while rounding an end point: a wall further on may take over
+            penalty = 0.0 if aux[b, A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
+            estimate_wall(points[b], valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
+                          cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
+                          aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
+                          penalty, grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
+                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
             if wall[W_FOUND] > 0.5:
-                mode = 3.0 if wall[W_NEXT] > 0.5 else (2.0 if wall[W_ROUNDING] > 0.5 else 1.0)
+                if has_prev and (wall[W_ROUNDING] > 0.5 or aux[b, A_WALL_ROUNDING] > 0.5):
+                    limit_wall_turn(wall, aux[b, A_WALL_NN], aux[b, A_WALL_NE], side,
+                                    WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
+                aux[b, A_WALL_N] = wall[W_N]
+                aux[b, A_WALL_E] = wall[W_E]
+                aux[b, A_WALL_NN] = wall[W_NN]
+                aux[b, A_WALL_NE] = wall[W_NE]
+                aux[b, A_WALL_T] = t
+                aux[b, A_WALL_ROUNDING] = wall[W_ROUNDING]
+            elif has_prev:
+                # dead reckoning on the last line for a while
+                remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
+                              pos_n, pos_e, side, wall)
+        sector_obstacles(points[b], valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
+                         cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
+        # --- goal geometry and decision ---
+        sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
+        goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
+            cfg, t, pos_n, pos_e, yaw, wall, waypoints, aux[b, A_WAYPOINT], start_pos[0], start_pos[1],
+            track[b], sigma, aux[b, A_INTEGRAL])
+        v_ref = cfg[L.C_CRUISE]
+        if task == L.TASK_TARGET:
+            if track[b, T.T_STATUS] == T.STATUS_NONE:
+                v_ref = 0.5 * cfg[L.C_CRUISE]
             else:
-                mode = 0.0
-            history[b, step + 1, H_WALL_MODE] = mode
-            # --- route progress and end conditions ---
-            new_n = vstate[b, 0]
-            new_e = vstate[b, 1]
-            n_wp = waypoints.shape[0]
-            goal_n = waypoints[n_wp - 1, 0]
-            goal_e = waypoints[n_wp - 1, 1]
+                rng_t = math.hypot(track[b, T.T_N] - pos_n, track[b, T.T_E] - pos_e)
+                v_t = math.hypot(track[b, T.T_VN], track[b, T.T_VE])
+                v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
+                v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
+        if kind == L.KIND_LOS:
+            aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
+            aim_e = tgt_e if task == L.TASK_TARGET and tgt_w > 0.0 else goal_e
+            course = math.atan2(aim_e - pos_e, aim_n - pos_n)
+            speed_cmd = v_ref
+            if has_path and sigma > 0.0:
+                look = cfg[L.C_LOOKAHEAD]
+                shifted = cross + sigma * aux[b, A_INTEGRAL]
+                aux[b, A_INTEGRAL] += dt * look * cross / (shifted * shifted + look * look)
+                lim = cfg[L.C_LOS_LIMIT]
+                aux[b, A_INTEGRAL] = min(max(aux[b, A_INTEGRAL], -lim), lim)
+        else:
             if task == L.TASK_TARGET:
-                if t_end >= cfg[L.C_TARGET_END]:
-                    aux[b, A_DONE] = 1.0
+                task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
             else:
-                idx = int(aux[b, A_WAYPOINT])
-                if task == L.TASK_WAYPOINTS and idx < n_wp - 1:
-                    to_waypoint = math.hypot(waypoints[idx, 0] - new_n, waypoints[idx, 1] - new_e)
-                    if to_waypoint < cfg[L.C_WAYPOINT_ACCEPT]:
-                        aux[b, A_WAYPOINT] = idx + 1.0
-                        aux[b, A_INTEGRAL] = 0.0
-                elif math.hypot(goal_n - new_n, goal_e - new_e) <= cfg[L.C_GOAL_TOL]:
-                    aux[b, A_DONE] = 1.0
-            if aux[b, A_DONE] > 0.5:
-                aux[b, A_DONE_STEP] = step + 1.0
+                task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
+            course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
+                                       tgt_e, tgt_w, task_distance, sect_dist, sect_n, sect_e, fuzzy_x,
+                                       firing, centres[b], widths[b], consequents[b], v_ref)
+        if task == L.TASK_TARGET and track[b, T.T_STATUS] != T.STATUS_NONE:
+            speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
+        heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
+        # --- vehicle ---
+        for q in range(5):
+            prev[q] = vstate[b, q]
+        step_vehicle(vstate[b], speed_cmd, heading_cmd, c_n, c_e, cfg[L.C_MAX_SPEED],
+                     cfg[L.C_MAX_YAW_RATE], cfg[L.C_SPEED_TAU], cfg[L.C_YAW_TAU],
+                     cfg[L.C_HEADING_GAIN], dt)
+        aux[b, A_VG_N] = (vstate[b, 0] - prev[0]) / dt
+        aux[b, A_VG_E] = (vstate[b, 1] - prev[1]) / dt
+        # --- sonar pings during the step, each with its own pose ---
+        slot = 0
+        t_end = t + dt
+        while aux[b, A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
+            tp = aux[b, A_NEXT_PING]
+            frac = (tp - t) / dt
+            _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+                  pmeta, segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times,
+                  tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings, grid_ok)
+            aux[b, A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
+            slot += 1
+        if task == L.TASK_TARGET:
+            T.predict_track(track[b], t_end, cfg[L.C_TRK_Q])
+            T.check_timeout(track[b], t_end, cfg[L.C_TRK_TIMEOUT])
+        # --- gust (Gauss-Markov) ---
+        aux[b, A_GUST_N] = cfg[L.C_GUST_A] * aux[b, A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
+        aux[b, A_GUST_E] = cfg[L.C_GUST_A] * aux[b, A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
+        wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
+        _record(history, b, step + 1, t_end, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed,
+                track, c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
+        if wall[W_FOUND] > 0.5:
+            mode = 3.0 if wall[W_NEXT] > 0.5 else (2.0 if wall[W_ROUNDING] > 0.5 else 1.0)
+        else:
+            mode = 0.0
+        history[b, step + 1, H_WALL_MODE] = mode
+        # --- route progress and end conditions ---
+        new_n = vstate[b, 0]
+        new_e = vstate[b, 1]
+        n_wp = waypoints.shape[0]
+        goal_n = waypoints[n_wp - 1, 0]
+        goal_e = waypoints[n_wp - 1, 1]
+        if task == L.TASK_TARGET:
+            if t_end >= cfg[L.C_TARGET_END]:
+                aux[b, A_DONE] = 1.0
+        else:
+            idx = int(aux[b, A_WAYPOINT])
+            if task == L.TASK_WAYPOINTS and idx < n_wp - 1:
+                to_waypoint = math.hypot(waypoints[idx, 0] - new_n, waypoints[idx, 1] - new_e)
+                if to_waypoint < cfg[L.C_WAYPOINT_ACCEPT]:
+                    aux[b, A_WAYPOINT] = idx + 1.0
+                    aux[b, A_INTEGRAL] = 0.0
+            elif math.hypot(goal_n - new_n, goal_e - new_e) <= cfg[L.C_GOAL_TOL]:
+                aux[b, A_DONE] = 1.0
+        if aux[b, A_DONE] > 0.5:
+            aux[b, A_DONE_STEP] = step + 1.0
+
+
+@jit
+def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+                   waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
+                   tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
+                   consequents, noise, uniform, gust_noise, history, pings, record_pings):
+    """``advance`` one vehicle after the other (no thread pool: compiles faster for a single run)."""
+    for b in range(vstate.shape[0]):
+        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+                         pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
+                         has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
+                         cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
+                         record_pings)
+
+
+@jit_parallel
+def advance_parallel(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+                     waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
+                     tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
+                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings):
+    """``advance`` with the vehicles spread over numba's threads (they are independent)."""
+    for b in prange(vstate.shape[0]):
+        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+                         pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
+                         has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
+                         cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
+                         record_pings)
+
+
+def advance(*args) -> None:
+    """Advance every vehicle ``n_steps`` steps from global step ``step0``.
+
+    Arguments as ``advance_serial``. ``noise``/``uniform`` are ``(B, n_steps, P)`` per ping slot,
+    ``gust_noise`` ``(B, n_steps, 2)``; ``history`` rows ``step0 + 1 ... step0 + n_steps`` are
+    written (row 0 is the initial state). A batch of one runs serially, larger ones in parallel;
+    the results are the same (vehicles are independent).
+    """
+    vstate = args[3]
+    kernel = advance_serial if vstate.shape[0] == 1 else advance_parallel
+    kernel(*args)
