@@ -192,10 +192,6 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
     if kind not in PLANNER_KINDS:
         raise MissionError.at("planner.kind", f"must be one of {', '.join(PLANNER_KINDS)}")
     task = mission.task
-    if settings.q_learning.enabled:
-        # accepted by the format, but not flown yet: refusing beats silently ignoring it
-        raise MissionError.at("planner.q_learning.enabled", "online fuzzy Q-learning is not available "
-                              "in this version; set it to false")
     with _at("planner"):
         tracker = TrackerParams()
         if isinstance(task, TargetFollowingTask) and task.tracker_timeout_s is not None:

@@ -21,9 +21,11 @@ from planner.jit import jit, jit_parallel, prange
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     decide,
+    fire,
     goal_geometry,
     heading_for_course,
     sector_obstacles,
+    step_reward,
     water_speed_for_ground_speed,
 )
 from planner.occupancy_grid import occupied_near, update_ping
@@ -44,6 +46,7 @@ from planner.perception import (
     push_point,
     remember_wall,
 )
+from planner.q_learning import choose_candidates, td_update
 from planner.sonar import advance_head
 from planner.vehicle import step_vehicle
 
@@ -211,7 +214,8 @@ def _record(history, b, row, t_s, vstate, aux, course, speed_cmd, heading_cmd, w
 def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
                      waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                      tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
-                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings):
+                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
+                     qstate, explore, scales):
     """Advance vehicle ``b`` by ``n_steps`` steps from global step ``step0`` (see ``advance``)."""
     dt = cfg[L.C_DT]
     task = int(cfg[L.C_TASK])
@@ -227,6 +231,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     sect_e = np.zeros(N_SECTORS)
     fuzzy_x = np.zeros(9)
     firing = np.zeros(centres.shape[1])
+    choice = np.zeros(centres.shape[1], dtype=np.int64)
     ray_offsets = np.empty(n_rays)
     for k in range(n_rays):
         ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
@@ -321,9 +326,17 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
             else:
                 task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
+            if kind == L.KIND_FUZZY:
+                fire(cfg, vstate[b, 3], task_distance, sect_dist, fuzzy_x, firing, centres[b], widths[b])
+                if cfg[L.C_QL_ENABLED] > 0.5:
+                    # fuzzy Q-learning (eqs 21-25): learn from the step just flown, then choose
+                    reward = step_reward(cfg, task, wall, cross, tgt_n - pos_n, tgt_e - pos_e, tgt_w,
+                                         vstate[b, 4])
+                    td_update(qstate[b], firing, reward, cfg[L.C_QL_GAMMA], cfg[L.C_QL_STEP])
+                    choose_candidates(qstate[b], firing, cfg[L.C_QL_EPSILON], explore[b, k], choice)
             course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
-                                       tgt_e, tgt_w, task_distance, sect_dist, sect_n, sect_e, fuzzy_x,
-                                       firing, centres[b], widths[b], consequents[b], v_ref)
+                                       tgt_e, tgt_w, sect_dist, sect_n, sect_e, firing, consequents[b],
+                                       choice, scales, v_ref)
         if task == L.TASK_TARGET and track[b, T.T_STATUS] != T.STATUS_NONE:
             speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
         heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
@@ -386,28 +399,30 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
 def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
                    waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                    tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
-                   consequents, noise, uniform, gust_noise, history, pings, record_pings):
+                   consequents, noise, uniform, gust_noise, history, pings, record_pings,
+                     qstate, explore, scales):
     """``advance`` one vehicle after the other (no thread pool: compiles faster for a single run)."""
     for b in range(vstate.shape[0]):
         _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
                          pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                          has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
                          cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
-                         record_pings)
+                         record_pings, qstate, explore, scales)
 
 
 @jit_parallel
 def advance_parallel(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
                      waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                      tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
-                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings):
+                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
+                     qstate, explore, scales):
     """``advance`` with the vehicles spread over numba's threads (they are independent)."""
     for b in prange(vstate.shape[0]):
         _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
                          pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                          has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
                          cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
-                         record_pings)
+                         record_pings, qstate, explore, scales)
 
 
 def advance(*args) -> None:

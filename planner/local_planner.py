@@ -45,7 +45,8 @@ from planner.perception import (
 )
 from planner.potential_field import attraction_magnitude, repulsion_magnitude
 
-__all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "decide", "heading_for_course",
+__all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
+           "heading_for_course",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "water_speed_for_ground_speed"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
@@ -263,12 +264,28 @@ def _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect
 
 
 @jit
+def fire(cfg, water_speed, task_distance_m, sect_dist, fuzzy_x, firing, centres, widths):
+    """Fuzzy inputs ``fuzzy_x (9,)`` and normalised firing ``firing (R,)`` of the rule base.
+
+    ``task_distance_m`` feeds the ``goal`` input: the distance to the route's end (wall and route
+    tasks) or the range error to the target (target tasks), not to the carrot.
+    """
+    sense = cfg[L.C_SENSE_RANGE]
+    for i in range(7):
+        fuzzy_x[i] = min(sect_dist[FUZZY_SECTORS[i]] / sense, 1.0)
+    fuzzy_x[7] = min(task_distance_m / cfg[L.C_GOAL_SCALE], 1.0)
+    fuzzy_x[8] = min(water_speed / cfg[L.C_MAX_SPEED], 1.0)
+    fire_rules(fuzzy_x, centres, widths, int(cfg[L.C_FIRING]), cfg[L.C_TYPE2_SPREAD], firing)
+
+
+@jit
 def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target_e, target_weight,
-           task_distance_m, sect_dist, sect_n, sect_e, fuzzy_x, firing, centres, widths, consequents, v_ref):
+           sect_dist, sect_n, sect_e, firing, consequents, choice, scales, v_ref):
     """Desired course (rad) and speed (m/s) of the APF or fuzzy decider.
 
-    ``task_distance_m`` feeds the fuzzy ``goal`` input: the distance to the route's end (wall and
-    route tasks) or the range error to the target (target tasks), not to the carrot.
+    Fuzzy: ``firing`` from :func:`fire`; rule ``p`` flies its consequent with ``k_att``, ``k_rep``
+    and ``speed_factor`` scaled by row ``choice[p]`` of ``scales`` (row 0 is all ones: the rule as
+    written; fuzzy Q-learning picks other rows).
     """
     kind = int(cfg[L.C_KIND])
     gamma_goal = cfg[L.C_GAMMA_GOAL]
@@ -284,12 +301,6 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
                           heading_e)
         speed = v_ref
     else:
-        sense = cfg[L.C_SENSE_RANGE]
-        for i in range(7):
-            fuzzy_x[i] = min(sect_dist[FUZZY_SECTORS[i]] / sense, 1.0)
-        fuzzy_x[7] = min(task_distance_m / cfg[L.C_GOAL_SCALE], 1.0)
-        fuzzy_x[8] = min(water_speed / cfg[L.C_MAX_SPEED], 1.0)
-        fire_rules(fuzzy_x, centres, widths, int(cfg[L.C_FIRING]), cfg[L.C_TYPE2_SPREAD], firing)
         f_n = 0.0
         f_e = 0.0
         speed_factor = 0.0
@@ -297,13 +308,16 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
             w = firing[p]
             if w < 1e-9:
                 continue
+            c = choice[p]
+            k_att = consequents[p, 0] * scales[c, 0]
+            k_rep = consequents[p, 1] * scales[c, 1]
             r_n, r_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
-                              sect_n, sect_e, consequents[p, 0], consequents[p, 1], consequents[p, 2],
-                              consequents[p, 3], consequents[p, 4], gamma_goal, gamma_target, form,
-                              water_speed, k_tangent, heading_n, heading_e)
+                              sect_n, sect_e, k_att, k_rep, consequents[p, 2], consequents[p, 3],
+                              consequents[p, 4], gamma_goal, gamma_target, form, water_speed, k_tangent,
+                              heading_n, heading_e)
             f_n += w * r_n
             f_e += w * r_e
-            speed_factor += w * consequents[p, 5]
+            speed_factor += w * consequents[p, 5] * scales[c, 2]
         speed = v_ref * speed_factor
     if f_n * f_n + f_e * f_e < 1e-18:
         return yaw, speed
@@ -330,3 +344,20 @@ def water_speed_for_ground_speed(course_rad, ground_speed_mps, current_n, curren
     w_n = ground_speed_mps * u_n - current_n
     w_e = ground_speed_mps * u_e - current_e
     return min(math.sqrt(w_n * w_n + w_e * w_e), max_speed_mps)
+
+
+@jit
+def step_reward(cfg, task, wall, cross_track_m, to_target_n, to_target_e, target_weight, yaw_rate_rad_s):
+    """The fuzzy Q-learning reward of the state reached (``planner.q_learning``)."""
+    joggle = 0.02 * abs(math.degrees(yaw_rate_rad_s))
+    if task == L.TASK_WALL:
+        if wall[W_FOUND] < 0.5:
+            return -2.0 - joggle
+        ref = cfg[L.C_WALL_DISTANCE]
+        return -min(abs(wall[W_DIST] - ref) / ref, 2.0) - joggle
+    if task == L.TASK_TARGET:
+        if target_weight <= 0.0:
+            return -2.0 - joggle
+        follow = cfg[L.C_FOLLOW_DISTANCE]
+        return -min(abs(math.hypot(to_target_n, to_target_e) - follow) / follow, 2.0) - joggle
+    return -min(abs(cross_track_m) / 10.0, 2.0) - joggle

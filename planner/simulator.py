@@ -53,6 +53,7 @@ from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
 from planner.occupancy_grid import GridLayout, layout_for_bounds
+from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
 from planner.tasks import TargetFollowingTask, WallFollowingTask
 from planner.vehicle import heading_gain_per_s
@@ -236,6 +237,10 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_TRK_TIMEOUT] = p.tracker.timeout_s
     cfg[L.C_TRK_REF_RADIUS] = p.tracker.reference_radius_m
     cfg[L.C_TRK_GATE] = p.tracker.gate_m
+    cfg[L.C_QL_ENABLED] = 1.0 if (p.q_learning.enabled and p.is_fuzzy) else 0.0
+    cfg[L.C_QL_GAMMA] = p.q_learning.gamma
+    cfg[L.C_QL_STEP] = p.q_learning.alpha * p.q_learning.learning_rate
+    cfg[L.C_QL_EPSILON] = p.q_learning.epsilon
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
     return cfg
@@ -320,6 +325,9 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     for b, rng in enumerate(rngs):  # stationary start of the gust
         aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2)
 
+    learning = cfg[L.C_QL_ENABLED] > 0.5
+    n_rules = centres.shape[1]
+    qstate = np.zeros((n_vehicles, q_state_size(n_rules)))
     stopped = False
     step = 0
     while step < n_steps:
@@ -327,15 +335,18 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         noise = np.empty((n_vehicles, chunk, slots))
         uniform = np.empty((n_vehicles, chunk, slots))
         gust_noise = np.empty((n_vehicles, chunk, 2))
+        explore = np.zeros((n_vehicles, chunk if learning else 1, 2 * n_rules))
         for b, rng in enumerate(rngs):
             noise[b] = rng.standard_normal((chunk, slots))
             uniform[b] = rng.random((chunk, slots))
             gust_noise[b] = rng.standard_normal((chunk, 2))
+            if learning:  # drawn only when learning: runs without it keep their random streams
+                explore[b] = rng.random((chunk, 2 * n_rules))
         advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
                 scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
                 index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
                 cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents, noise, uniform,
-                gust_noise, history, pings, record_pings)
+                gust_noise, history, pings, record_pings, qstate, explore, CANDIDATE_SCALES)
         step += chunk
         done = aux[:, A_DONE] > 0.5
         if on_frame is not None:
@@ -360,5 +371,5 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         grid_layout=layout, grid_occupied=grid_occ, grid_empty=grid_emp,
         track_losses=track[:, T.T_LOSSES].astype(np.int64), reached_goal=reached, stopped=stopped,
         final_state={"vehicle": vstate, "aux": aux, "track": track, "points": points, "point_meta": pmeta,
-                     "config": cfg},
+                     "config": cfg, "q_learning": qstate},
     )

@@ -243,16 +243,15 @@ def test_planner_errors_become_mission_errors(minimal: dict[str, Any], monkeypat
     assert isinstance(info.value.__cause__, PlannerError)
 
 
-def test_q_learning_enabled_is_refused_until_it_is_flown() -> None:
+def test_q_learning_switch_reaches_the_planner() -> None:
     import json
     from pathlib import Path
 
-    from missions import MissionError, load_mission
+    from missions import load_mission
     from missions.compile import compile_mission
 
     example = Path(__file__).resolve().parents[2] / "missions" / "examples" / "canal_wall_following.json"
     doc = json.loads(example.read_text())
-    doc["planner"]["q_learning"] = {"enabled": True}
-    with pytest.raises(MissionError) as info:
-        compile_mission(load_mission(doc))
-    assert info.value.errors[0]["path"] == "planner.q_learning.enabled"
+    doc["planner"]["q_learning"] = {"enabled": True, "epsilon": 0.05}
+    config = compile_mission(load_mission(doc)).planner.q_learning
+    assert config.enabled and config.epsilon == 0.05
