@@ -166,3 +166,23 @@ def test_initial_candidates_open_the_first_population() -> None:
     with pytest.raises(PlannerError, match="initial"):
         minimise(sphere, [[-1.0, 1.0]] * 3, method="pso", iterations=2, initial=np.zeros((1, 2)),
                  rng=np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("method", "function"), [("pso", "rosenbrock"), ("aco_pso", "rosenbrock"),
+                                                  ("pso", "rastrigin"), ("aco_pso", "rastrigin")])
+def test_beside_scipy_differential_evolution_at_the_same_budget(method: str, function: str) -> None:
+    """The oracle in the same run: scipy's DE (best1bin, polish off), 60 evaluations per generation
+    (popsize 6 x D 10) for 150 generations = 9000 evaluations, same seeds; ours within 10x."""
+    from scipy.optimize import differential_evolution
+
+    f, bound = FUNCTIONS[function]
+    dim = 10
+    de = []
+    for seed in range(3):
+        result = differential_evolution(lambda x: float(f(x[None, :])[0]), [(-bound, bound)] * dim,
+                                        strategy="best1bin", popsize=6, maxiter=149, tol=0.0, polish=False,
+                                        seed=seed, init="random")
+        assert result.nfev <= 9000
+        de.append(result.fun)
+    ours = _median_cost(function, method, dim=dim, seeds=3)
+    assert ours <= 10.0 * max(float(np.median(de)), 1e-12)
