@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--rules", type=Path, action="append", default=[],
                       help="an auv-rules/1 file; flies as its planner kind (repeatable)")
     cmp_.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    cmp_.add_argument("--plot", type=Path, metavar="DIR",
+                      help="also write PNG plots of seed 0 (trajectories, heading, distance, speed)")
     return parser
 
 
@@ -236,6 +238,16 @@ def _compare(args: argparse.Namespace) -> int:
         return _error(f"{', '.join(missing)} needs an optimised rule set: give --rules RULES.json")
     seeds = list(range(args.seeds))
     summaries = compare_planners(mission, planners, seeds, rules)
+    if args.plot is not None:
+        try:
+            from server.plots import plot_comparison
+        except ImportError:
+            return _error("--plot needs matplotlib: pip install 'auv-mission-studio[plots]'")
+        try:
+            written = plot_comparison(mission, planners, args.plot, seed=seeds[0], rules=rules)
+        except OSError as exc:
+            return _error(f"--plot: cannot write to {args.plot}: {exc.strerror}")
+        sys.stderr.write("plots: " + ", ".join(str(p) for p in written) + "\n")
     columns = headline_metrics(mission.task.kind)
     if args.json:
         payload = {"mission": mission.name, "seeds": seeds, "planners": [

@@ -152,3 +152,15 @@ def test_compare_needs_rules_for_optimised_planners(tmp_path: Path,
     assert "--rules" in capsys.readouterr().err
     assert main(["compare", str(_short_target(tmp_path)), "--planners", "magic"]) == 2
     assert "unknown planner magic" in capsys.readouterr().err
+
+
+def test_compare_writes_the_figure_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from server.plots import PLOT_FILES
+
+    out = tmp_path / "plots"
+    assert main(["compare", str(_short_target(tmp_path)), "--seeds", "1", "--planners", "fixed_fuzzy,los",
+                 "--plot", str(out)]) == 0
+    assert "plots:" in capsys.readouterr().err
+    for name in PLOT_FILES:
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
