@@ -118,8 +118,9 @@ def rules_for(scenario: Scenario) -> FuzzyRules | None:
         return cfg.rules
     if cfg.kind == "fixed_fuzzy":
         return fixed_rules()
-    raise PlannerError(f"planner.rules: planner '{cfg.kind}' needs an optimised rule set and none is "
-                       "bundled yet; give planner.rules or use fixed_fuzzy")
+    raise PlannerError(f"planner.rules: planner '{cfg.kind}' needs an optimised rule set and none ships "
+                       "yet: give planner.rules, or make one with 'auv-studio optimize' and fly it with "
+                       "'run --rules', or use fixed_fuzzy")
 
 
 def grid_layout_for(scenario: Scenario) -> GridLayout:
