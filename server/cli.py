@@ -67,6 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--rules", type=Path, action="append", default=[],
                       help="an auv-rules/1 file; flies as its planner kind (repeatable)")
     cmp_.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    bench = sub.add_parser("bench", help="closed-loop vehicle-steps/s of the full pipeline on a mission")
+    bench.add_argument("mission", nargs="?", help="mission JSON file (default: the canal example)")
+    bench.add_argument("--batch", type=_bounded(1, 1000, "batch"), action="append",
+                       help="vehicles per batch (repeatable; default 1 and 60)")
+    bench.add_argument("--repeats", type=_bounded(1, 20, "repeats"), default=3)
     cmp_.add_argument("--plot", type=Path, metavar="DIR",
                       help="also write PNG plots of seed 0 (trajectories, heading, distance, speed)")
     return parser
@@ -267,6 +272,28 @@ def _compare(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _bench(args: argparse.Namespace) -> int:
+    path = Path(args.mission) if args.mission else Path(__file__).resolve().parents[1] / "missions" / \
+        "examples" / "canal_wall_following.json"
+    mission = load_mission(path)
+    scenario = compile_mission(mission)
+    simulate(scenario, rngs=[np.random.default_rng(0)], record_pings=False)  # load or compile kernels
+    sys.stdout.write(f"{mission.name}: closed loop (sonar + grid + tracker + planner + vehicle), "
+                     f"best of {args.repeats}\n")
+    for batch in args.batch or [1, 60]:
+        best = float("inf")
+        steps = 0
+        for _ in range(args.repeats):
+            started = time.perf_counter()
+            result = simulate(scenario, rngs=[np.random.default_rng(s) for s in range(batch)],
+                              record_pings=False)
+            best = min(best, time.perf_counter() - started)
+            steps = int((result.n_rows - 1).sum())
+        sys.stdout.write(f"  batch {batch:>4}: {steps} vehicle-steps in {best:.3f} s = "
+                         f"{steps / best / 1e3:.1f}k vehicle-steps/s\n")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -276,6 +303,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _optimize(args)
         if args.command == "compare":
             return _compare(args)
+        if args.command == "bench":
+            return _bench(args)
         return _run(args)
     except MissionError as exc:
         return _error(str(exc))

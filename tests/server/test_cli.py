@@ -164,3 +164,11 @@ def test_compare_writes_the_figure_plots(tmp_path: Path, capsys: pytest.CaptureF
     for name in PLOT_FILES:
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+
+
+def test_bench_reports_vehicle_steps_per_second(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mission = str(_short_target(tmp_path))
+    assert main(["bench", mission, "--batch", "1", "--batch", "3", "--repeats", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "batch    1: 200 vehicle-steps" in lines[1]
+    assert "batch    3: 600 vehicle-steps" in lines[2]
