@@ -20,7 +20,7 @@ from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseProgress, OptimiseResult, minimise
 from planner.rule_encoding import RuleEncoding
 from planner.run_metrics import compute_metrics
-from planner.scenario import PlannerConfig, Scenario
+from planner.scenario import Scenario
 from planner.simulator import simulate
 
 __all__ = ["rule_cost", "optimise_rules", "PLANNER_OF_METHOD"]
@@ -74,8 +74,3 @@ def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: i
                       params=params, iterations=iterations, rng=rng, callback=callback, initial=start)
     rules = encoding.decode(result.x, name=f"{method}-optimised")
     return rules, result
-
-
-def planner_for(method: str) -> PlannerConfig:
-    """The planner that flies rules optimised with ``method``."""
-    return PlannerConfig(kind=PLANNER_OF_METHOD[method])  # type: ignore[arg-type]
