@@ -8,13 +8,13 @@ back in an error.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypedDict
 
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-__all__ = ["MissionError", "ErrorItem", "validation_errors", "json_path", "located_error",
+__all__ = ["MissionError", "ErrorItem", "validation_errors", "describe_errors", "json_path", "located_error",
            "format_errors", "UNION_TAGS"]
 
 Loc = tuple[str | int, ...]
@@ -90,9 +90,11 @@ def json_path(loc: Loc) -> str:
     return out
 
 
-def _message(error_type: str, msg: str, ctx: dict[str, Any]) -> str:
+def _message(error_type: str, msg: str, ctx: Mapping[str, Any]) -> str:
     if error_type in _MESSAGES:
         return _MESSAGES[error_type]
+    if error_type == "json_invalid":
+        return f"invalid JSON: {str(ctx.get('error', 'cannot be parsed'))[:200]}"
     if error_type == "union_tag_invalid":  # pydantic's message would echo the unknown tag
         return f"{ctx.get('discriminator', 'kind')} must be one of {ctx.get('expected_tags', '')}"
     if error_type == "union_tag_not_found":
@@ -104,8 +106,16 @@ def validation_errors(exc: ValidationError | MissionError) -> list[ErrorItem]:
     """Problems of a failed validation as ``[{"path", "message"}]`` (inputs are never echoed)."""
     if isinstance(exc, MissionError):
         return list(exc.errors)
-    return [{"path": json_path(tuple(e["loc"])), "message": _message(e["type"], e["msg"], e.get("ctx", {}))}
-            for e in exc.errors(include_url=False, include_input=False)]
+    return describe_errors(exc.errors(include_url=False, include_input=False))
+
+
+def describe_errors(errors: Iterable[Mapping[str, Any]]) -> list[ErrorItem]:
+    """pydantic error dicts (``loc``, ``type``, ``msg``, ``ctx``) as ``[{"path", "message"}]``.
+
+    Only the location, type and message are read, never the offending input.
+    """
+    return [{"path": json_path(tuple(e["loc"])), "message": _message(e["type"], e["msg"], e.get("ctx") or {})}
+            for e in errors]
 
 
 def located_error(problems: Sequence[tuple[Loc, str]], title: str = "Mission") -> ValidationError:

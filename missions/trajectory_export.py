@@ -13,7 +13,7 @@ from planner.angles import heading_deg_from_yaw_rad
 from planner.simulator import SimResult
 from planner.trajectory import HISTORY_COLUMNS
 
-__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records"]
+__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records", "table_csv"]
 
 _HEADINGS = {"yaw_rad": "heading_deg", "course_cmd_rad": "course_cmd_deg",
              "heading_cmd_rad": "heading_cmd_deg"}
@@ -44,9 +44,14 @@ def trajectory_records(result: SimResult, b: int = 0) -> list[dict[str, float | 
 
 def trajectory_csv(result: SimResult, b: int = 0) -> str:
     """The table as CSV text with a header row; missing values are empty cells."""
+    return table_csv(trajectory_table(result, b))
+
+
+def table_csv(table: NDArray[np.float64]) -> str:
+    """A :func:`trajectory_table` as CSV text with a header row; missing values are empty cells."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(TRAJECTORY_COLUMNS)
-    for row in trajectory_table(result, b):
+    for row in table:
         writer.writerow(["" if not math.isfinite(v) else repr(float(v)) for v in row])
     return out.getvalue()

@@ -17,13 +17,13 @@ from numpy.typing import NDArray
 from planner.errors import PlannerError
 from planner.fitness import episode_fitness
 from planner.fuzzy import FuzzyRules
-from planner.optimise import OptimiseProgress, OptimiseResult, minimise
+from planner.optimise import OptimiseProgress, OptimiseResult, OptimiseState, minimise
 from planner.rule_encoding import RuleEncoding
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import simulate
 
-__all__ = ["rule_cost", "optimise_rules", "PLANNER_OF_METHOD"]
+__all__ = ["rule_cost", "optimise_rules", "optimiser_params", "training_seeds", "PLANNER_OF_METHOD"]
 
 PLANNER_OF_METHOD = {"aco_pso": "aco_pso_fuzzy", "pso": "pso_fuzzy", "aco": "aco_pso_fuzzy"}
 
@@ -50,27 +50,41 @@ def rule_cost(scenario: Scenario, encoding: RuleEncoding,
     return cost
 
 
-def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: int = 60,
-                   iterations: int = 150, seeds: Sequence[int] = (0, 1), rng: np.random.Generator,
-                   encoding: RuleEncoding | None = None,
-                   callback: Callable[[OptimiseProgress], bool | None] | None = None
-                   ) -> tuple[FuzzyRules, OptimiseResult]:
-    """Optimise the rule base of ``scenario``; returns the best rules and the optimiser's result."""
+def training_seeds(seed: int, episodes: int) -> list[int]:
+    """The episode seeds every candidate of an optimisation with optimiser seed ``seed`` flies."""
+    return [int(s) for s in np.random.default_rng(seed).integers(0, 2**32, size=episodes)]
+
+
+def optimiser_params(method: str, population: int) -> object:
+    """The optimiser parameters for ``population`` evaluations per iteration (ants rise 1/6 -> 5/6)."""
     from planner.optimise import AcoParams, AcoPsoParams, PsoParams
 
-    encoding = encoding or RuleEncoding.default()
     if method == "aco_pso":
-        params: object = AcoPsoParams(population=population, ants_start=population // 6,
-                                      ants_end=(5 * population) // 6)
-    elif method == "pso":
-        params = PsoParams(population=population)
-    elif method == "aco":
-        params = AcoParams(archive_size=max(2, (5 * population) // 6), ants=population)
-    else:
-        raise PlannerError("method must be one of aco_pso, pso, aco")
+        return AcoPsoParams(population=population, ants_start=population // 6,
+                            ants_end=(5 * population) // 6)
+    if method == "pso":
+        return PsoParams(population=population)
+    if method == "aco":
+        return AcoParams(archive_size=max(2, (5 * population) // 6), ants=population)
+    raise PlannerError("method must be one of aco_pso, pso, aco")
+
+
+def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: int = 60,
+                   iterations: int = 150, seeds: Sequence[int] = (0, 1), rng: np.random.Generator | None,
+                   encoding: RuleEncoding | None = None,
+                   callback: Callable[[OptimiseProgress], bool | None] | None = None,
+                   state: OptimiseState | None = None) -> tuple[FuzzyRules, OptimiseResult]:
+    """Optimise the rule base of ``scenario``; returns the best rules and the optimiser's result.
+
+    ``state`` (from a result or a progress of an earlier call with the same arguments) resumes a
+    stopped run exactly; ``rng`` may then be None.
+    """
+    encoding = encoding or RuleEncoding.default()
+    params = optimiser_params(method, population)
     # the hand-written rules seed the first population: the paper optimises its preliminary rules
     start = encoding.encode(encoding.template)[None, :]
     result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(), method=method,  # type: ignore[arg-type]
-                      params=params, iterations=iterations, rng=rng, callback=callback, initial=start)
+                      params=params, iterations=iterations, rng=rng, callback=callback, initial=start,
+                      state=state)
     rules = encoding.decode(result.x, name=f"{method}-optimised")
     return rules, result

@@ -11,7 +11,6 @@ import json
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -19,15 +18,16 @@ import numpy as np
 
 from missions import MissionError, load_mission
 from missions.compile import compile_mission
-from missions.rules_file import load_rules, mission_sha256, rules_document
+from missions.rules_file import load_rules, rules_document
 from missions.trajectory_export import trajectory_csv
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseProgress
-from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules
+from planner.rule_optimisation import optimise_rules, training_seeds
 from planner.scenario import PLANNER_KINDS
 from planner.simulator import SimProgress, simulate
 from server.comparison import compare_planners, headline_metrics
+from server.worker_tasks import optimisation_provenance, optimisation_scenario
 
 __all__ = ["main", "build_parser"]
 
@@ -72,6 +72,18 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--batch", type=_bounded(1, 1000, "batch"), action="append",
                        help="vehicles per batch (repeatable; default 1 and 60)")
     bench.add_argument("--repeats", type=_bounded(1, 20, "repeats"), default=3)
+    serve = sub.add_parser("serve", help="run the studio service (REST API under /api, docs at /docs)")
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on (default: loopback only)")
+    serve.add_argument("--port", type=_bounded(0, 65535, "port"), default=8000)
+    serve.add_argument("--data", type=Path, default=None,
+                       help="SQLite store folder (default: $AUV_STUDIO_DATA or ~/.local/share/auv-studio)")
+    serve.add_argument("--executor", choices=("local", "dask"), default="local",
+                       help="where runs and jobs execute: a local process pool, or a Dask cluster")
+    serve.add_argument("--dask-scheduler", metavar="ADDRESS", help="the Dask scheduler (tcp://host:8786)")
+    serve.add_argument("--workers", type=_bounded(1, 64, "workers"), default=2,
+                       help="local worker processes / work items in flight (default 2)")
+    serve.add_argument("--cors-origin", action="append", default=[],
+                       help="allow this browser origin (repeatable; default: no CORS)")
     cmp_.add_argument("--plot", type=Path, metavar="DIR",
                       help="also write PNG plots of seed 0 (trajectories, heading, distance, speed)")
     return parser
@@ -179,18 +191,15 @@ def _run(args: argparse.Namespace) -> int:
 
 def _optimize(args: argparse.Namespace) -> int:
     mission = load_mission(Path(args.mission))
-    scenario = compile_mission(mission, planner_kind="fixed_fuzzy")
-    if args.train_time is not None:
-        if not 1.0 <= args.train_time <= scenario.sim.max_time_s:
-            return _error(f"--train-time must be in 1 .. {scenario.sim.max_time_s:g} s")
-        scenario = replace(scenario, sim=replace(scenario.sim, max_time_s=args.train_time))
-    seeds = [int(s) for s in np.random.default_rng(args.seed).integers(0, 2**32, size=args.episodes)]
-    history: list[float] = []
+    max_time_s = compile_mission(mission).sim.max_time_s
+    if args.train_time is not None and not 1.0 <= args.train_time <= max_time_s:
+        return _error(f"--train-time must be in 1 .. {max_time_s:g} s")
+    scenario = optimisation_scenario(mission, args.train_time)
+    seeds = training_seeds(args.seed, args.episodes)
     started = time.perf_counter()
     budget = args.population * args.iterations
 
     def progress(p: OptimiseProgress) -> bool:
-        history.append(p.best_cost)
         if not args.quiet:
             frac = p.evaluations / budget
             line = (f"[{'#' * int(30 * frac):<30}] it {p.iteration}/{p.iterations} evals {p.evaluations}/"
@@ -204,13 +213,9 @@ def _optimize(args: argparse.Namespace) -> int:
                                    rng=np.random.default_rng(args.seed), callback=progress)
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
-    provenance = {
-        "mission_name": mission.name, "mission_sha256": mission_sha256(mission), "method": args.method,
-        "planner_kind": PLANNER_OF_METHOD[args.method], "seed": args.seed, "seeds": seeds,
-        "population": args.population, "iterations": args.iterations, "evaluations": result.evaluations,
-        "best_fitness": result.cost, "fitness_history": history,
-        "training_time_s": round(time.perf_counter() - started, 3),
-    }
+    provenance = optimisation_provenance(mission, method=args.method, seed=args.seed, seeds=seeds,
+                                         population=args.population, iterations=args.iterations,
+                                         result=result, training_time_s=time.perf_counter() - started)
     text = json.dumps(rules_document(rules, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
@@ -294,9 +299,40 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _serve(args: argparse.Namespace) -> int:
+    import logging
+
+    import uvicorn
+
+    from server.app import create_app
+    from server.settings import Settings
+
+    try:
+        settings = Settings.from_env(host=args.host, port=args.port, data_dir=args.data,
+                                     executor=args.executor, dask_scheduler=args.dask_scheduler,
+                                     workers=args.workers,
+                                     cors_origins=tuple(args.cors_origin))
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+    except ValueError as exc:
+        return _error(str(exc))
+    except OSError as exc:
+        return _error(f"--data: cannot use {args.data}: {exc.strerror}")
+    if settings.host not in ("127.0.0.1", "localhost", "::1") and settings.token is None:
+        sys.stderr.write("auv-studio: warning: listening beyond loopback without AUV_STUDIO_TOKEN; anyone "
+                         "who can reach the port can write\n")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    sys.stderr.write(f"auv-studio: serving http://{settings.host}:{settings.port}/ (API docs at /docs), "
+                     f"data in {settings.data_dir}, executor {settings.executor}\n")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, workers=1, log_level="warning",
+                access_log=False)
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "serve":
+            return _serve(args)
         if args.command == "validate":
             return _validate(args)
         if args.command == "optimize":

@@ -20,7 +20,7 @@ from missions.schema import Mission
 from planner.fuzzy import FuzzyRules
 from planner.simulator import simulate
 
-__all__ = ["PlannerSummary", "compare_planners", "headline_metrics"]
+__all__ = ["PlannerSummary", "compare_planners", "fly_seeds", "summarise_planners", "headline_metrics"]
 
 HEADLINES = {
     "wall_following": ("wall_distance_rmse_m", "wall_distance_max_err_m", "heading_rate_rms_dps",
@@ -53,16 +53,28 @@ def _numbers(runs: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
+def fly_seeds(mission: Mission, planner: str, seeds: Sequence[int],
+              rules: FuzzyRules | None = None) -> list[dict[str, Any]]:
+    """Metrics of ``planner`` on ``mission`` for each of ``seeds``, flown as one batch."""
+    scenario = compile_mission(mission, planner_kind=planner, rules=rules)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    return [result.metrics(b) for b in range(len(seeds))]
+
+
 def compare_planners(mission: Mission, planners: Sequence[str], seeds: Sequence[int],
                      rules: Mapping[str, FuzzyRules] | None = None) -> list[PlannerSummary]:
     """Fly ``planners`` on ``mission`` with each of ``seeds``; ``rules`` gives rule sets per kind."""
     rules = rules or {}
-    runs: dict[str, list[dict[str, Any]]] = {}
-    for kind in planners:
-        scenario = compile_mission(mission, planner_kind=kind, rules=rules.get(kind))
-        result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-        runs[kind] = [result.metrics(b) for b in range(len(seeds))]
-    headline = headline_metrics(mission.task.kind)[0]
+    runs = {kind: fly_seeds(mission, kind, seeds, rules.get(kind)) for kind in planners}
+    return summarise_planners(runs, mission.task.kind)
+
+
+def summarise_planners(runs: Mapping[str, Sequence[dict[str, Any]]], task_kind: str) -> list[PlannerSummary]:
+    """Median, IQR and the paired test against ``fixed_fuzzy`` of per-seed metrics, per planner.
+
+    ``runs[planner][k]`` are the metrics of seed ``k`` (the same seeds for every planner).
+    """
+    headline = headline_metrics(task_kind)[0]
     summaries = []
     for kind, per_seed in runs.items():
         median: dict[str, float | None] = {}
@@ -82,5 +94,5 @@ def compare_planners(mission: Mission, planners: Sequence[str], seeds: Sequence[
             diffs = [a - b for a, b in pairs]
             if len(pairs) >= 5 and any(d != 0.0 for d in diffs):
                 p_value = float(wilcoxon([a for a, _ in pairs], [b for _, b in pairs]).pvalue)
-        summaries.append(PlannerSummary(kind, per_seed, median, iqr, p_value))
+        summaries.append(PlannerSummary(kind, list(per_seed), median, iqr, p_value))
     return summaries

@@ -1,0 +1,266 @@
+"""Request and response bodies of the REST API (what OpenAPI documents and clients rely on).
+
+Requests are strict (unknown keys are errors, no string-to-number coercion) and bounded (sizes,
+counts and budgets), so a request that validates is one the service can carry out.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from missions.planner_settings import PlannerKind
+from missions.schema import Mission
+from server.store import Status
+
+__all__ = [
+    "ErrorItem",
+    "ValidationProblem",
+    "Problem",
+    "Health",
+    "MissionRecord",
+    "MissionSummary",
+    "MissionPage",
+    "ValidationReport",
+    "ExampleSummary",
+    "ExampleList",
+    "RunRequest",
+    "RunRecord",
+    "RunPage",
+    "Metrics",
+    "OptimizeJobRequest",
+    "SweepJobRequest",
+    "JobRequest",
+    "JobProgress",
+    "JobRecord",
+    "JobPage",
+    "RuleSetSummary",
+    "RuleSetPage",
+    "MAX_PAGE",
+    "Id",
+    "SEED_MAX",
+]
+
+MAX_PAGE = 200
+SEED_MAX = 2**32 - 1
+Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
+Seed = Annotated[int, Field(ge=0, le=SEED_MAX)]
+Metrics = dict[str, float | int | bool | None]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class ErrorItem(BaseModel):
+    """One problem with a request: where (``body``, ``query``, ``path``, ``header``), the JSON path
+    inside it (``environment.walls[0].points_m``; ``""`` for the whole body), and what is wrong."""
+
+    location: Literal["body", "query", "path", "header", "cookie"] = Field(alias="in")
+    path: str
+    message: str
+
+    model_config = ConfigDict(populate_by_name=True)
+
+
+class ValidationProblem(BaseModel):
+    """422: every problem found (request values are never echoed back)."""
+
+    detail: list[ErrorItem]
+
+
+class Problem(BaseModel):
+    """Any other error: one human-readable sentence."""
+
+    detail: str
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    executor: Literal["local", "dask"]
+    workers: int
+    queued_or_running: int
+
+
+class MissionSummary(BaseModel):
+    id: str
+    name: str
+    task_kind: str
+    revision: int
+    created_at: str
+    updated_at: str
+
+
+class MissionRecord(MissionSummary):
+    """A stored mission: the ``auv-mission/1`` document as it was saved, and its bookkeeping."""
+
+    mission: dict[str, Any]
+
+
+class MissionPage(BaseModel):
+    items: list[MissionSummary]
+    next_cursor: str | None
+
+
+class ValidationReport(BaseModel):
+    """A mission that validates (and compiles for its planner)."""
+
+    valid: Literal[True]
+    name: str
+    task_kind: str
+    planner_kind: str
+
+
+class ExampleSummary(BaseModel):
+    name: str = Field(description="file stem, as in GET /api/examples/{name}")
+    mission_name: str
+    description: str
+    task_kind: str
+    planner_kind: str
+
+
+class ExampleList(BaseModel):
+    items: list[ExampleSummary]
+
+
+class RunRequest(_Strict):
+    """Fly a stored mission (``mission_id``) or one given inline (``mission``), exactly one of them."""
+
+    mission_id: Id | None = None
+    mission: Mission | None = None
+    planner: PlannerKind | None = Field(None, description="default: the mission's planner.kind")
+    rules_id: Id | None = Field(
+        None, description="a stored rule set (fuzzy planners); default planner: the rule set's kind"
+    )
+    seed: Seed | None = Field(None, description="default: the mission's sim.seed")
+
+    @model_validator(mode="after")
+    def _one_mission(self) -> RunRequest:
+        if (self.mission_id is None) == (self.mission is None):
+            raise ValueError("give exactly one of mission_id and mission")
+        return self
+
+
+class RunRecord(BaseModel):
+    id: str
+    status: Status
+    mission_id: str | None
+    mission_name: str
+    planner: str
+    seed: int
+    rules_id: str | None
+    metrics: Metrics | None
+    steps: int | None
+    wall_time_s: float | None
+    error: str | None
+    created_at: str
+    started_at: str | None
+    finished_at: str | None
+
+
+class RunPage(BaseModel):
+    items: list[RunRecord]
+    next_cursor: str | None
+
+
+MAX_EPISODES_PER_JOB = 300_000
+
+
+class OptimizeJobRequest(_Strict):
+    """Optimise the fuzzy rules of a mission: ``population x iterations`` candidates, each flown on
+    ``episodes`` seeds drawn from ``seed`` (common random numbers)."""
+
+    kind: Literal["optimize"]
+    mission_id: Id | None = None
+    mission: Mission | None = None
+    method: Literal["aco_pso", "pso", "aco"] = "aco_pso"
+    population: Annotated[int, Field(ge=4, le=200)] = 60
+    iterations: Annotated[int, Field(ge=1, le=1000)] = 150
+    seed: Seed = 0
+    episodes: Annotated[int, Field(ge=1, le=10)] = 2
+    train_time_s: Annotated[float, Field(ge=1.0, le=86_400.0, allow_inf_nan=False)] | None = Field(
+        None, description="fly candidates for at most this much mission time (default: the whole mission)"
+    )
+
+    @model_validator(mode="after")
+    def _checks(self) -> OptimizeJobRequest:
+        if (self.mission_id is None) == (self.mission is None):
+            raise ValueError("give exactly one of mission_id and mission")
+        if self.population * self.iterations * self.episodes > MAX_EPISODES_PER_JOB:
+            raise ValueError(f"population x iterations x episodes must be <= {MAX_EPISODES_PER_JOB}")
+        return self
+
+
+class SweepJobRequest(_Strict):
+    """Fly every planner on every mission over the same paired seeds; summarise per mission."""
+
+    kind: Literal["sweep"]
+    missions: Annotated[
+        list[Id | Mission],
+        Field(min_length=1, max_length=16, description="stored mission ids or inline missions"),
+    ]
+    planners: Annotated[list[PlannerKind], Field(min_length=1, max_length=5)]
+    seeds: (
+        Annotated[int, Field(ge=1, le=100)] | Annotated[list[Seed], Field(min_length=1, max_length=100)]
+    ) = Field(description="N (seeds 0 .. N-1) or the list of seeds")
+    rules: Annotated[dict[PlannerKind, Id], Field(max_length=5)] = Field(
+        default_factory=dict, description="stored rule set per optimised planner kind"
+    )
+
+    @model_validator(mode="after")
+    def _checks(self) -> SweepJobRequest:
+        if len(set(self.planners)) != len(self.planners):
+            raise ValueError("planners must not repeat")
+        if isinstance(self.seeds, list) and len(set(self.seeds)) != len(self.seeds):
+            raise ValueError("seeds must not repeat")
+        return self
+
+    def seed_list(self) -> list[int]:
+        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+
+JobRequest = Annotated[OptimizeJobRequest | SweepJobRequest, Field(discriminator="kind")]
+
+
+class JobProgress(BaseModel):
+    """Evaluations are candidate fitness evaluations (optimize) or episodes flown (sweep)."""
+
+    evaluations_done: int
+    evaluations_total: int
+    iteration: int | None
+    iterations: int | None
+    best_fitness: float | None
+    history: list[float] = Field(description="best fitness so far after each iteration")
+
+
+class JobRecord(BaseModel):
+    id: str
+    kind: Literal["optimize", "sweep"]
+    status: Status
+    progress: JobProgress
+    result: dict[str, Any] | None
+    error: str | None
+    created_at: str
+    started_at: str | None
+    finished_at: str | None
+    updated_at: str
+
+
+class JobPage(BaseModel):
+    items: list[JobRecord]
+    next_cursor: str | None
+
+
+class RuleSetSummary(BaseModel):
+    id: str
+    name: str
+    planner_kind: str
+    job_id: str | None
+    created_at: str
+
+
+class RuleSetPage(BaseModel):
+    items: list[RuleSetSummary]
+    next_cursor: str | None

@@ -1,0 +1,88 @@
+"""``create_app(settings)``: the studio's FastAPI application.
+
+The lifespan owns the store, the job runner and the executor: on start it opens the SQLite file,
+marks what a previous process left running as ``interrupted``, makes the executor and starts the
+runner; on stop it leaves running work ``interrupted`` (resumable) and shuts the executor down.
+Tests may hand in an executor of their own, which the app then uses and does not shut down.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from concurrent.futures import Executor
+from contextlib import asynccontextmanager
+from functools import partial
+
+from fastapi import Depends, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import RedirectResponse
+
+from server.api_errors import install_error_handlers
+from server.dependencies import Studio, require_token_for_writes
+from server.executors import make_executor
+from server.job_runner import JobRunner
+from server.routes import examples, health, jobs, missions, rules, runs
+from server.settings import Settings
+from server.store import Store
+
+__all__ = ["create_app"]
+
+log = logging.getLogger("auv_studio")
+
+DESCRIPTION = """Plan, simulate and compare AUV missions (`auv-mission/1`).
+
+Errors: 422 lists every problem as `{"in", "path", "message"}` (the JSON path inside the body);
+other errors carry one sentence in `detail`. Long work (runs, jobs) answers 202 with a `Location`
+to poll; statuses are `queued`, `running`, `succeeded`, `failed`, `cancelled`, `interrupted`.
+When the service has a token, every write needs `Authorization: Bearer <token>`."""
+
+
+def create_app(settings: Settings | None = None, *, executor: Executor | None = None) -> FastAPI:
+    """The studio application for ``settings`` (default: ``Settings.from_env()``)."""
+    settings = settings or Settings.from_env()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = Store(settings.database_path)
+        runs_left, jobs_left = store.mark_interrupted()
+        if runs_left or jobs_left:
+            log.warning(
+                "%d runs and %d jobs were running when the service last stopped: interrupted",
+                runs_left,
+                jobs_left,
+            )
+        runner = JobRunner(store, settings, partial(make_executor, settings), executor)
+        await runner.start()
+        app.state.studio = Studio(settings, store, runner)
+        try:
+            yield
+        finally:
+            await runner.stop()
+            store.close()
+
+    app = FastAPI(
+        title="AUV Mission Studio",
+        version="1",
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        max_body_size=settings.max_body_bytes,
+        dependencies=[Depends(require_token_for_writes)],
+    )
+    install_error_handlers(app)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(settings.cors_origins),
+            allow_methods=["GET", "POST", "PUT", "DELETE"],
+            allow_headers=["Authorization", "Content-Type", "If-Match", "Idempotency-Key"],
+            expose_headers=["Location", "ETag"],
+        )
+    for module in (health, missions, examples, runs, jobs, rules):
+        app.include_router(module.router)
+
+    @app.get("/", include_in_schema=False)
+    async def root() -> RedirectResponse:
+        return RedirectResponse("/docs")
+
+    return app

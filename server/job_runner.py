@@ -1,0 +1,274 @@
+"""The job runner: takes queued runs and jobs from the store and drives them on the executor.
+
+One asyncio task in the service's event loop. It keeps at most ``settings.workers`` work items in
+flight; each item is driven by its own task that submits work to the executor and records every
+outcome in the store:
+
+- a run is one ``fly_run`` call;
+- an optimisation is a chain of ``optimise_chunk`` calls of about ``settings.chunk_s`` seconds each;
+  after every chunk its progress and checkpoint are committed together, so a crash loses at most
+  the chunk in hand and ``resume`` goes on from the last checkpoint;
+- a sweep is a set of ``fly_sweep_batch`` calls (mission x planner x batch of seeds), up to
+  ``settings.workers`` at once; finished batches are the checkpoint.
+
+Cancelling (DELETE) marks the item over in the store at once and cancels its driver: work not yet
+started is withdrawn from the executor, a chunk already running finishes in its worker and its result
+is dropped. Statuses: ``queued -> running -> succeeded | failed | cancelled``; a service that stops or
+dies while an item runs leaves it ``interrupted`` (jobs resume, runs can be submitted again).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+from collections.abc import Callable
+from functools import partial
+from concurrent.futures import Executor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from missions.errors import MissionError
+from planner.errors import PlannerError
+from server.comparison import summarise_planners
+from server.executors import close_executor
+from server.settings import Settings
+from server.store import Store
+from server.worker_tasks import fly_run, fly_sweep_batch, optimise_chunk
+
+__all__ = ["JobRunner", "describe_failure", "sweep_progress"]
+
+log = logging.getLogger("auv_studio.jobs")
+
+
+def describe_failure(exc: BaseException) -> str:
+    """A user-facing one-line reason (never a traceback)."""
+    if isinstance(exc, MissionError | PlannerError):
+        return str(exc)[:2000]
+    if isinstance(exc, BrokenProcessPool):
+        return "a worker process died (out of memory or killed); submit the work again"
+    return f"{type(exc).__name__}: {exc}"[:2000]
+
+
+def sweep_progress(request: dict[str, Any], done: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    total = sum(len(batch["seeds"]) for batch in request["batches"])
+    finished = sum(len(metrics) for metrics in done.values())
+    return {
+        "evaluations_done": finished,
+        "evaluations_total": total,
+        "iteration": None,
+        "iterations": None,
+        "best_fitness": None,
+        "history": [],
+    }
+
+
+def _batch_key(batch: dict[str, Any]) -> str:
+    return f"{batch['mission']}:{batch['planner']}:{batch['seeds'][0]}"
+
+
+def _sweep_result(request: dict[str, Any], done: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    missions = []
+    for index, entry in enumerate(request["missions"]):
+        runs: dict[str, list[dict[str, Any]]] = {}
+        for planner in request["planners"]:
+            runs[planner] = [
+                m
+                for batch in request["batches"]
+                if batch["mission"] == index and batch["planner"] == planner
+                for m in done[_batch_key(batch)]
+            ]
+        summaries = summarise_planners(runs, entry["task_kind"])
+        missions.append(
+            {
+                "mission_id": entry["mission_id"],
+                "mission_name": entry["mission_name"],
+                "planners": [
+                    {
+                        "planner": s.planner,
+                        "median": s.median,
+                        "iqr": s.iqr,
+                        "p_value_vs_fixed": s.p_value_vs_fixed,
+                        "per_seed": s.per_seed,
+                    }
+                    for s in summaries
+                ],
+            }
+        )
+    return {"seeds": request["seeds"], "missions": missions}
+
+
+class JobRunner:
+    """Drives queued work on an executor (see the module docstring)."""
+
+    def __init__(
+        self,
+        store: Store,
+        settings: Settings,
+        executor_factory: Callable[[], Executor],
+        executor: Executor | None = None,
+    ) -> None:
+        self.store = store
+        self.settings = settings
+        self._factory = executor_factory
+        self._owns_executor = executor is None
+        self.executor: Executor | None = executor
+        self._drivers: dict[str, asyncio.Task[None]] = {}
+        self._wake = asyncio.Event()
+        self._loop_task: asyncio.Task[None] | None = None
+
+    async def start(self) -> None:
+        if self.executor is None:
+            self.executor = await asyncio.to_thread(self._factory)
+        self._loop_task = asyncio.create_task(self._take_work(), name="auv-studio-runner")
+
+    async def stop(self) -> None:
+        """Stop driving; whatever was running is left ``interrupted`` for a later resume."""
+        tasks = [t for t in (self._loop_task, *self._drivers.values()) if t is not None]
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        self.store.mark_interrupted()
+        if self._owns_executor and self.executor is not None:
+            close_executor(self.executor)
+
+    def notify(self) -> None:
+        """New work was queued (or a slot freed): look now rather than at the next poll."""
+        self._wake.set()
+
+    def cancel(self, item_id: str) -> None:
+        """Stop driving ``item_id`` (its status was already set in the store)."""
+        task = self._drivers.get(item_id)
+        if task is not None:
+            task.cancel()
+
+    @property
+    def in_flight(self) -> int:
+        return len(self._drivers)
+
+    async def _take_work(self) -> None:
+        while True:
+            free = self.settings.workers - len(self._drivers)
+            if free > 0:
+                for table, item_id in self.store.queued(free + len(self._drivers)):
+                    if item_id in self._drivers or len(self._drivers) >= self.settings.workers:
+                        continue
+                    drive = self._drive_run if table == "runs" else self._drive_job
+                    task = asyncio.create_task(drive(item_id), name=f"auv-studio-{item_id}")
+                    self._drivers[item_id] = task
+                    task.add_done_callback(partial(self._finished, item_id))
+            try:
+                await asyncio.wait_for(self._wake.wait(), timeout=0.5)
+            except TimeoutError:
+                pass
+            self._wake.clear()
+
+    def _finished(self, item_id: str, _: object = None) -> None:
+        self._drivers.pop(item_id, None)
+        self._wake.set()
+
+    async def _submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        assert self.executor is not None
+        try:
+            future = self.executor.submit(fn, *args)
+        except BrokenProcessPool:
+            self._replace_executor()
+            future = self.executor.submit(fn, *args)
+        try:
+            return await asyncio.wrap_future(future)
+        except BrokenProcessPool:
+            self._replace_executor()
+            raise
+
+    def _replace_executor(self) -> None:
+        """A local worker died: the pool is unusable, so make a new one for the work that follows."""
+        if not self._owns_executor:
+            return
+        log.error("a worker process died; starting a new process pool")
+        old, self.executor = self.executor, self._factory()
+        if old is not None:
+            close_executor(old)
+
+    async def _drive_run(self, run_id: str) -> None:
+        if not self.store.start_run(run_id):
+            return
+        work = self.store.run_work(run_id)
+        assert work is not None
+        try:
+            out = await self._submit(fly_run, work["mission"], work["planner"], work["seed"], work["rules"])
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:
+            log.exception("run %s failed", run_id)
+            self.store.finish_run(run_id, "failed", error=describe_failure(exc))
+            return
+        self.store.finish_run(
+            run_id, "succeeded", metrics=out["metrics"], summary=out["summary"], trajectory=out["trajectory"]
+        )
+
+    async def _drive_job(self, job_id: str) -> None:
+        if not self.store.start_job(job_id):
+            return
+        work = self.store.job_work(job_id)
+        assert work is not None
+        try:
+            if work["kind"] == "optimize":
+                await self._drive_optimisation(job_id, work["request"], work["checkpoint"])
+            else:
+                await self._drive_sweep(job_id, work["request"], work["checkpoint"])
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:
+            log.exception("job %s failed", job_id)
+            self.store.finish_job(job_id, "failed", error=describe_failure(exc))
+
+    async def _drive_optimisation(
+        self, job_id: str, request: dict[str, Any], checkpoint: bytes | None
+    ) -> None:
+        while True:
+            out = await self._submit(
+                optimise_chunk, request["mission"], request, checkpoint, self.settings.chunk_s
+            )
+            checkpoint = out["checkpoint"]
+            if out["done"]:
+                self.store.finish_job(
+                    job_id,
+                    "succeeded",
+                    progress=out["progress"],
+                    result=out["result"],
+                    rules_document=out["rules_document"],
+                )
+                return
+            if not self.store.save_checkpoint(job_id, out["progress"], checkpoint):
+                return  # cancelled meanwhile
+
+    async def _drive_sweep(self, job_id: str, request: dict[str, Any], checkpoint: bytes | None) -> None:
+        done: dict[str, list[dict[str, Any]]] = {} if checkpoint is None else json.loads(checkpoint)
+        pending = [b for b in request["batches"] if _batch_key(b) not in done]
+        in_flight: dict[asyncio.Task[Any], dict[str, Any]] = {}
+        try:
+            while pending or in_flight:
+                while pending and len(in_flight) < self.settings.workers:
+                    batch = pending.pop(0)
+                    entry = request["missions"][batch["mission"]]
+                    rules = entry["rules"].get(batch["planner"])
+                    task = asyncio.create_task(
+                        self._submit(
+                            fly_sweep_batch, entry["mission"], batch["planner"], batch["seeds"], rules
+                        )
+                    )
+                    in_flight[task] = batch
+                finished, _ = await asyncio.wait(in_flight, return_when=asyncio.FIRST_COMPLETED)
+                for task in finished:
+                    batch = in_flight.pop(task)
+                    done[_batch_key(batch)] = task.result()
+                blob = json.dumps(done, allow_nan=False).encode()
+                if pending or in_flight:
+                    if not self.store.save_checkpoint(job_id, sweep_progress(request, done), blob):
+                        return  # cancelled meanwhile
+        finally:
+            for task in in_flight:
+                task.cancel()
+        self.store.finish_job(
+            job_id, "succeeded", progress=sweep_progress(request, done), result=_sweep_result(request, done)
+        )

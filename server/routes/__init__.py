@@ -1,0 +1,1 @@
+"""The REST API's routers, one per resource (all mounted under ``/api``)."""

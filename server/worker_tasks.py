@@ -1,0 +1,256 @@
+"""The work the service hands to its executor: plain functions of plain data, run in worker processes.
+
+Each function takes JSON text, numbers and bytes and returns a dict of the same, so it can cross a
+process boundary (local pool) or a network (Dask) unchanged. Nothing here touches the store: the
+runner records what comes back.
+
+- ``fly_run``: one mission, planner and seed; metrics and the trajectory (an ``.npz`` blob).
+- ``optimise_chunk``: about ``budget_s`` seconds of a rule optimisation, from a checkpoint to the next
+  (bit-exact resume: the optimiser's whole state and random stream are in the checkpoint).
+- ``fly_sweep_batch``: one planner on one mission over a batch of paired seeds.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from missions.compile import compile_mission
+from missions.rules_file import load_rules, mission_sha256, rules_document
+from missions.schema import Mission, load_mission
+from missions.trajectory_export import trajectory_table
+from planner.fuzzy import FuzzyRules
+from planner.optimise import OptimiseResult, OptimiseState
+from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, training_seeds
+from planner.scenario import Scenario
+from planner.simulator import simulate
+from server.comparison import fly_seeds
+
+__all__ = [
+    "prepare_worker",
+    "fly_run",
+    "optimise_chunk",
+    "fly_sweep_batch",
+    "optimisation_provenance",
+    "encode_table",
+    "decode_table",
+    "encode_state",
+    "decode_state",
+    "optimisation_scenario",
+]
+
+
+def prepare_worker(nice_increment: int) -> None:
+    """Initialiser of a local worker: lower its priority, and exit when the service is gone.
+
+    The API process shares the machine's cores with its workers; at nice 10 a light request's p99
+    stays low while every worker is busy (NOTES 7). A worker whose parent dies (``kill -9`` of the
+    service) is re-parented; it notices within a second and exits rather than linger.
+    """
+    if nice_increment:
+        os.nice(nice_increment)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="auv-studio-parent-watch", daemon=True).start()
+
+
+def _rules(rules_json: str | None) -> FuzzyRules | None:
+    return None if rules_json is None else load_rules(json.loads(rules_json))[0]
+
+
+def _mission(mission_json: str) -> Mission:
+    return load_mission(json.loads(mission_json))
+
+
+def encode_table(table: NDArray[np.float64]) -> bytes:
+    """A 2-D float table as compressed ``.npz`` bytes."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, table=table)
+    return buffer.getvalue()
+
+
+def decode_table(blob: bytes) -> NDArray[np.float64]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as data:
+        return np.asarray(data["table"], dtype=np.float64)
+
+
+def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None) -> dict[str, Any]:
+    """Fly one run; ``{"metrics", "summary": {"steps", "wall_time_s"}, "trajectory": npz bytes}``."""
+    scenario = compile_mission(
+        _mission(mission_json), planner_kind=planner, seed=seed, rules=_rules(rules_json)
+    )
+    started = time.perf_counter()
+    result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], record_pings=False)
+    wall_s = time.perf_counter() - started
+    return {
+        "metrics": result.metrics(0),
+        "summary": {"steps": int(result.n_rows[0] - 1), "wall_time_s": round(wall_s, 3)},
+        "trajectory": encode_table(trajectory_table(result, 0)),
+    }
+
+
+# ---- optimisation --------------------------------------------------------------------------------
+def encode_state(state: OptimiseState, training_time_s: float) -> bytes:
+    """An optimiser state as ``.npz`` bytes (no pickle: arrays plus a JSON header)."""
+    meta = {
+        "method": state.method,
+        "iteration": state.iteration,
+        "iterations": state.iterations,
+        "evaluations": state.evaluations,
+        "rng_state": state.rng_state,
+        "training_time_s": training_time_s,
+        "arrays": sorted(state.arrays),
+    }
+    arrays: dict[str, Any] = {f"a_{k}": v for k, v in state.arrays.items()}
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    arrays["history"] = np.asarray(state.history, dtype=np.float64)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def decode_state(blob: bytes) -> tuple[OptimiseState, float]:
+    """The state and the training time so far from :func:`encode_state` bytes."""
+    with np.load(io.BytesIO(blob), allow_pickle=False) as data:
+        meta = json.loads(bytes(data["meta"]).decode())
+        arrays = {k: np.array(data[f"a_{k}"]) for k in meta["arrays"]}
+        history = data["history"].tolist()
+    state = OptimiseState(
+        meta["method"],
+        meta["iteration"],
+        meta["iterations"],
+        meta["evaluations"],
+        meta["rng_state"],
+        arrays,
+        history,
+    )
+    return state, float(meta["training_time_s"])
+
+
+def optimisation_scenario(mission: Mission, train_time_s: float | None) -> Scenario:
+    """The scenario candidates fly: the mission with a fuzzy planner, cut to ``train_time_s``."""
+    scenario = compile_mission(mission, planner_kind="fixed_fuzzy")
+    if train_time_s is not None:
+        scenario = replace(
+            scenario, sim=replace(scenario.sim, max_time_s=min(train_time_s, scenario.sim.max_time_s))
+        )
+    return scenario
+
+
+def optimisation_provenance(
+    mission: Mission,
+    *,
+    method: str,
+    seed: int,
+    seeds: list[int],
+    population: int,
+    iterations: int,
+    result: OptimiseResult,
+    training_time_s: float,
+) -> dict[str, Any]:
+    """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation."""
+    return {
+        "mission_name": mission.name,
+        "mission_sha256": mission_sha256(mission),
+        "method": method,
+        "planner_kind": PLANNER_OF_METHOD[method],
+        "seed": seed,
+        "seeds": seeds,
+        "population": population,
+        "iterations": iterations,
+        "evaluations": result.evaluations,
+        "best_fitness": result.cost,
+        "fitness_history": per_iteration_best(result.state, population),
+        "training_time_s": round(training_time_s, 3),
+    }
+
+
+def per_iteration_best(state: OptimiseState, population: int) -> list[float]:
+    """Best-so-far fitness after each iteration (the state keeps it per evaluation)."""
+    return [float(v) for v in state.history[population - 1 :: population]]
+
+
+def optimise_chunk(
+    mission_json: str, request: dict[str, Any], checkpoint: bytes | None, budget_s: float
+) -> dict[str, Any]:
+    """Go on with an optimisation for about ``budget_s`` seconds (at least one iteration).
+
+    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s``. Returns
+    ``{"checkpoint", "progress", "done"}`` and, when done, ``"rules_document"`` (``auv-rules/1``)
+    and ``"result"``.
+    """
+    mission = _mission(mission_json)
+    method, population, iterations = request["method"], request["population"], request["iterations"]
+    seeds = training_seeds(request["seed"], request["episodes"])
+    scenario = optimisation_scenario(mission, request.get("train_time_s"))
+    state, spent_s = (None, 0.0) if checkpoint is None else decode_state(checkpoint)
+    started = time.perf_counter()
+
+    def within_budget(_: object) -> bool:
+        return time.perf_counter() - started < budget_s
+
+    rules, result = optimise_rules(
+        scenario,
+        method=method,
+        population=population,
+        iterations=iterations,
+        seeds=seeds,
+        rng=np.random.default_rng(request["seed"]) if state is None else None,
+        callback=within_budget,
+        state=state,
+    )
+    spent_s += time.perf_counter() - started
+    done = result.iterations >= iterations
+    progress = {
+        "evaluations_done": result.evaluations,
+        "evaluations_total": population * iterations,
+        "iteration": result.iterations,
+        "iterations": iterations,
+        "best_fitness": result.cost,
+        "history": per_iteration_best(result.state, population),
+    }
+    out: dict[str, Any] = {
+        "checkpoint": encode_state(result.state, spent_s),
+        "progress": progress,
+        "done": done,
+    }
+    if done:
+        provenance = optimisation_provenance(
+            mission,
+            method=method,
+            seed=request["seed"],
+            seeds=seeds,
+            population=population,
+            iterations=iterations,
+            result=result,
+            training_time_s=spent_s,
+        )
+        out["rules_document"] = rules_document(rules, provenance)
+        out["result"] = {
+            "best_fitness": result.cost,
+            "evaluations": result.evaluations,
+            "planner_kind": PLANNER_OF_METHOD[method],
+            "training_time_s": round(spent_s, 3),
+        }
+    return out
+
+
+# ---- sweeps -------------------------------------------------------------------------------------
+def fly_sweep_batch(
+    mission_json: str, planner: str, seeds: list[int], rules_json: str | None
+) -> list[dict[str, Any]]:
+    """Metrics of ``planner`` on the mission for each of ``seeds`` (one batch, paired seeds)."""
+    return fly_seeds(_mission(mission_json), planner, seeds, _rules(rules_json))
