@@ -119,6 +119,8 @@ async def _on_mission_error(_: Request, exc: Exception) -> JSONResponse:
 
 async def _on_http_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
+    if exc.status_code == 400:  # FastAPI's only 400: a body it cannot decode (not UTF-8, bad form data)
+        return _answer(problem("body", "", "the body cannot be read as JSON (it must be UTF-8 text)"))
     return JSONResponse(
         {"detail": str(exc.detail)}, status_code=exc.status_code, headers=getattr(exc, "headers", None)
     )
@@ -148,11 +150,20 @@ _DESCRIPTIONS = {
 }
 
 
-def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
-    """OpenAPI ``responses`` for the error codes an operation can answer."""
+def error_responses(*codes: int, json_refs: bool = False) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for the error codes an operation can answer.
+
+    ``json_refs``: for an operation whose success is not JSON (e.g. an event stream), name the
+    error bodies' JSON media type explicitly instead of the operation's own.
+    """
     from server.api_models import Problem, ValidationProblem
 
-    return {
-        code: {"description": _DESCRIPTIONS[code], "model": ValidationProblem if code == 422 else Problem}
-        for code in codes
-    }
+    out: dict[int | str, dict[str, Any]] = {}
+    for code in codes:
+        model = ValidationProblem if code == 422 else Problem
+        if json_refs:
+            ref = {"$ref": f"#/components/schemas/{model.__name__}"}
+            out[code] = {"description": _DESCRIPTIONS[code], "content": {"application/json": {"schema": ref}}}
+        else:
+            out[code] = {"description": _DESCRIPTIONS[code], "model": model}
+    return out

@@ -23,9 +23,9 @@ import asyncio
 import json
 import logging
 from collections.abc import Callable
-from functools import partial
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from typing import Any
 
 from missions.errors import MissionError
@@ -116,8 +116,10 @@ class JobRunner:
         self._drivers: dict[str, asyncio.Task[None]] = {}
         self._wake = asyncio.Event()
         self._loop_task: asyncio.Task[None] | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
 
     async def start(self) -> None:
+        self._loop = asyncio.get_running_loop()
         if self.executor is None:
             self.executor = await asyncio.to_thread(self._factory)
         self._loop_task = asyncio.create_task(self._take_work(), name="auv-studio-runner")
@@ -133,14 +135,33 @@ class JobRunner:
             close_executor(self.executor)
 
     def notify(self) -> None:
-        """New work was queued (or a slot freed): look now rather than at the next poll."""
-        self._wake.set()
+        """New work was queued (or a slot freed): look now rather than at the next poll.
+
+        Safe to call from any thread (the app's handlers may run outside the runner's loop)."""
+        self._call_in_loop(self._wake.set)
 
     def cancel(self, item_id: str) -> None:
-        """Stop driving ``item_id`` (its status was already set in the store)."""
-        task = self._drivers.get(item_id)
-        if task is not None:
-            task.cancel()
+        """Stop driving ``item_id`` (its status was already set in the store); any thread."""
+
+        def cancel_driver() -> None:
+            task = self._drivers.get(item_id)
+            if task is not None:
+                task.cancel()
+
+        self._call_in_loop(cancel_driver)
+
+    def _call_in_loop(self, fn: Callable[[], None]) -> None:
+        loop = self._loop
+        if loop is None or loop.is_closed():
+            return
+        try:
+            running = asyncio.get_running_loop()
+        except RuntimeError:
+            running = None
+        if running is loop:
+            fn()
+        else:
+            loop.call_soon_threadsafe(fn)
 
     @property
     def in_flight(self) -> int:

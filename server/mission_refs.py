@@ -14,10 +14,14 @@ from missions.compile import compile_mission
 from missions.errors import MissionError
 from missions.rules_file import load_rules
 from missions.schema import Mission
+from planner.errors import PlannerError
+from planner.fuzzy import FuzzyRules
+from planner.scenario import Scenario
+from planner.simulator import rules_for
 from server.api_errors import mission_problems, problem
 from server.store import Store
 
-__all__ = ["MissionRef", "resolve_mission", "resolve_rules", "mission_text", "check_compiles"]
+__all__ = ["MissionRef", "resolve_mission", "resolve_rules", "mission_text", "check_compiles", "flyable"]
 
 
 def mission_text(mission: Mission) -> str:
@@ -57,11 +61,22 @@ def resolve_rules(store: Store, rules_id: str, path: str) -> tuple[str, dict[str
     return row["document"], json.loads(row["document"])
 
 
+def flyable(mission: Mission, planner: str | None = None, rules: FuzzyRules | None = None) -> Scenario:
+    """The scenario of ``mission`` for ``planner``; MissionError if it cannot fly (e.g. an optimised
+    planner without a rule set)."""
+    scenario = compile_mission(mission, planner_kind=planner, rules=rules)
+    try:
+        rules_for(scenario)
+    except PlannerError as exc:
+        raise MissionError.at("planner.rules", str(exc).removeprefix("planner.rules: ")) from None
+    return scenario
+
+
 def check_compiles(ref: MissionRef, planner: str, rules_text: str | None = None) -> None:
     """422 unless ``ref``'s mission compiles for ``planner`` (with the rule set, if any)."""
     rules = None if rules_text is None else load_rules(json.loads(rules_text))[0]
     try:
-        compile_mission(ref.mission, planner_kind=planner, rules=rules)
+        flyable(ref.mission, planner, rules)
     except MissionError as exc:
         if ref.mission_id is None:
             raise mission_problems(exc, prefix=ref.path) from None

@@ -260,7 +260,7 @@ POLL_S = 0.25
 @router.get(
     "/{job_id}/events",
     response_class=EventSourceResponse,
-    responses=error_responses(404, 422),
+    responses=error_responses(404, 422, json_refs=True),
     summary="Progress as server-sent events (event: progress, then status when over)",
 )
 async def job_events(

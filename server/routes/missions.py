@@ -11,14 +11,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Header, Response
 
-from missions.compile import compile_mission
 from missions.errors import MissionError
 from missions.rules_file import load_rules
 from missions.schema import Mission
 from server.api_errors import ApiError, error_responses, mission_problems, problem
 from server.api_models import Id, MissionPage, MissionRecord, MissionSummary, ValidationReport
 from server.dependencies import StudioDep
-from server.mission_refs import mission_text, resolve_rules
+from server.mission_refs import flyable, mission_text, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
 from server.store import Store
 
@@ -34,7 +33,7 @@ def _checked(mission: Mission, store: Store) -> Mission:
         text, _ = resolve_rules(store, mission.planner.rules, "planner.rules")
         rules = load_rules(json.loads(text))[0]
     try:
-        compile_mission(mission, rules=rules)
+        flyable(mission, rules=rules)
     except MissionError as exc:
         raise mission_problems(exc) from None
     return mission

@@ -1,0 +1,109 @@
+"""``/api/runs``: a run flies on the process pool and gets the metrics a headless run gets, bit for bit."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from fastapi.testclient import TestClient
+
+from missions.compile import compile_mission
+from missions.schema import load_mission
+from missions.trajectory_export import TRAJECTORY_COLUMNS, trajectory_table
+from planner.simulator import simulate
+from tests.server.api_helpers import FailingExecutor, IdleExecutor, short_target, wait_until_over
+
+
+def _headless(
+    doc: dict[str, Any], seed: int, planner: str | None = None
+) -> tuple[dict[str, Any], np.ndarray]:
+    scenario = compile_mission(load_mission(doc), planner_kind=planner, seed=seed)
+    result = simulate(scenario, rngs=[np.random.default_rng(seed)], record_pings=False)
+    return result.metrics(0), trajectory_table(result, 0)
+
+
+def test_a_run_gets_the_headless_metrics_and_trajectory(client: TestClient) -> None:
+    doc = short_target()
+    mission_id = client.post("/api/missions", json=doc).json()["id"]
+    submitted = client.post("/api/runs", json={"mission_id": mission_id, "seed": 3})
+    assert submitted.status_code == 202
+    run_id = submitted.json()["id"]
+    assert submitted.headers["location"] == f"/api/runs/{run_id}"
+    assert submitted.json()["status"] in ("queued", "running")
+    run = wait_until_over(client, f"/api/runs/{run_id}")
+    assert run["status"] == "succeeded", run["error"]
+    metrics, table = _headless(doc, 3)
+    assert run["metrics"] == metrics
+    assert run["steps"] == table.shape[0] - 1 and run["planner"] == "fixed_fuzzy" and run["seed"] == 3
+
+    as_json = client.get(f"/api/runs/{run_id}/trajectory").json()
+    assert as_json["columns"] == list(TRAJECTORY_COLUMNS) and as_json["rows"] == table.shape[0]
+    for k, name in enumerate(TRAJECTORY_COLUMNS):
+        expected = [None if not math.isfinite(v) else v for v in table[:, k].tolist()]
+        assert as_json["series"][name] == expected, name
+    as_csv = client.get(f"/api/runs/{run_id}/trajectory", params={"format": "csv"})
+    assert as_csv.headers["content-type"].startswith("text/csv")
+    rows = list(csv.reader(io.StringIO(as_csv.text)))
+    assert tuple(rows[0]) == TRAJECTORY_COLUMNS and len(rows) == table.shape[0] + 1
+    assert float(rows[-1][1]) == table[-1, 1]
+
+
+def test_inline_missions_and_planner_override(client: TestClient) -> None:
+    doc = short_target()
+    run_id = client.post("/api/runs", json={"mission": doc, "planner": "los", "seed": 1}).json()["id"]
+    run = wait_until_over(client, f"/api/runs/{run_id}")
+    assert run["status"] == "succeeded" and run["mission_id"] is None and run["planner"] == "los"
+    assert run["metrics"] == _headless(doc, 1, "los")[0]
+    listed = client.get("/api/runs").json()["items"]
+    assert [r["id"] for r in listed] == [run_id]
+
+
+def test_bad_run_requests_name_the_field(client: TestClient) -> None:
+    doc = short_target()
+    cases: list[tuple[dict[str, Any], str]] = [
+        ({"mission_id": "m_nope"}, "mission_id"),
+        ({}, ""),
+        ({"mission": doc, "mission_id": "m_x"}, ""),
+        ({"mission": {**doc, "sim": {"dt_s": -1.0}}}, "mission.sim.dt_s"),
+        ({"mission": doc, "seed": -1}, "seed"),
+        ({"mission": doc, "seed": "3"}, "seed"),
+        ({"mission": doc, "planner": "magic"}, "planner"),
+        ({"mission": doc, "planner": "pso_fuzzy"}, "mission.planner.rules"),
+        ({"mission": doc, "rules_id": "rs_missing"}, "rules_id"),
+        ({"mission": doc, "colour": 1}, "colour"),
+    ]
+    for body, path in cases:
+        response = client.post("/api/runs", json=body)
+        assert response.status_code == 422, body
+        assert path in [e["path"] for e in response.json()["detail"]], (path, response.json())
+    assert client.get("/api/runs").json()["items"] == []
+
+
+def test_cancel_a_queued_run_and_429_when_the_queue_is_full(make_client: Callable[..., TestClient]) -> None:
+    client = make_client(executor=IdleExecutor(), max_active=2, workers=1)
+    doc = short_target()
+    first = client.post("/api/runs", json={"mission": doc}).json()["id"]
+    second = client.post("/api/runs", json={"mission": doc}).json()["id"]
+    full = client.post("/api/runs", json={"mission": doc})
+    assert full.status_code == 429 and full.headers["retry-after"] == "5"
+    assert client.get(f"/api/runs/{first}/trajectory").status_code == 409
+    cancelled = client.delete(f"/api/runs/{second}")
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
+    assert client.get(f"/api/runs/{second}").json()["status"] == "cancelled"
+    assert client.post("/api/runs", json={"mission": doc}).status_code == 202  # room again
+    assert client.delete(f"/api/runs/{second}").status_code == 204  # a finished run is removed
+    assert client.get(f"/api/runs/{second}").status_code == 404
+
+
+def test_a_failing_run_says_why_and_the_service_goes_on(make_client: Callable[..., TestClient]) -> None:
+    client = make_client(executor=FailingExecutor())
+    run_id = client.post("/api/runs", json={"mission": short_target()}).json()["id"]
+    run = wait_until_over(client, f"/api/runs/{run_id}")
+    assert run["status"] == "failed" and run["error"] == "RuntimeError: the worker broke"
+    assert run["metrics"] is None
+    assert client.get(f"/api/runs/{run_id}/trajectory").status_code == 409
+    assert client.get("/api/health").json()["queued_or_running"] == 0
