@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
@@ -32,7 +33,7 @@ def make_executor(settings: Settings) -> Executor:
             max_workers=settings.workers,
             mp_context=context,
             initializer=prepare_worker,
-            initargs=(settings.worker_nice,),
+            initargs=(settings.worker_nice, os.getpid()),
         )
     try:
         from distributed import Client

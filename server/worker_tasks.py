@@ -48,23 +48,37 @@ __all__ = [
 ]
 
 
-def prepare_worker(nice_increment: int) -> None:
+def prepare_worker(nice_increment: int, service_pid: int) -> None:
     """Initialiser of a local worker: lower its priority, and exit when the service is gone.
 
     The API process shares the machine's cores with its workers; at nice 10 a light request's p99
-    stays low while every worker is busy (NOTES 7). A worker whose parent dies (``kill -9`` of the
-    service) is re-parented; it notices within a second and exits rather than linger.
+    stays low while every worker is busy (NOTES 7). A worker whose service dies (``kill -9``) notices
+    within a second and exits rather than linger (the forkserver between them then exits too: it
+    waits for its last child).
     """
     if nice_increment:
         os.nice(nice_increment)
-    parent = os.getppid()
 
     def watch() -> None:
-        while os.getppid() == parent:
+        while _alive(service_pid):
             time.sleep(1.0)
         os._exit(0)
 
-    threading.Thread(target=watch, name="auv-studio-parent-watch", daemon=True).start()
+    threading.Thread(target=watch, name="auv-studio-service-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a killed process nobody has reaped yet is a zombie: as good as gone
+        with open(f"/proc/{pid}/stat", "rb") as stat:
+            return stat.read().rsplit(b")", 1)[-1].split()[0] != b"Z"
+    except OSError:
+        return True
 
 
 def _rules(rules_json: str | None) -> FuzzyRules | None:

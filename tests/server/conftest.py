@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
@@ -23,7 +24,7 @@ def pool() -> Iterator[Executor]:
         max_workers=2,
         mp_context=multiprocessing.get_context("forkserver"),
         initializer=prepare_worker,
-        initargs=(0,),
+        initargs=(0, os.getpid()),
     )
     yield executor
     executor.shutdown(wait=True, cancel_futures=True)

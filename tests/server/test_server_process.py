@@ -1,0 +1,153 @@
+"""The real thing: ``auv-studio serve`` as a process, killed with SIGKILL mid-job and started again.
+
+Missions and finished runs must survive intact, the job must say ``interrupted``, resuming it must
+finish it with exactly the result an uninterrupted job gets, and the killed service must not leave
+worker processes behind.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from tests.server.api_helpers import example, short_target
+
+# about ten seconds of work: long enough to be killed in the middle of it
+JOB = {
+    "kind": "optimize",
+    "method": "aco_pso",
+    "population": 10,
+    "iterations": 200,
+    "episodes": 1,
+    "train_time_s": 120.0,
+    "seed": 4,
+}
+TOTAL = 10 * 200
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Service:
+    """One ``auv-studio serve`` process in its own process group."""
+
+    def __init__(self, data: Path, log: Path) -> None:
+        self.port = _free_port()
+        self.log = log.open("ab")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data)],
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.http = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=30.0)
+        deadline = time.monotonic() + 90
+        while True:
+            try:
+                if self.http.get("/api/health").status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert self.process.poll() is None, f"the service exited: see {log}"
+            assert time.monotonic() < deadline, "the service did not come up in 90 s"
+            time.sleep(0.1)
+
+    def wait_until_over(self, url: str, timeout_s: float = 180.0) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            body: dict[str, Any] = self.http.get(url).json()
+            if body["status"] not in ("queued", "running"):
+                return body
+            assert time.monotonic() < deadline, f"{url} still {body['status']}"
+            time.sleep(0.1)
+
+    def group_alive(self) -> bool:
+        try:
+            os.killpg(self.process.pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    def kill_group(self) -> None:
+        if self.group_alive():
+            os.killpg(self.process.pid, signal.SIGKILL)
+        self.process.wait(timeout=30)
+        self.http.close()
+        self.log.close()
+
+
+@pytest.fixture
+def services() -> Iterator[list[Service]]:
+    started: list[Service] = []
+    yield started
+    for service in started:
+        service.kill_group()
+
+
+def test_kill_9_mid_job_then_restart_and_resume(tmp_path: Path, services: list[Service]) -> None:
+    data, log = tmp_path / "data", tmp_path / "service.log"
+    first = Service(data, log)
+    services.append(first)
+    mission = first.http.post("/api/missions", json=short_target()).json()
+    run_id = first.http.post("/api/runs", json={"mission_id": mission["id"], "seed": 7}).json()["id"]
+    run = first.wait_until_over(f"/api/runs/{run_id}")
+    assert run["status"] == "succeeded"
+    canal = first.http.post("/api/missions", json=example("canal_wall_following")).json()
+    job_id = first.http.post("/api/jobs", json={**JOB, "mission_id": canal["id"]}).json()["id"]
+    deadline = time.monotonic() + 120
+    while True:
+        job = first.http.get(f"/api/jobs/{job_id}").json()
+        if job["progress"]["evaluations_done"] > 0:
+            break
+        assert job["status"] in ("queued", "running") and time.monotonic() < deadline
+        time.sleep(0.05)
+    assert job["status"] == "running"
+
+    first.process.send_signal(signal.SIGKILL)  # the service alone: its workers must notice and go
+    first.process.wait(timeout=30)
+    deadline = time.monotonic() + 15
+    while first.group_alive():
+        assert time.monotonic() < deadline, "worker processes outlived the killed service"
+        time.sleep(0.2)
+
+    second = Service(data, log)
+    services.append(second)
+    assert second.http.get(f"/api/missions/{mission['id']}").json() == mission
+    assert second.http.get(f"/api/runs/{run_id}").json() == run
+    interrupted = second.http.get(f"/api/jobs/{job_id}").json()
+    assert interrupted["status"] == "interrupted"
+    assert 0 < interrupted["progress"]["evaluations_done"] < TOTAL
+    assert second.http.post(f"/api/jobs/{job_id}/resume").status_code == 202
+    resumed = second.wait_until_over(f"/api/jobs/{job_id}")
+    assert resumed["status"] == "succeeded", resumed["error"]
+    assert resumed["progress"]["evaluations_done"] == TOTAL
+
+    fresh_id = second.http.post("/api/jobs", json={**JOB, "mission_id": canal["id"]}).json()["id"]
+    fresh = second.wait_until_over(f"/api/jobs/{fresh_id}")
+    assert fresh["status"] == "succeeded"
+    assert resumed["result"]["best_fitness"] == fresh["result"]["best_fitness"]
+    assert resumed["progress"]["history"] == fresh["progress"]["history"]
+    rules = [
+        second.http.get(f"/api/rules/{job['result']['rules_id']}").json()["rules"] for job in (resumed, fresh)
+    ]
+    assert rules[0] == rules[1]
+
+    second.process.send_signal(signal.SIGTERM)  # a clean stop (uvicorn re-raises the signal once done)
+    assert second.process.wait(timeout=30) in (0, -signal.SIGTERM)
+    deadline = time.monotonic() + 15
+    while second.group_alive():
+        assert time.monotonic() < deadline, "worker processes outlived the stopped service"
+        time.sleep(0.2)
