@@ -11,8 +11,6 @@ numbers (walls first), and the route is finished here: a coverage task's lawnmow
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -55,15 +53,27 @@ _SECTIONS = ("vehicle", "start", "sonar", "grid", "environment", "route", "task"
 _LEADING_PATH = re.compile(r"^([a-z_]+(?:\.[a-z_]+)*)")
 
 
-@contextmanager
-def _at(section: str) -> Iterator[None]:
-    """Turn a ``PlannerError`` into a ``MissionError`` at the path its message names, else ``section``."""
-    try:
-        yield
-    except PlannerError as exc:
+class _at:  # noqa: N801 (used as ``with _at("section"):``)
+    """Turn a ``PlannerError`` into a ``MissionError`` at the path its message names, else ``section``.
+
+    A class rather than a generator context manager: compilation enters about ten of these per
+    mission, on every validation request the service answers.
+    """
+
+    __slots__ = ("section",)
+
+    def __init__(self, section: str) -> None:
+        self.section = section
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: object) -> None:
+        if not isinstance(exc, PlannerError):
+            return
         message = str(exc)
         match = _LEADING_PATH.match(message)
-        path = section
+        path = self.section
         if match and "." in match.group(1) and match.group(1).split(".")[0] in _SECTIONS:
             path = match.group(1)
         raise MissionError.at(path, message) from exc

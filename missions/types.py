@@ -33,7 +33,7 @@ SEED_MAX = 2**32 - 1
 class MissionModel(BaseModel):
     """Base of every mission model: unknown keys and non-finite numbers are errors."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
 FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]

@@ -8,23 +8,25 @@ Tests may hand in an executor of their own, which the app then uses and does not
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from concurrent.futures import Executor
 from contextlib import asynccontextmanager
 from functools import partial
 
-from fastapi import Depends, FastAPI
+from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import RedirectResponse
 
 from server.api_errors import install_error_handlers
-from server.dependencies import Studio, require_token_for_writes
+from server.dependencies import Studio
 from server.executors import make_executor
 from server.job_runner import JobRunner
 from server.routes import examples, health, jobs, missions, rules, runs
 from server.settings import Settings
 from server.store import Store
+from server.write_guard import WriteGuard
 
 __all__ = ["create_app"]
 
@@ -55,6 +57,11 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         runner = JobRunner(store, settings, partial(make_executor, settings), executor)
         await runner.start()
         app.state.studio = Studio(settings, store, runner)
+        # Everything imported so far (numpy, scipy, numba, pydantic schemas) lives as long as the
+        # process: keep it out of the collector's reach, or each full collection walks it and stalls
+        # the event loop (the p99 of a request).
+        gc.collect()
+        gc.freeze()
         try:
             yield
         finally:
@@ -67,9 +74,10 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         description=DESCRIPTION,
         lifespan=lifespan,
         max_body_size=settings.max_body_bytes,
-        dependencies=[Depends(require_token_for_writes)],
     )
     install_error_handlers(app)
+    if settings.token is not None:
+        app.add_middleware(WriteGuard, token=settings.token)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,

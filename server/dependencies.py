@@ -1,23 +1,30 @@
-"""What every route needs: the studio's state (store, runner, settings) and the write guard."""
+"""What routes need: the studio's state (store, runner, settings), a fast mission body, the queue limit."""
 
 from __future__ import annotations
 
-import secrets
 from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, Request
-from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from pydantic import ValidationError
 
+from missions.errors import ErrorItem, MissionError, describe_errors
+from missions.loading import parse_json_text
+from missions.schema import Mission
 from server.api_errors import ApiError
 from server.job_runner import JobRunner
 from server.settings import Settings
 from server.store import Store
 
-__all__ = ["Studio", "get_studio", "StudioDep", "require_token_for_writes", "refuse_if_busy", "SAFE_METHODS"]
-
-SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
-_bearer = HTTPBearer(auto_error=False, description="required on writes when AUV_STUDIO_TOKEN is set")
+__all__ = [
+    "Studio",
+    "get_studio",
+    "StudioDep",
+    "refuse_if_busy",
+    "mission_body",
+    "MissionBody",
+    "MISSION_BODY_DOC",
+]
 
 
 @dataclass
@@ -29,28 +36,12 @@ class Studio:
     runner: JobRunner
 
 
-def get_studio(request: Request) -> Studio:
+async def get_studio(request: Request) -> Studio:
     studio: Studio = request.app.state.studio
     return studio
 
 
 StudioDep = Annotated[Studio, Depends(get_studio)]
-
-
-async def require_token_for_writes(
-    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
-) -> None:
-    """With a token configured, a write without ``Authorization: Bearer <token>`` gets 401."""
-    token = request.app.state.studio.settings.token
-    if token is None or request.method in SAFE_METHODS:
-        return
-    given = "" if credentials is None else credentials.credentials
-    if not secrets.compare_digest(given.encode(), token.encode()):
-        raise ApiError(
-            401,
-            "this studio requires a bearer token for writes (Authorization: Bearer ...)",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
 
 
 def refuse_if_busy(studio: Studio) -> None:
@@ -61,3 +52,40 @@ def refuse_if_busy(studio: Studio) -> None:
             f"{studio.settings.max_active} runs and jobs are queued or running; retry later",
             headers={"Retry-After": "5"},
         )
+
+
+async def mission_body(request: Request) -> Mission:
+    """The request body as an ``auv-mission/1`` mission (422 with each problem's path otherwise).
+
+    Parsed and validated in one pass by pydantic's JSON parser; only a body that parser cannot read
+    (NaN or Infinity literals, broken JSON, not UTF-8) takes the standard-library path, which reports
+    non-finite numbers at their JSON path.
+    """
+    body = await request.body()
+    try:
+        return Mission.model_validate_json(body)
+    except ValidationError as exc:
+        if not any(e["type"] == "json_invalid" for e in exc.errors(include_input=False, include_url=False)):
+            raise _body_problems(
+                describe_errors(exc.errors(include_input=False, include_url=False))
+            ) from None
+    try:
+        return Mission.model_validate(parse_json_text(body))
+    except MissionError as exc:
+        raise _body_problems(exc.errors) from None
+    except ValidationError as exc:
+        raise _body_problems(describe_errors(exc.errors(include_input=False, include_url=False))) from None
+
+
+def _body_problems(errors: list[ErrorItem]) -> ApiError:
+    return ApiError(422, [{"in": "body", "path": e["path"], "message": e["message"]} for e in errors[:100]])
+
+
+MissionBody = Annotated[Mission, Depends(mission_body)]
+MISSION_BODY_DOC = {
+    "requestBody": {
+        "required": True,
+        "description": "an auv-mission/1 document",
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Mission"}}},
+    }
+}

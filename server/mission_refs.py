@@ -65,6 +65,8 @@ def flyable(mission: Mission, planner: str | None = None, rules: FuzzyRules | No
     """The scenario of ``mission`` for ``planner``; MissionError if it cannot fly (e.g. an optimised
     planner without a rule set)."""
     scenario = compile_mission(mission, planner_kind=planner, rules=rules)
+    if scenario.planner.kind == "fixed_fuzzy" or scenario.planner.rules is not None:
+        return scenario  # nothing to look up (fixed_fuzzy flies the hand-written rules)
     try:
         rules_for(scenario)
     except PlannerError as exc:

@@ -50,7 +50,7 @@ class Settings:
     executor: ExecutorKind = "local"
     dask_scheduler: str | None = None
     workers: int = 2
-    worker_nice: int = 10
+    worker_nice: int = 19
     token: str | None = None
     cors_origins: tuple[str, ...] = ()
     max_body_bytes: int = 4 * 1024 * 1024

@@ -51,8 +51,9 @@ __all__ = [
 def prepare_worker(nice_increment: int, service_pid: int) -> None:
     """Initialiser of a local worker: lower its priority, and exit when the service is gone.
 
-    The API process shares the machine's cores with its workers; at nice 10 a light request's p99
-    stays low while every worker is busy (NOTES 7). A worker whose service dies (``kill -9``) notices
+    The API process shares the machine's cores with its workers; niced (19 by default) they still
+    take every idle cycle, but a request's p99 under job load stays where it is idle (bench/service.py:
+    POST validate p99 75 ms at nice 10, 35 ms at nice 19, with two optimisation jobs running). A worker whose service dies (``kill -9``) notices
     within a second and exits rather than linger (the forkserver between them then exits too: it
     waits for its last child).
     """

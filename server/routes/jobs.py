@@ -195,7 +195,7 @@ async def list_jobs(
     return JobPage(items=[job_record(item) for item in page.items], next_cursor=page.next_cursor)
 
 
-def existing_job(job_id: Id, studio: StudioDep) -> dict[str, Any]:
+async def existing_job(job_id: Id, studio: StudioDep) -> dict[str, Any]:
     row = studio.store.job(job_id)
     if row is None:
         raise ApiError(404, f"no job {job_id}")

@@ -16,7 +16,7 @@ from missions.rules_file import load_rules
 from missions.schema import Mission
 from server.api_errors import ApiError, error_responses, mission_problems, problem
 from server.api_models import Id, MissionPage, MissionRecord, MissionSummary, ValidationReport
-from server.dependencies import StudioDep
+from server.dependencies import MISSION_BODY_DOC, MissionBody, StudioDep
 from server.mission_refs import flyable, mission_text, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
 from server.store import Store
@@ -68,8 +68,9 @@ def _record_response(row: dict[str, object], status_code: int = 200) -> Response
     response_model=MissionRecord,
     responses=error_responses(401, 409, 413, 422),
     summary="Store a mission",
+    openapi_extra=MISSION_BODY_DOC,
 )
-async def create_mission(mission: Mission, studio: StudioDep) -> Response:
+async def create_mission(mission: MissionBody, studio: StudioDep) -> Response:
     _checked(mission, studio.store)
     if studio.store.count("missions") >= studio.settings.max_missions:
         raise ApiError(
@@ -90,8 +91,9 @@ async def list_missions(studio: StudioDep, limit: Limit = 50, cursor: Cursor = N
     response_model=ValidationReport,
     responses=error_responses(401, 413, 422),
     summary="Check a mission without storing it",
+    openapi_extra=MISSION_BODY_DOC,
 )
-async def validate_mission(mission: Mission, studio: StudioDep) -> ValidationReport:
+async def validate_mission(mission: MissionBody, studio: StudioDep) -> ValidationReport:
     _checked(mission, studio.store)
     return ValidationReport(
         valid=True, name=mission.name, task_kind=mission.task.kind, planner_kind=mission.planner.kind
@@ -116,9 +118,10 @@ async def read_mission(mission_id: Id, studio: StudioDep) -> Response:
     response_model=MissionRecord,
     responses=error_responses(401, 404, 412, 413, 422),
     summary="Replace a stored mission (a new revision)",
+    openapi_extra=MISSION_BODY_DOC,
 )
 async def replace_mission(
-    mission_id: Id, mission: Mission, studio: StudioDep, if_match: IfMatch = None
+    mission_id: Id, mission: MissionBody, studio: StudioDep, if_match: IfMatch = None
 ) -> Response:
     expected = _revision(if_match)
     _checked(mission, studio.store)

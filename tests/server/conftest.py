@@ -7,7 +7,7 @@ import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pytest
 from fastapi.testclient import TestClient
@@ -38,9 +38,10 @@ class Clients:
         self.pool = pool
         self.opened: list[TestClient] = []
 
-    def open(self, executor: Executor | None = None, **overrides: Any) -> TestClient:
+    def open(self, inject: Executor | None | Literal["pool"] = "pool", **overrides: Any) -> TestClient:
+        """A started app; ``inject`` is the executor it uses (None: the one its settings make)."""
         settings = Settings(**{"data_dir": self.data_dir, "chunk_s": 0.2, **overrides})
-        client = TestClient(create_app(settings, executor=executor or self.pool))
+        client = TestClient(create_app(settings, executor=self.pool if inject == "pool" else inject))
         client.__enter__()
         self.opened.append(client)
         return client
@@ -61,7 +62,7 @@ def clients(tmp_path: Path, pool: Executor) -> Iterator[Clients]:
 
 @pytest.fixture
 def make_client(clients: Clients) -> Callable[..., TestClient]:
-    """``make_client(executor=None, **settings)``: a started app on this test's data folder."""
+    """``make_client(inject="pool", **settings)``: a started app on this test's data folder."""
     return clients.open
 
 

@@ -84,7 +84,7 @@ def test_bad_run_requests_name_the_field(client: TestClient) -> None:
 
 
 def test_cancel_a_queued_run_and_429_when_the_queue_is_full(make_client: Callable[..., TestClient]) -> None:
-    client = make_client(executor=IdleExecutor(), max_active=2, workers=1)
+    client = make_client(inject=IdleExecutor(), max_active=2, workers=1)
     doc = short_target()
     first = client.post("/api/runs", json={"mission": doc}).json()["id"]
     second = client.post("/api/runs", json={"mission": doc}).json()["id"]
@@ -100,7 +100,7 @@ def test_cancel_a_queued_run_and_429_when_the_queue_is_full(make_client: Callabl
 
 
 def test_a_failing_run_says_why_and_the_service_goes_on(make_client: Callable[..., TestClient]) -> None:
-    client = make_client(executor=FailingExecutor())
+    client = make_client(inject=FailingExecutor())
     run_id = client.post("/api/runs", json={"mission": short_target()}).json()["id"]
     run = wait_until_over(client, f"/api/runs/{run_id}")
     assert run["status"] == "failed" and run["error"] == "RuntimeError: the worker broke"
