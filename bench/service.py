@@ -43,8 +43,12 @@ def _free_port() -> int:
 
 
 def _request(port: int, method: str, path: str, body: bytes | None = None) -> dict:
-    req = urllib.request.Request(f"http://127.0.0.1:{port}{path}", data=body, method=method,
-                                 headers={"content-type": "application/json"})
+    req = urllib.request.Request(
+        f"http://127.0.0.1:{port}{path}",
+        data=body,
+        method=method,
+        headers={"content-type": "application/json"},
+    )
     with urllib.request.urlopen(req, timeout=30) as response:
         return json.loads(response.read())
 
@@ -120,8 +124,12 @@ def main() -> None:
 
     port = _free_port()
     data = tempfile.mkdtemp(prefix="auv-studio-bench-")
-    server = subprocess.Popen([sys.executable, "-m", "server", "serve", "--port", str(port), "--data", data],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "server", "serve", "--port", str(port), "--data", data],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -139,13 +147,23 @@ def main() -> None:
             "GET /api/missions/{id}": _http("GET", f"/api/missions/{mission_id}"),
             "POST /api/missions/validate": _http("POST", "/api/missions/validate", canal),
         }
-        print(f"{args.clients} concurrent keep-alive clients on loopback, {args.seconds:g} s per case, "
-              f"{os.cpu_count()} cores, client loop {client_loop}, load average {os.getloadavg()[0]:.2f}")
-        print(f"{'case':<32}{'load':<10}{'req/s':>9}{'p50 ms':>9}{'p99 ms':>9}{'errors':>8}{'worker cores':>14}")
+        print(
+            f"{args.clients} concurrent keep-alive clients on loopback, {args.seconds:g} s per case, "
+            f"{os.cpu_count()} cores, client loop {client_loop}, load average {os.getloadavg()[0]:.2f}"
+        )
+        print(
+            f"{'case':<32}{'load':<10}{'req/s':>9}{'p50 ms':>9}{'p99 ms':>9}{'errors':>8}{'worker cores':>14}"
+        )
         for phase in ("idle", "job load"):
             if phase == "job load":
-                job = {"kind": "optimize", "mission_id": mission_id, "method": "aco_pso", "population": 60,
-                       "iterations": 150, "episodes": 2}
+                job = {
+                    "kind": "optimize",
+                    "mission_id": mission_id,
+                    "method": "aco_pso",
+                    "population": 60,
+                    "iterations": 150,
+                    "episodes": 2,
+                }
                 for seed in range(2):  # one per worker
                     _request(port, "POST", "/api/jobs", json.dumps({**job, "seed": seed}).encode())
                 deadline = time.monotonic() + 60
@@ -157,12 +175,16 @@ def main() -> None:
             for name, request in cases.items():
                 workers_before, started = _group_cpu_s(server.pid, server.pid), time.perf_counter()
                 rate, p50, p99, errors = asyncio.run(_drive(port, request, args.clients, args.seconds))
-                workers = (_group_cpu_s(server.pid, server.pid) - workers_before) / (time.perf_counter() - started)
+                workers = (_group_cpu_s(server.pid, server.pid) - workers_before) / (
+                    time.perf_counter() - started
+                )
                 print(f"{name:<32}{phase:<10}{rate:>9.0f}{p50:>9.2f}{p99:>9.2f}{errors:>8}{workers:>14.2f}")
         running = _request(port, "GET", "/api/jobs?status=running")["items"]
-        print(f"jobs still running at the end: {len(running)}; "
-              f"evaluations done: {[j['progress']['evaluations_done'] for j in running]}; "
-              f"load average {os.getloadavg()[0]:.2f}")
+        print(
+            f"jobs still running at the end: {len(running)}; "
+            f"evaluations done: {[j['progress']['evaluations_done'] for j in running]}; "
+            f"load average {os.getloadavg()[0]:.2f}"
+        )
     finally:
         os.killpg(server.pid, signal.SIGKILL)
         server.wait()

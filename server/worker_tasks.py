@@ -53,9 +53,9 @@ def prepare_worker(nice_increment: int, service_pid: int) -> None:
 
     The API process shares the machine's cores with its workers; niced (19 by default) they still
     take every idle cycle, but a request's p99 under job load stays where it is idle (bench/service.py:
-    POST validate p99 75 ms at nice 10, 35 ms at nice 19, with two optimisation jobs running). A worker whose service dies (``kill -9``) notices
-    within a second and exits rather than linger (the forkserver between them then exits too: it
-    waits for its last child).
+    POST validate p99 75 ms at nice 10, 35 ms at nice 19, with two optimisation jobs running).
+    A worker whose service dies (``kill -9``) notices within a second and exits rather than linger
+    (the forkserver between them then exits too: it waits for its last child).
     """
     if nice_increment:
         os.nice(nice_increment)

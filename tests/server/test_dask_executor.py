@@ -15,14 +15,19 @@ from tests.server.conftest import Clients
 
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[LocalCluster]:
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      host="127.0.0.1") as local:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as local:
         yield local
 
 
 def _sweep(client: TestClient) -> dict[str, object]:
-    body = {"kind": "sweep", "missions": [short_target(), example("canal_wall_following", max_time_s=60.0)],
-            "planners": ["fixed_fuzzy", "apf", "los"], "seeds": [3, 11, 12, 40, 41, 42, 43, 44, 45, 46]}
+    body = {
+        "kind": "sweep",
+        "missions": [short_target(), example("canal_wall_following", max_time_s=60.0)],
+        "planners": ["fixed_fuzzy", "apf", "los"],
+        "seeds": [3, 11, 12, 40, 41, 42, 43, 44, 45, 46],
+    }
     response = client.post("/api/jobs", json=body)
     assert response.status_code == 202, response.json()
     job = wait_until_over(client, f"/api/jobs/{response.json()['id']}")
@@ -39,7 +44,9 @@ def test_a_sweep_on_dask_matches_the_local_pool(clients: Clients, cluster: Local
     assert dask_job["progress"] == local_job["progress"]
 
     run_id = on_dask.post("/api/runs", json={"mission": short_target(), "seed": 5}).json()["id"]
-    local_run_id = clients.opened[1].post("/api/runs", json={"mission": short_target(), "seed": 5}).json()["id"]
+    local_run_id = (
+        clients.opened[1].post("/api/runs", json={"mission": short_target(), "seed": 5}).json()["id"]
+    )
     dask_run = wait_until_over(on_dask, f"/api/runs/{run_id}")
     local_run = wait_until_over(clients.opened[1], f"/api/runs/{local_run_id}")
     assert dask_run["status"] == "succeeded" and dask_run["metrics"] == local_run["metrics"]
@@ -47,8 +54,16 @@ def test_a_sweep_on_dask_matches_the_local_pool(clients: Clients, cluster: Local
 
 def test_an_optimisation_on_dask_runs_in_chunks(clients: Clients, cluster: LocalCluster) -> None:
     client = clients.open(None, chunk_s=0.05, executor="dask", dask_scheduler=cluster.scheduler_address)
-    body = {"kind": "optimize", "mission": short_target(), "method": "pso", "population": 6, "iterations": 4,
-            "episodes": 1, "train_time_s": 20.0, "seed": 5}
+    body = {
+        "kind": "optimize",
+        "mission": short_target(),
+        "method": "pso",
+        "population": 6,
+        "iterations": 4,
+        "episodes": 1,
+        "train_time_s": 20.0,
+        "seed": 5,
+    }
     job_id = client.post("/api/jobs", json=body).json()["id"]
     job = wait_until_over(client, f"/api/jobs/{job_id}")
     assert job["status"] == "succeeded", job["error"]
