@@ -46,6 +46,7 @@ from planner.closed_loop import (
     N_AUX,
     N_HISTORY,
     N_PING,
+    VALIDITY_EVERY_STEPS,
     advance,
 )
 from planner.current import gust_decay
@@ -107,6 +108,25 @@ class SimResult:
         from planner.run_metrics import compute_metrics
 
         return compute_metrics(self, b)
+
+
+def _draw_block(rngs: Sequence[np.random.Generator], steps: int, slots: int, n_explore: int,
+                learning: bool) -> tuple[NDArray[np.float64], ...]:
+    """One block of every vehicle's random numbers: sonar range noise and dropout draws
+    ``(B, steps, slots)``, gust noise ``(B, steps, 2)`` and, when learning, exploration draws
+    ``(B, steps, n_explore)``, each vehicle's drawn from its own stream in that order."""
+    n = len(rngs)
+    noise = np.empty((n, steps, slots))
+    uniform = np.empty((n, steps, slots))
+    gust_noise = np.empty((n, steps, 2))
+    explore = np.zeros((n, steps if learning else 1, n_explore))
+    for b, rng in enumerate(rngs):
+        noise[b] = rng.standard_normal((steps, slots))
+        uniform[b] = rng.random((steps, slots))
+        gust_noise[b] = rng.standard_normal((steps, 2))
+        if learning:  # drawn only when learning: runs without it keep their random streams
+            explore[b] = rng.random((steps, n_explore))
+    return noise, uniform, gust_noise, explore
 
 
 def rules_for(scenario: Scenario) -> FuzzyRules | None:
@@ -263,7 +283,8 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         rngs: one Generator per vehicle; each drives that vehicle's sonar noise, dropouts and gust.
         rules: one rule base per vehicle for fuzzy planners (default: ``rules_for(scenario)``).
         record_pings: keep every raw ping (default: only for a batch of one).
-        on_frame: called after every ``chunk_steps`` steps; returning False stops the run early.
+        on_frame: called after every ``chunk_steps`` steps (rounded up to a multiple of 5; a run never
+            depends on it); returning False stops the run early.
     """
     if rngs is None:
         rngs = [np.random.default_rng(scenario.sim.seed)]
@@ -331,23 +352,27 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     qstate = np.zeros((n_vehicles, q_state_size(n_rules)))
     stopped = False
     step = 0
+    # Random numbers are drawn per block of CHUNK_STEPS steps whatever ``chunk_steps`` is, so the
+    # frame rate a caller asks for never changes a run (same mission and seed, same result).
+    # Each call of the kernel re-checks its obstacle points on the grid's once-a-second schedule
+    # only from a step on that schedule: frames come every chunk_steps rounded up to a multiple of it.
+    chunk_steps = max(VALIDITY_EVERY_STEPS, -(-chunk_steps // VALIDITY_EVERY_STEPS) * VALIDITY_EVERY_STEPS)
+    block_start, block_len = 0, 0
+    noise = uniform = gust_noise = explore = np.empty((n_vehicles, 0, 0))
+    no_explore = np.zeros((n_vehicles, 1, 2 * n_rules))
     while step < n_steps:
-        chunk = min(chunk_steps, n_steps - step)
-        noise = np.empty((n_vehicles, chunk, slots))
-        uniform = np.empty((n_vehicles, chunk, slots))
-        gust_noise = np.empty((n_vehicles, chunk, 2))
-        explore = np.zeros((n_vehicles, chunk if learning else 1, 2 * n_rules))
-        for b, rng in enumerate(rngs):
-            noise[b] = rng.standard_normal((chunk, slots))
-            uniform[b] = rng.random((chunk, slots))
-            gust_noise[b] = rng.standard_normal((chunk, 2))
-            if learning:  # drawn only when learning: runs without it keep their random streams
-                explore[b] = rng.random((chunk, 2 * n_rules))
+        if step >= block_start + block_len:
+            block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
+            noise, uniform, gust_noise, explore = _draw_block(rngs, block_len, slots, 2 * n_rules, learning)
+        chunk = min(chunk_steps, block_start + block_len - step)
+        lo, hi = step - block_start, step - block_start + chunk
         advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
                 scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
                 index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
-                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents, noise, uniform,
-                gust_noise, history, pings, record_pings, qstate, explore, CANDIDATE_SCALES)
+                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents,
+                np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
+                np.ascontiguousarray(gust_noise[:, lo:hi]), history, pings, record_pings, qstate,
+                np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore, CANDIDATE_SCALES)
         step += chunk
         done = aux[:, A_DONE] > 0.5
         if on_frame is not None:

@@ -33,6 +33,7 @@ from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, trainin
 from planner.scenario import Scenario
 from planner.simulator import simulate
 from server.comparison import fly_seeds
+from server.replay import GRID_EVERY_STEPS, GridRecorder, encode_replay
 
 __all__ = [
     "prepare_worker",
@@ -103,17 +104,21 @@ def decode_table(blob: bytes) -> NDArray[np.float64]:
 
 
 def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None) -> dict[str, Any]:
-    """Fly one run; ``{"metrics", "summary": {"steps", "wall_time_s"}, "trajectory": npz bytes}``."""
+    """Fly one run; ``{"metrics", "summary": {"steps", "wall_time_s"}, "trajectory": npz bytes,
+    "replay": npz bytes}`` (the replay: raw pings and the grid as it grew, see ``server.replay``)."""
     scenario = compile_mission(
         _mission(mission_json), planner_kind=planner, seed=seed, rules=_rules(rules_json)
     )
+    recorder = GridRecorder(scenario.sim.dt_s)
     started = time.perf_counter()
-    result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], record_pings=False)
+    result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], record_pings=True,
+                      on_frame=recorder, chunk_steps=GRID_EVERY_STEPS)
     wall_s = time.perf_counter() - started
     return {
         "metrics": result.metrics(0),
         "summary": {"steps": int(result.n_rows[0] - 1), "wall_time_s": round(wall_s, 3)},
         "trajectory": encode_table(trajectory_table(result, 0)),
+        "replay": encode_replay(result, recorder),
     }
 
 

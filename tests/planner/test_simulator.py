@@ -46,6 +46,20 @@ def test_a_vehicle_does_not_depend_on_the_rest_of_its_batch(short_canal):
     assert alone.metrics(0) == batch.metrics(1)
 
 
+@pytest.mark.parametrize("chunk_steps", [1, 7, 5, 260])
+def test_the_frame_rate_never_changes_a_run(short_canal, chunk_steps):
+    """A caller watching every step (the live view) sees the run a headless caller gets."""
+    headless = simulate(short_canal, rngs=[np.random.default_rng(s) for s in (3, 5)])
+    frames: list[int] = []
+    watched = simulate(short_canal, rngs=[np.random.default_rng(s) for s in (3, 5)], chunk_steps=chunk_steps,
+                       on_frame=lambda p: frames.append(p.step) is None)
+    for b in range(2):
+        np.testing.assert_array_equal(headless.trajectory(b), watched.trajectory(b))
+    np.testing.assert_array_equal(headless.grid_occupied, watched.grid_occupied)
+    assert frames[-1] == int(watched.n_rows.max() - 1) or frames[-1] == short_canal.sim.n_steps
+    assert all(step % 5 == 0 for step in frames[:-1])
+
+
 def test_per_vehicle_rule_bases_match_single_runs(short_canal):
     rules = fixed_rules()
     bolder = replace(rules, consequents=rules.consequents * np.array([1.0, 0.5, 1.0, 1.0, 1.0, 1.2]))
