@@ -8,22 +8,27 @@ Tests may hand in an executor of their own, which the app then uses and does not
 
 from __future__ import annotations
 
+import asyncio
 import gc
 import logging
 from collections.abc import AsyncIterator
 from concurrent.futures import Executor
 from contextlib import asynccontextmanager
 from functools import partial
+from pathlib import Path
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import RedirectResponse
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
 
+import web_assets
 from server.api_errors import install_error_handlers
 from server.dependencies import Studio
 from server.executors import make_executor
 from server.job_runner import JobRunner
-from server.routes import examples, health, jobs, missions, rules, runs
+from server.live_view import LiveView
+from server.routes import examples, health, jobs, live, missions, rules, runs
 from server.settings import Settings
 from server.store import Store
 from server.write_guard import WriteGuard
@@ -31,6 +36,8 @@ from server.write_guard import WriteGuard
 __all__ = ["create_app"]
 
 log = logging.getLogger("auv_studio")
+
+WEB_ASSETS = Path(web_assets.__file__).resolve().parent
 
 DESCRIPTION = """Plan, simulate and compare AUV missions (`auv-mission/1`).
 
@@ -56,7 +63,11 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
             )
         runner = JobRunner(store, settings, partial(make_executor, settings), executor)
         await runner.start()
-        app.state.studio = Studio(settings, store, runner)
+        live = None
+        if settings.live_view:
+            live = LiveView()
+            await asyncio.to_thread(live.start)
+        app.state.studio = Studio(settings, store, runner, live)
         # Everything imported so far (numpy, scipy, numba, pydantic schemas) lives as long as the
         # process: keep it out of the collector's reach, or each full collection walks it and stalls
         # the event loop (the p99 of a request).
@@ -65,6 +76,8 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         try:
             yield
         finally:
+            if live is not None:
+                await asyncio.to_thread(live.stop)
             await runner.stop()
             store.close()
 
@@ -86,11 +99,13 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
             allow_headers=["Authorization", "Content-Type", "If-Match", "Idempotency-Key"],
             expose_headers=["Location", "ETag"],
         )
-    for module in (health, missions, examples, runs, jobs, rules):
+    for module in (health, missions, examples, runs, jobs, rules, live):
         app.include_router(module.router)
 
+    app.mount("/studio", StaticFiles(directory=WEB_ASSETS), name="studio")
+
     @app.get("/", include_in_schema=False)
-    async def root() -> RedirectResponse:
-        return RedirectResponse("/docs")
+    async def studio_page() -> FileResponse:
+        return FileResponse(WEB_ASSETS / "index.html", media_type="text/html")
 
     return app

@@ -321,10 +321,12 @@ def _serve(args: argparse.Namespace) -> int:
         sys.stderr.write("auv-studio: warning: listening beyond loopback without AUV_STUDIO_TOKEN; anyone "
                          "who can reach the port can write\n")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("websockets").setLevel(logging.WARNING)
     sys.stderr.write(f"auv-studio: serving http://{settings.host}:{settings.port}/ (API docs at /docs), "
                      f"data in {settings.data_dir}, executor {settings.executor}\n")
+    # one worker (two would be two scenes); viser's frames are binary and large: no deflate (3-8x CPU)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, workers=1, log_level="warning",
-                access_log=False)
+                access_log=False, ws_per_message_deflate=False, ws_max_size=64 * 1024 * 1024)
     return EXIT_OK
 
 

@@ -13,6 +13,7 @@ from missions.loading import parse_json_text
 from missions.schema import Mission
 from server.api_errors import ApiError
 from server.job_runner import JobRunner
+from server.live_view import LiveView
 from server.settings import Settings
 from server.store import Store
 
@@ -34,6 +35,7 @@ class Studio:
     settings: Settings
     store: Store
     runner: JobRunner
+    live: LiveView | None = None
 
 
 async def get_studio(request: Request) -> Studio:

@@ -224,7 +224,12 @@ class JobRunner:
             self.store.finish_run(run_id, "failed", error=describe_failure(exc))
             return
         self.store.finish_run(
-            run_id, "succeeded", metrics=out["metrics"], summary=out["summary"], trajectory=out["trajectory"]
+            run_id,
+            "succeeded",
+            metrics=out["metrics"],
+            summary=out["summary"],
+            trajectory=out["trajectory"],
+            replay=out["replay"],
         )
 
     async def _drive_job(self, job_id: str) -> None:

@@ -118,9 +118,9 @@ class GridPlayer:
             self.applied = 0
         r, offsets = self.replay, self.replay.grid_offsets
         for k in range(self.applied, target):
-            index = r.grid_index[offsets[k]:offsets[k + 1]]
-            self.occupied[index] = r.grid_occupied[offsets[k]:offsets[k + 1]] / 255.0
-            self.empty[index] = r.grid_empty[offsets[k]:offsets[k + 1]] / 255.0
+            index = r.grid_index[offsets[k] : offsets[k + 1]]
+            self.occupied[index] = r.grid_occupied[offsets[k] : offsets[k + 1]] / 255.0
+            self.empty[index] = r.grid_empty[offsets[k] : offsets[k + 1]] / 255.0
             changed.append(index)
         self.applied = target
         if not changed:

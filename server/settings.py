@@ -42,6 +42,7 @@ class Settings:
         max_active: queued + running runs and jobs above this get 429.
         max_missions, max_rules: stored documents above this get 409.
         chunk_s: seconds of work per job chunk (checkpoint, progress and cancel granularity).
+        live_view: run the 3-D live view (a viser server on a free loopback port).
     """
 
     data_dir: Path = field(default_factory=default_data_dir)
@@ -58,6 +59,7 @@ class Settings:
     max_missions: int = 10_000
     max_rules: int = 10_000
     chunk_s: float = 1.0
+    live_view: bool = True
 
     def __post_init__(self) -> None:
         if not 1 <= self.workers <= 64:

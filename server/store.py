@@ -62,6 +62,7 @@ CREATE TABLE IF NOT EXISTS runs (
     metrics TEXT,
     summary TEXT,
     trajectory BLOB,
+    replay BLOB,
     error TEXT,
     created_at TEXT NOT NULL,
     started_at TEXT,
@@ -140,6 +141,9 @@ class Store:
             for statement in _SCHEMA.split(";"):
                 if statement.strip():
                     db.execute(statement)
+            columns = {row["name"] for row in db.execute("PRAGMA table_info(runs)")}
+            if "replay" not in columns:  # a store made before runs kept their replay
+                db.execute("ALTER TABLE runs ADD COLUMN replay BLOB")
 
     def close(self) -> None:
         with self._lock:
@@ -316,6 +320,15 @@ class Store:
             row = self._db.execute("SELECT trajectory FROM runs WHERE id = ?", (run_id,)).fetchone()
         return None if row is None else row["trajectory"]
 
+    def run_replay(self, run_id: str) -> tuple[bytes, bytes, str] | None:
+        """Trajectory, replay and mission snapshot of a succeeded run (None otherwise)."""
+        with self._lock:
+            row = self._db.execute("SELECT trajectory, replay, mission FROM runs WHERE id = ? AND "
+                                   "status = 'succeeded'", (run_id,)).fetchone()
+        if row is None or row["trajectory"] is None or row["replay"] is None:
+            return None
+        return row["trajectory"], row["replay"], row["mission"]
+
     def start_run(self, run_id: str) -> bool:
         with self.transaction() as db:
             return (
@@ -334,20 +347,22 @@ class Store:
         metrics: dict[str, Any] | None = None,
         summary: dict[str, Any] | None = None,
         trajectory: bytes | None = None,
+        replay: bytes | None = None,
         error: str | None = None,
     ) -> bool:
         """Record a run's outcome, unless it was cancelled meanwhile (then False)."""
         with self.transaction() as db:
             return (
                 db.execute(
-                    "UPDATE runs SET status = ?, metrics = ?, summary = ?, trajectory = ?, error = ?, "
-                    "finished_at = ? "
+                    "UPDATE runs SET status = ?, metrics = ?, summary = ?, trajectory = ?, replay = ?, "
+                    "error = ?, finished_at = ? "
                     "WHERE id = ? AND status IN ('queued', 'running')",
                     (
                         status,
                         None if metrics is None else _dumps(metrics),
                         None if summary is None else _dumps(summary),
                         trajectory,
+                        replay,
                         error,
                         utc_now(),
                         run_id,

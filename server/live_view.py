@@ -1,0 +1,688 @@
+"""The live 3-D view: one viser scene on loopback, reached by browsers only through the app.
+
+Shows a mission (walls, obstacles, route and waypoints, start, current arrows, the target's track),
+lets the user edit it in 3-D (drag waypoints, obstacle centres and wall points; click the sea surface
+to add a waypoint or an obstacle; click one to delete it) into a *draft* the page reads back, and
+plays finished runs at 1x, 10x or as fast as frames go: the vehicle (a torpedo mesh) with its sonar
+fan and beam, raw pings, the evidential grid as tiles coloured by belief (unknown apart), the trail in
+chunks, the target with the tracker's estimate and uncertainty circle, moving obstacles moving.
+Compare mode overlays several runs' trajectories. This is the only module that imports viser.
+
+Updates go out once per tick (20 Hz) inside ``server.atomic()``; only grid tiles whose cells changed
+are re-sent; the trail grows in chunks of ``TRAIL_CHUNK`` samples.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from missions.compile import compile_mission
+from missions.schema import Mission
+from missions.trajectory_export import TRAJECTORY_COLUMNS
+from planner.current import sample_current_batch
+from planner.scenario import Scenario
+from planner.tasks import TargetFollowingTask
+from server.replay import GridPlayer, Replay
+from server.scene_geometry import (
+    TILE_CELLS,
+    circle_points,
+    enu,
+    fan_mesh,
+    grid_tile_rgba,
+    ping_returns,
+    polyline_segments,
+    torpedo_mesh,
+    yaw_quaternion,
+)
+
+__all__ = ["LiveView", "EditMode", "EDIT_MODES", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE"]
+
+log = logging.getLogger("auv_studio.live")
+
+EditMode = Literal["view", "add_waypoint", "add_obstacle", "delete", "edit_walls"]
+EDIT_MODES: tuple[str, ...] = ("view", "add_waypoint", "add_obstacle", "delete", "edit_walls")
+VISER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
+"""viser's browser client (one self-contained page); the app serves it at ``/viser/``."""
+TICK_S = 0.05
+MAX_SPEED = 200.0  # "as fast as it goes": 10 s of mission per 50 ms frame
+TRAIL_CHUNK = 200
+PINGS_SHOWN = 400
+COMPARE_COLOURS = [
+    (255, 140, 0),
+    (0, 170, 255),
+    (60, 200, 90),
+    (230, 60, 200),
+    (240, 220, 40),
+    (150, 150, 255),
+]
+_COL = {name: k for k, name in enumerate(TRAJECTORY_COLUMNS)}
+
+
+@dataclass
+class _Playback:
+    run_id: str
+    table: NDArray[np.float64]
+    replay: Replay
+    scenario: Scenario
+    grid: GridPlayer
+    t_s: float = 0.0
+    speed: float = 1.0
+    playing: bool = True
+    nodes: dict[str, Any] = field(default_factory=dict)
+    trail: list[Any] = field(default_factory=list)
+    trail_rows: int = 0
+    pings_shown: int = -1
+    frames_sent: int = 0
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.table[-1, _COL["t_s"]])
+
+
+class LiveView:
+    """One shared scene (a local studio has one user; every tab sees the same scene)."""
+
+    def __init__(self) -> None:
+        self.server: viser.ViserServer | None = None
+        self.port = 0
+        self._lock = threading.RLock()
+        self._draft: dict[str, Any] | None = None
+        self._draft_revision = 0
+        self._edited_in_3d = False
+        self._mode: str = "view"
+        self._playback: _Playback | None = None
+        self._compare: list[str] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._handles: list[Any] = []
+        self.on_draft_change: Callable[[int], None] | None = None
+
+    # ---- lifecycle --------------------------------------------------------------------------------
+    def start(self) -> None:
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner with its port: not for users
+            server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False, label="AUV Mission Studio")
+        server.gui.configure_theme(
+            control_width="small",
+            show_share_button=False,
+            show_logo=False,
+            dark_mode=False,
+            brand_color=(20, 90, 160),
+        )
+        server.gui.set_panel_label("AUV Mission Studio")
+        server.gui.main_panel.dock_right()
+        server.scene.set_up_direction("+z")
+        server.scene.on_click()(self._on_scene_click)
+        self.server = server
+        self.port = server.get_port()
+        self._thread = threading.Thread(target=self._tick_forever, name="auv-studio-live-view", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        if self.server is not None:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints "Server stopped"
+                self.server.stop()
+
+    # ---- what the API reads -----------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        with self._lock:
+            p = self._playback
+            return {
+                "mode": self._mode,
+                "mission_name": None if self._draft is None else self._draft.get("name"),
+                "draft_revision": self._draft_revision,
+                "run_id": None if p is None else p.run_id,
+                "t_s": None if p is None else round(p.t_s, 3),
+                "duration_s": None if p is None else p.duration_s,
+                "playing": False if p is None else p.playing,
+                "speed": None if p is None else ("max" if p.speed >= MAX_SPEED else p.speed),
+                "frames_sent": 0 if p is None else p.frames_sent,
+                "compare_run_ids": list(self._compare),
+                "clients": 0 if self.server is None else len(self.server.get_clients()),
+            }
+
+    def draft(self) -> tuple[int, dict[str, Any] | None, bool]:
+        """Revision, document and whether the last change was made in 3-D (not by ``show_mission``)."""
+        with self._lock:
+            return self._draft_revision, copy.deepcopy(self._draft), self._edited_in_3d
+
+    # ---- showing and editing a mission ------------------------------------------------------------
+    def show_mission(self, document: dict[str, Any]) -> int:
+        """Show ``document`` (a valid mission) for editing; stops any playback. The new draft revision."""
+        with self._lock:
+            self._playback = None
+            self._compare = []
+            self._draft = copy.deepcopy(document)
+            self._draft_revision += 1
+            self._edited_in_3d = False
+            self._draw_mission(Mission.model_validate(document), editable=True)
+            return self._draft_revision
+
+    def set_mode(self, mode: str) -> None:
+        with self._lock:
+            self._mode = mode
+            if self._draft is not None and self._playback is None and not self._compare:
+                self._draw_mission(Mission.model_validate(self._draft), editable=True)
+
+    def _edited(self) -> None:
+        """The draft changed in 3-D: bump its revision and redraw what depends on it."""
+        assert self._draft is not None
+        self._draft_revision += 1
+        self._edited_in_3d = True
+        try:
+            mission = Mission.model_validate(self._draft)
+        except ValueError:  # an edit left it invalid (e.g. too few waypoints): the page shows why
+            return
+        self._draw_mission(mission, editable=True, handles=False)
+        if self.on_draft_change is not None:
+            self.on_draft_change(self._draft_revision)
+
+    def _on_scene_click(self, event: Any) -> None:
+        origin, direction = np.asarray(event.ray_origin), np.asarray(event.ray_direction)
+        if abs(direction[2]) < 1e-9:
+            return
+        s = -origin[2] / direction[2]
+        if s <= 0:
+            return
+        hit = origin + s * direction
+        north, east = float(hit[1]), float(hit[0])
+        with self._lock:
+            if self._draft is None or self._playback is not None:
+                return
+            if self._mode == "add_waypoint":
+                route = self._draft.setdefault("route", {})
+                waypoints = route.get("waypoints_m") or []
+                waypoints.append([round(north, 2), round(east, 2)])
+                route["waypoints_m"] = waypoints
+            elif self._mode == "add_obstacle":
+                environment = self._draft.setdefault("environment", {})
+                environment.setdefault("obstacles", []).append(
+                    {"shape": "circle", "center_m": [round(north, 2), round(east, 2)], "radius_m": 2.0}
+                )
+            else:
+                return
+            self._edited()
+            self._draw_mission(Mission.model_validate(self._draft), editable=True)
+
+    def _move_waypoint(self, index: int, position: NDArray[np.float64]) -> None:
+        with self._lock:
+            if self._draft is None:
+                return
+            waypoints = self._draft["route"]["waypoints_m"]
+            waypoints[index] = [round(float(position[1]), 2), round(float(position[0]), 2)]
+            self._edited()
+
+    def _move_obstacle(self, index: int, position: NDArray[np.float64]) -> None:
+        with self._lock:
+            if self._draft is None:
+                return
+            obstacle = self._draft["environment"]["obstacles"][index]
+            obstacle["center_m"] = [round(float(position[1]), 2), round(float(position[0]), 2)]
+            self._edited()
+
+    def _move_wall_point(self, wall: int, point: int, position: NDArray[np.float64]) -> None:
+        with self._lock:
+            if self._draft is None:
+                return
+            self._draft["environment"]["walls"][wall]["points_m"][point] = [
+                round(float(position[1]), 2),
+                round(float(position[0]), 2),
+            ]
+            self._edited()
+
+    def _dragged(self, what: tuple[Any, ...], control: Any, event: object) -> None:
+        """A gizmo moved: take its position when the drag ends (not on every step of it)."""
+        if getattr(event, "phase", "end") != "end":
+            return
+        position = np.asarray(control.position, dtype=np.float64)
+        if what[0] == "waypoint":
+            self._move_waypoint(what[1], position)
+        elif what[0] == "obstacle":
+            self._move_obstacle(what[1], position)
+        else:
+            self._move_wall_point(what[1], what[2], position)
+
+    def _clicked(self, kind: str, index: int, _event: object) -> None:
+        self._delete(kind, index)
+
+    def _delete(self, kind: str, index: int) -> None:
+        with self._lock:
+            if self._draft is None or self._mode != "delete":
+                return
+            if kind == "waypoint":
+                waypoints = self._draft["route"]["waypoints_m"]
+                if len(waypoints) <= 1:
+                    return
+                del waypoints[index]
+            else:
+                del self._draft["environment"]["obstacles"][index]
+            self._edited()
+            self._draw_mission(Mission.model_validate(self._draft), editable=True)
+
+    # ---- drawing ----------------------------------------------------------------------------------
+    def _draw_mission(
+        self, mission: Mission, *, editable: bool, handles: bool = True, moving: bool = True
+    ) -> None:
+        """Draw the mission; ``moving=False`` leaves moving obstacles to the run being played."""
+        server = self.server
+        if server is None:
+            return
+        scene = server.scene
+        with server.atomic():
+            if handles:
+                for handle in self._handles:
+                    handle.remove()
+                self._handles = []
+                scene.reset()
+                scene.set_up_direction("+z")
+            env = mission.environment
+            for w, wall in enumerate(env.walls):
+                scene.add_line_segments(
+                    f"/mission/walls/{w}", polyline_segments(wall.points_m), (90, 90, 90), thickness=0.6
+                )
+            for o, obstacle in enumerate(env.obstacles):
+                if (
+                    obstacle.shape == "circle"
+                    and not moving
+                    and obstacle.velocity_mps is not None
+                    and any(v != 0.0 for v in obstacle.velocity_mps)
+                ):
+                    continue
+                if obstacle.shape == "circle":
+                    ring = circle_points((0.0, 0.0), obstacle.radius_m)
+                    scene.add_line_segments(
+                        f"/mission/obstacles/{o}",
+                        polyline_segments(ring),
+                        (40, 40, 40),
+                        thickness=0.4,
+                        position=enu(obstacle.center_m),
+                    )
+                else:
+                    closed = [*obstacle.points_m, obstacle.points_m[0]]
+                    scene.add_line_segments(
+                        f"/mission/obstacles/{o}", polyline_segments(closed), (40, 40, 40), thickness=0.4
+                    )
+            waypoints = mission.route.waypoints_m or []
+            if len(waypoints) >= 2:
+                scene.add_line_segments(
+                    "/mission/route", polyline_segments(waypoints, -0.05), (20, 120, 220), thickness=0.3
+                )
+            for k, point in enumerate(waypoints):
+                sphere = scene.add_icosphere(
+                    f"/mission/waypoints/{k}", radius=1.2, color=(20, 120, 220), position=enu(point)
+                )
+                if editable and handles:
+                    sphere.on_click(partial(self._clicked, "waypoint", k))
+            scene.add_icosphere(
+                "/mission/start",
+                radius=1.0,
+                color=(40, 180, 40),
+                position=enu(mission.start.position_m),
+            )
+            target = getattr(mission.task, "target", None)
+            if target is not None and len(target.track) >= 2:
+                track = [sample.position_m for sample in target.track]
+                scene.add_line_segments(
+                    "/mission/target_track", polyline_segments(track, -0.02), (230, 120, 0), thickness=0.15
+                )
+            self._draw_current(mission)
+            if editable and handles:
+                self._add_edit_handles(mission)
+            if handles:
+                self._set_camera(mission)
+
+    def _add_edit_handles(self, mission: Mission) -> None:
+        assert self.server is not None
+        scene = self.server.scene
+        for k, point in enumerate(mission.route.waypoints_m or []):
+            control = scene.add_transform_controls(
+                f"/edit/waypoint_{k}",
+                scale=4.0,
+                position=enu(point),
+                active_axes=(True, True, False),
+                disable_rotations=True,
+                depth_test=False,
+            )
+            control.on_update(partial(self._dragged, ("waypoint", k), control))
+            self._handles.append(control)
+        for o, obstacle in enumerate(mission.environment.obstacles):
+            if obstacle.shape != "circle":
+                continue
+            control = scene.add_transform_controls(
+                f"/edit/obstacle_{o}",
+                scale=3.0,
+                position=enu(obstacle.center_m),
+                active_axes=(True, True, False),
+                disable_rotations=True,
+                depth_test=False,
+            )
+            control.on_update(partial(self._dragged, ("obstacle", o), control))
+            self._handles.append(control)
+            ring = scene.add_icosphere(
+                f"/edit/obstacle_pick_{o}",
+                radius=0.8,
+                color=(40, 40, 40),
+                position=enu(obstacle.center_m),
+            )
+            ring.on_click(partial(self._clicked, "obstacle", o))
+            self._handles.append(ring)
+        if self._mode == "edit_walls":
+            for w, wall in enumerate(mission.environment.walls):
+                for p, point in enumerate(wall.points_m):
+                    control = scene.add_transform_controls(
+                        f"/edit/wall_{w}_{p}",
+                        scale=2.5,
+                        position=enu(point),
+                        active_axes=(True, True, False),
+                        disable_rotations=True,
+                        depth_test=False,
+                    )
+                    control.on_update(partial(self._dragged, ("wall", w, p), control))
+                    self._handles.append(control)
+
+    def _draw_current(self, mission: Mission, t_s: float = 0.0) -> None:
+        assert self.server is not None
+        try:
+            scenario = compile_mission(mission)
+        except ValueError:
+            return
+        points = np.vstack(
+            [
+                scenario.world.static_points_m(),
+                np.asarray(mission.start.position_m, dtype=np.float64)[None, :],
+            ]
+        )
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        n_grid = np.linspace(lo[0], hi[0], 7)
+        e_grid = np.linspace(lo[1], hi[1], 7)
+        lattice = np.array([(n, e) for n in n_grid for e in e_grid])
+        velocity = sample_current_batch(scenario.current, t_s, lattice)
+        speed = np.hypot(velocity[:, 0], velocity[:, 1])
+        if not np.any(speed > 1e-3):
+            return
+        scale = (
+            0.6 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 10.0) / 7.0 / max(float(speed.max()), 1e-3)
+        )
+        tips = lattice + scale * velocity
+        segments = np.stack([enu(lattice, -0.1), enu(tips, -0.1)], axis=1)
+        self.server.scene.add_line_segments("/mission/current", segments, (0, 150, 150), thickness=0.25)
+
+    def _set_camera(self, mission: Mission, around_start_m: float | None = None) -> None:
+        """Frame the whole mission, or ``around_start_m`` metres around the start (to watch a run)."""
+        assert self.server is not None
+        points = [mission.start.position_m, *(mission.route.waypoints_m or [])]
+        for wall in mission.environment.walls:
+            points += list(wall.points_m)
+        ne = np.asarray(points, dtype=np.float64)
+        centre = ne.mean(axis=0)
+        extent = float(max(np.ptp(ne[:, 0]), np.ptp(ne[:, 1]), 20.0))
+        if around_start_m is not None:
+            centre, extent = np.asarray(mission.start.position_m, dtype=np.float64), around_start_m
+        look = enu(centre)
+        camera = self.server.initial_camera
+        camera.look_at = look
+        camera.position = (float(look[0]), float(look[1]) - 0.6 * extent, 0.9 * extent)
+        for client in self.server.get_clients().values():
+            client.camera.look_at = camera.look_at
+            client.camera.position = camera.position
+
+    # ---- playback ---------------------------------------------------------------------------------
+    def play(
+        self, run_id: str, table: NDArray[np.float64], replay: Replay, mission: Mission, speed: float
+    ) -> None:
+        """Replay a finished run from its start at ``speed`` x real time."""
+        scenario = compile_mission(mission)
+        with self._lock:
+            self._compare = []
+            self._draft = None
+            self._draw_mission(mission, editable=False, moving=False)
+            nodes = self._draw_vehicle(mission, scenario)
+            self._playback = _Playback(
+                run_id, table, replay, scenario, GridPlayer(replay), speed=speed, nodes=nodes
+            )
+            self._set_camera(mission, around_start_m=3.0 * scenario.sonar.range_m)
+
+    def control(
+        self, *, playing: bool | None = None, speed: float | None = None, t_s: float | None = None
+    ) -> None:
+        with self._lock:
+            p = self._playback
+            if p is None:
+                return
+            if playing is not None:
+                p.playing = playing
+            if speed is not None:
+                p.speed = speed
+            if t_s is not None:
+                p.t_s = min(max(t_s, 0.0), p.duration_s)
+                self._render(p, rewind=True)
+
+    def compare(self, mission: Mission, runs: list[tuple[str, str, NDArray[np.float64]]]) -> None:
+        """Overlay ``(run_id, label, table)`` trajectories on ``mission`` (no playback)."""
+        with self._lock:
+            self._playback = None
+            self._draft = None
+            self._draw_mission(mission, editable=False)
+            assert self.server is not None
+            with self.server.atomic():
+                for k, (_, label, table) in enumerate(runs):
+                    colour = COMPARE_COLOURS[k % len(COMPARE_COLOURS)]
+                    ne = table[:, [_COL["north_m"], _COL["east_m"]]]
+                    self.server.scene.add_line_segments(
+                        f"/compare/{k}", polyline_segments(ne, -0.1), colour, thickness=0.35
+                    )
+                    end = enu(ne[-1], -0.1)
+                    self.server.scene.add_label(f"/compare/{k}_label", label, position=end)
+            self._compare = [run_id for run_id, _, _ in runs]
+
+    def _draw_vehicle(self, mission: Mission, scenario: Scenario) -> dict[str, Any]:
+        """The run's moving nodes; their handles are updated in place every frame."""
+        assert self.server is not None
+        scene = self.server.scene
+        verts, faces = torpedo_mesh(float(mission.vehicle.length_m))
+        nodes: dict[str, Any] = {}
+        with self.server.atomic():
+            nodes["vehicle"] = scene.add_frame(
+                "/run/vehicle", show_axes=False, position=enu(mission.start.position_m)
+            )
+            scene.add_mesh_simple("/run/vehicle/hull", verts, faces, color=(250, 200, 40))
+            fan_v, fan_f = fan_mesh(scenario.sonar.range_m, scenario.sonar.sector_rad)
+            fan_v[:, 1] *= -1.0  # starboard (positive beam angles) is -y in the Z-up frame
+            scene.add_mesh_simple(
+                "/run/vehicle/sonar_fan",
+                fan_v,
+                fan_f[:, ::-1].copy(),
+                color=(255, 230, 120),
+                opacity=0.15,
+                side="double",
+            )
+            nodes["beam"] = scene.add_line_segments(
+                "/run/vehicle/beam", np.zeros((1, 2, 3), np.float32), (255, 120, 0), thickness=0.2
+            )
+            nodes["pings"] = scene.add_point_cloud(
+                "/run/pings",
+                np.zeros((1, 3), np.float32),
+                np.zeros((1, 3), np.uint8),
+                point_size=0.6,
+                precision="float32",
+            )
+            if isinstance(scenario.task, TargetFollowingTask):
+                nodes["target"] = scene.add_icosphere("/run/target", radius=1.0, color=(230, 120, 0))
+                nodes["estimate"] = scene.add_icosphere(
+                    "/run/target_estimate", radius=0.6, color=(160, 0, 200), visible=False
+                )
+                nodes["uncertainty"] = scene.add_line_segments(
+                    "/run/target_uncertainty",
+                    polyline_segments(circle_points((0.0, 0.0), 1.0)),
+                    (160, 0, 200),
+                    thickness=0.15,
+                    visible=False,
+                )
+            circles = scenario.world.circles
+            for k in np.flatnonzero(np.hypot(circles[:, 3], circles[:, 4]) > 0.0):
+                nodes[f"obstacle_{k}"] = scene.add_line_segments(
+                    f"/run/moving_obstacles/{k}",
+                    polyline_segments(circle_points((0.0, 0.0), circles[k, 2])),
+                    (40, 40, 40),
+                    thickness=0.4,
+                    position=enu(circles[k, 0:2]),
+                )
+        return nodes
+
+    def _tick_forever(self) -> None:
+        next_tick = time.perf_counter()
+        while not self._stop.is_set():
+            next_tick += TICK_S
+            try:
+                with self._lock:
+                    p = self._playback
+                    if p is not None and p.playing and self.server is not None:
+                        if p.t_s >= p.duration_s:
+                            p.playing = False
+                        else:
+                            p.t_s = min(p.t_s + p.speed * TICK_S, p.duration_s)
+                            self._render(p)
+            except Exception:  # a bad frame must not end the live view
+                log.exception("live view frame failed")
+            delay = next_tick - time.perf_counter()
+            if delay > 0:
+                self._stop.wait(delay)
+            else:
+                next_tick = time.perf_counter()
+
+    def _render(self, p: _Playback, rewind: bool = False) -> None:
+        """Send the scene at ``p.t_s`` (one atomic batch of small updates)."""
+        server = self.server
+        assert server is not None
+        t = p.table
+        row = max(int(np.searchsorted(t[:, _COL["t_s"]], p.t_s, side="right")) - 1, 0)
+        north, east = t[row, _COL["north_m"]], t[row, _COL["east_m"]]
+        with server.atomic():
+            vehicle = p.nodes["vehicle"]
+            vehicle.position = enu((north, east))
+            vehicle.wxyz = yaw_quaternion(math.radians(t[row, _COL["heading_deg"]]))
+            self._render_trail(p, row, rewind)
+            self._render_pings(p)
+            self._render_grid(p)
+            self._render_target(p, row)
+            self._render_moving_obstacles(p)
+        p.frames_sent += 1
+
+    def _render_trail(self, p: _Playback, row: int, rewind: bool) -> None:
+        assert self.server is not None
+        if rewind or row < p.trail_rows:
+            for handle in p.trail:
+                handle.remove()
+            p.trail, p.trail_rows = [], 0
+        ne = p.table[: row + 1, [_COL["north_m"], _COL["east_m"]]]
+        while p.trail_rows < row:
+            chunk = p.trail_rows // TRAIL_CHUNK
+            start = chunk * TRAIL_CHUNK
+            stop = min(start + TRAIL_CHUNK, row)
+            segments = polyline_segments(ne[start : stop + 1], -0.05)
+            if chunk < len(p.trail):
+                p.trail[chunk].points = segments
+            else:
+                p.trail.append(
+                    self.server.scene.add_line_segments(
+                        f"/run/trail/{chunk}", segments, (255, 80, 0), thickness=0.25
+                    )
+                )
+            p.trail_rows = stop
+
+    def _render_pings(self, p: _Playback) -> None:
+        pings = p.replay.pings
+        upto = int(np.searchsorted(pings[:, 0], p.t_s, side="right"))
+        if upto == p.pings_shown:
+            return
+        p.pings_shown = upto
+        recent = pings[max(upto - PINGS_SHOWN, 0) : upto]
+        points, from_target = ping_returns(recent)
+        colours = np.where(
+            from_target[:, None], np.array([[200, 0, 200]], np.uint8), np.array([[255, 200, 0]], np.uint8)
+        ).astype(np.uint8)
+        if len(points) == 0:
+            points, colours = np.zeros((1, 2)), np.zeros((1, 3), np.uint8)
+        cloud = p.nodes["pings"]
+        cloud.points = enu(points, -0.2)
+        cloud.colors = colours
+        if upto:
+            last = pings[upto - 1]
+            reach = float(last[5]) if math.isfinite(float(last[5])) else float(p.scenario.sonar.range_m)
+            beam = float(last[4])
+            p.nodes["beam"].points = np.array(
+                [[[0.0, 0.0, 0.2], [reach * math.cos(beam), -reach * math.sin(beam), 0.2]]], np.float32
+            )
+
+    def _render_grid(self, p: _Playback) -> None:
+        assert self.server is not None
+        changed = p.grid.advance_to(p.t_s)
+        if changed.size == 0:
+            return
+        rows, cols = p.replay.grid_shape
+        origin_n, origin_e, cell = p.replay.grid_layout[:3]
+        occupied = p.grid.occupied.reshape(rows, cols)
+        empty = p.grid.empty.reshape(rows, cols)
+        tiles = set(zip((changed // cols) // TILE_CELLS, (changed % cols) // TILE_CELLS, strict=True))
+        for ti, tj in sorted(tiles):
+            i0, j0 = int(ti) * TILE_CELLS, int(tj) * TILE_CELLS
+            occ = occupied[i0 : i0 + TILE_CELLS, j0 : j0 + TILE_CELLS]
+            emp = empty[i0 : i0 + TILE_CELLS, j0 : j0 + TILE_CELLS]
+            h, w = occ.shape
+            centre = enu((origin_n + (i0 + h / 2.0) * cell, origin_e + (j0 + w / 2.0) * cell), -0.3)
+            self.server.scene.add_image(
+                f"/run/grid/{ti}_{tj}",
+                grid_tile_rgba(occ, emp),
+                w * cell,
+                h * cell,
+                format="png",
+                position=centre,
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+
+    def _render_target(self, p: _Playback, row: int) -> None:
+        task = p.scenario.task
+        if not isinstance(task, TargetFollowingTask):
+            return
+        p.nodes["target"].position = enu(np.asarray(task.target.position_at(p.t_s)).reshape(2))
+        est = p.table[row, [_COL["target_est_north_m"], _COL["target_est_east_m"]]]
+        radius = float(p.table[row, _COL["theta_ur"]])
+        visible = bool(np.all(np.isfinite(est)))
+        estimate, ring = p.nodes["estimate"], p.nodes["uncertainty"]
+        estimate.visible = visible
+        ring.visible = visible and math.isfinite(radius) and radius > 0.0
+        if visible:
+            estimate.position = enu(est)
+            ring.position = enu(est)
+            if ring.visible:
+                ring.scale = radius  # the ring is drawn with radius 1
+
+    def _render_moving_obstacles(self, p: _Playback) -> None:
+        circles = p.scenario.world.circles
+        for key, handle in p.nodes.items():
+            if key.startswith("obstacle_"):
+                k = int(key.removeprefix("obstacle_"))
+                handle.position = enu(circles[k, 0:2] + p.t_s * circles[k, 3:5])
+
+
+def speed_value(speed: float | str) -> float:
+    """``1``, ``10`` ... or ``"max"`` as a playback factor."""
+    return MAX_SPEED if speed == "max" else float(speed)

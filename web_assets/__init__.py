@@ -1,0 +1,1 @@
+"""The studio's browser page (HTML, JavaScript, CSS), served by the app at ``/``."""

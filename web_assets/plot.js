@@ -1,0 +1,63 @@
+"use strict";
+// Line plots on a <canvas>: drawPlot(canvas, series, options). series: [{x: [...], y: [...], colour, label}].
+// Nulls break a line. options: {cursor: x, band: [lo, hi]}. canvas.dataset.points says how many points
+// were drawn (tests read it).
+
+const PLOT_COLOURS = ["#e8590c", "#1c7ed6", "#2f9e44", "#ae3ec9", "#f08c00", "#5c7cfa"];
+
+function niceTicks(lo, hi, n) {
+  if (!(hi > lo)) { hi = lo + 1; }
+  const raw = (hi - lo) / n;
+  const mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => s >= raw) || raw;
+  const ticks = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9; v += step) { ticks.push(v); }
+  return ticks;
+}
+
+function drawPlot(canvas, series, options = {}) {
+  const ctx = canvas.getContext("2d");
+  const w = canvas.width, h = canvas.height, left = 44, right = 8, top = 8, bottom = 22;
+  ctx.clearRect(0, 0, w, h);
+  let xs = [], ys = [];
+  for (const s of series) {
+    s.x.forEach((x, i) => { if (s.y[i] !== null && Number.isFinite(s.y[i])) { xs.push(x); ys.push(s.y[i]); } });
+  }
+  if (options.band) { ys.push(options.band[0], options.band[1]); }
+  canvas.dataset.points = String(xs.length);
+  if (xs.length === 0) {
+    ctx.fillStyle = "#8a94a6"; ctx.fillText("no data", w / 2 - 20, h / 2); return;
+  }
+  let x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
+  if (x1 === x0) { x1 = x0 + 1; }
+  if (y1 === y0) { y0 -= 1; y1 += 1; }
+  const pad = 0.05 * (y1 - y0); y0 -= pad; y1 += pad;
+  const px = (x) => left + (x - x0) / (x1 - x0) * (w - left - right);
+  const py = (y) => top + (1 - (y - y0) / (y1 - y0)) * (h - top - bottom);
+  ctx.strokeStyle = "#d9dee7"; ctx.fillStyle = "#5b6678"; ctx.lineWidth = 1; ctx.font = "10px sans-serif";
+  for (const t of niceTicks(y0, y1, 4)) {
+    ctx.beginPath(); ctx.moveTo(left, py(t)); ctx.lineTo(w - right, py(t)); ctx.stroke();
+    ctx.fillText(String(+t.toFixed(2)), 2, py(t) + 3);
+  }
+  for (const t of niceTicks(x0, x1, 6)) { ctx.fillText(String(+t.toFixed(1)), px(t) - 8, h - 6); }
+  if (options.band) {
+    ctx.fillStyle = "rgba(47, 158, 68, 0.12)";
+    ctx.fillRect(left, py(options.band[1]), w - left - right, py(options.band[0]) - py(options.band[1]));
+  }
+  series.forEach((s, k) => {
+    ctx.strokeStyle = s.colour || PLOT_COLOURS[k % PLOT_COLOURS.length]; ctx.lineWidth = 1.4;
+    ctx.beginPath();
+    let pen = false;
+    s.x.forEach((x, i) => {
+      const y = s.y[i];
+      if (y === null || !Number.isFinite(y)) { pen = false; return; }
+      if (pen) { ctx.lineTo(px(x), py(y)); } else { ctx.moveTo(px(x), py(y)); pen = true; }
+    });
+    ctx.stroke();
+    if (s.label) { ctx.fillStyle = ctx.strokeStyle; ctx.fillText(s.label, w - right - 110, top + 12 + 12 * k); }
+  });
+  if (options.cursor !== undefined && options.cursor !== null) {
+    ctx.strokeStyle = "#143c64"; ctx.beginPath(); ctx.moveTo(px(options.cursor), top);
+    ctx.lineTo(px(options.cursor), h - bottom); ctx.stroke();
+  }
+}

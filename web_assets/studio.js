@@ -1,0 +1,485 @@
+"use strict";
+// The studio page: talks to the REST API (/api) and drives the 3-D view (/api/live, shown in the iframe).
+// State: the open document (`doc`), where it is stored (`missionId`, `revision`) and whether it has
+// unsaved edits (`dirty`). Edits come from the form, the JSON text and the 3-D view (read back from
+// /api/live/draft); every edit is validated by the API and its messages are shown at the field.
+
+const S = { doc: null, missionId: null, revision: null, dirty: false, shownRevision: 0, runId: null,
+            runs: [], table: null, validateTimer: null, token: sessionStorage.getItem("auv_studio_token") };
+
+const $ = (id) => document.getElementById(id);
+
+// Editable fields: [JSON path, label, kind, step]
+const FIELDS = [
+  ["name", "name", "text"],
+  ["description", "description", "text"],
+  ["task.wall_side", "wall side", "select:port,starboard", null, "wall_following"],
+  ["task.wall_distance_m", "wall distance m", "number", 0.5, "wall_following"],
+  ["task.follow_distance_m", "follow distance m", "number", 0.5, "target_following"],
+  ["vehicle.cruise_speed_mps", "cruise speed m/s", "number", 0.1],
+  ["vehicle.max_speed_mps", "max speed m/s", "number", 0.1],
+  ["vehicle.safety_radius_m", "safety radius m", "number", 0.1],
+  ["start.heading_deg", "start heading deg", "number", 1],
+  ["start.speed_mps", "start speed m/s", "number", 0.1],
+  ["sonar.range_m", "sonar range m", "number", 1],
+  ["sonar.sector_deg", "sonar sector deg", "number", 1],
+  ["sonar.range_noise_m", "range noise m", "number", 0.01],
+  ["environment.current.velocity_mps.0", "current north m/s", "number", 0.05, null, "uniform"],
+  ["environment.current.velocity_mps.1", "current east m/s", "number", 0.05, null, "uniform"],
+  ["planner.kind", "planner", "select:fixed_fuzzy,pso_fuzzy,aco_pso_fuzzy,apf,los"],
+  ["sim.max_time_s", "max time s", "number", 10],
+  ["sim.dt_s", "time step s", "number", 0.05],
+  ["sim.seed", "seed", "number", 1],
+];
+
+function getPath(obj, path) {
+  return path.split(".").reduce((o, k) => (o === undefined || o === null ? undefined : o[k]), obj);
+}
+
+function setPath(obj, path, value) {
+  const keys = path.split(".");
+  let o = obj;
+  keys.slice(0, -1).forEach((k, i) => {
+    if (o[k] === undefined || o[k] === null) { o[k] = /^\d+$/.test(keys[i + 1]) ? [] : {}; }
+    o = o[k];
+  });
+  o[keys[keys.length - 1]] = value;
+}
+
+function jsonPathOf(fieldPath) {  // environment.current.velocity_mps.0 -> environment.current.velocity_mps[0]
+  return fieldPath.replace(/\.(\d+)/g, "[$1]");
+}
+
+async function api(method, url, body, headers = {}) {
+  const init = { method, headers: { ...headers } };
+  if (body !== undefined) { init.body = JSON.stringify(body); init.headers["content-type"] = "application/json"; }
+  if (S.token && method !== "GET") { init.headers.authorization = "Bearer " + S.token; }
+  let response = await fetch(url, init);
+  if (response.status === 401) {
+    const token = window.prompt("This studio needs its access token for changes:");
+    if (token) {
+      S.token = token; sessionStorage.setItem("auv_studio_token", token);
+      document.cookie = "auv_studio_token=" + encodeURIComponent(token) + "; path=/; samesite=strict";
+      return api(method, url, body, headers);
+    }
+  }
+  const text = await response.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch (e) { data = text; }
+  return { ok: response.ok, status: response.status, data, headers: response.headers };
+}
+
+function say(text, isError) {
+  $("message").textContent = text || "";
+  $("message").style.color = isError ? "#ffd7d7" : "#d7f0ff";
+}
+
+function setDirty(dirty) {
+  S.dirty = dirty;
+  $("save-state").dataset.state = S.doc ? (dirty ? "unsaved" : "saved") : "none";
+  $("save").disabled = !S.doc || (!dirty && S.missionId !== null);
+  $("save-as").disabled = !S.doc;
+}
+
+// ---- the library --------------------------------------------------------------------------------
+async function loadLibrary() {
+  const examples = await api("GET", "/api/examples");
+  $("examples").innerHTML = "";
+  for (const ex of examples.data.items) {
+    const li = document.createElement("li");
+    li.dataset.example = ex.name;
+    li.innerHTML = `${ex.name}<small>${ex.task_kind}</small>`;
+    li.onclick = () => openExample(ex.name);
+    $("examples").appendChild(li);
+  }
+  await loadSaved();
+  const rules = await api("GET", "/api/rules?limit=200");
+  $("rules").innerHTML = '<option value="">(none)</option>' + rules.data.items.map(
+    (r) => `<option value="${r.id}">${r.name} (${r.planner_kind})</option>`).join("");
+}
+
+async function loadSaved() {
+  const saved = await api("GET", "/api/missions?limit=200");
+  $("missions").innerHTML = "";
+  for (const m of saved.data.items) {
+    const li = document.createElement("li");
+    li.dataset.missionId = m.id;
+    li.innerHTML = `${m.name}<small>${m.task_kind}, rev ${m.revision}</small>`;
+    li.onclick = () => openMission(m.id);
+    if (m.id === S.missionId) { li.classList.add("open"); }
+    $("missions").appendChild(li);
+  }
+}
+
+function confirmDiscard() {
+  return !S.dirty || window.confirm("Discard the unsaved changes to this mission?");
+}
+
+async function openExample(name) {
+  if (!confirmDiscard()) { return; }
+  const r = await api("GET", `/api/examples/${name}`);
+  await openDocument(r.data, null, null);
+  setDirty(true);  // an example is not stored until saved
+  say(`example ${name}: save it to keep your changes`);
+}
+
+async function openMission(id) {
+  if (!confirmDiscard()) { return; }
+  const r = await api("GET", `/api/missions/${id}`);
+  await openDocument(r.data.mission, id, r.data.revision);
+  setDirty(false);
+}
+
+async function openDocument(doc, missionId, revision) {
+  S.doc = doc; S.missionId = missionId; S.revision = revision;
+  $("mission-title").textContent = doc.name;
+  renderEditor();
+  await showIn3d();
+  await loadRuns();
+  for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise"]) { $(id).disabled = false; }
+  document.querySelectorAll("#missions li").forEach((li) => li.classList.toggle("open", li.dataset.missionId === missionId));
+}
+
+// ---- the editor ---------------------------------------------------------------------------------
+function renderEditor() {
+  const form = $("fields");
+  form.innerHTML = "";
+  const doc = S.doc;
+  for (const [path, label, kind, step, taskKind, currentKind] of FIELDS) {
+    if (taskKind && doc.task.kind !== taskKind) { continue; }
+    if (currentKind && getPath(doc, "environment.current.kind") !== currentKind) { continue; }
+    const row = document.createElement("label");
+    row.innerHTML = `<span>${label}</span>`;
+    let input;
+    if (kind.startsWith("select:")) {
+      input = document.createElement("select");
+      input.innerHTML = kind.slice(7).split(",").map((v) => `<option>${v}</option>`).join("");
+    } else {
+      input = document.createElement("input");
+      input.type = kind;
+      if (step) { input.step = String(step); }
+    }
+    input.id = "field-" + path.replace(/\./g, "-");
+    input.dataset.path = path;
+    const value = getPath(doc, path);
+    input.value = value === undefined || value === null ? "" : String(value);
+    input.onchange = () => {
+      const raw = input.value;
+      const v = kind === "number" ? (raw === "" ? undefined : Number(raw)) : raw;
+      setPath(S.doc, path, v);
+      edited();
+    };
+    row.appendChild(input);
+    const err = document.createElement("div");
+    err.className = "error"; err.dataset.path = jsonPathOf(path);
+    form.appendChild(row); form.appendChild(err);
+  }
+  renderWaypoints(); renderObstacles();
+  $("json").value = JSON.stringify(doc, null, 2);
+}
+
+function numberCell(value, onchange, id) {
+  const td = document.createElement("td");
+  const input = document.createElement("input");
+  input.type = "number"; input.step = "0.5"; input.value = String(value); input.id = id;
+  input.onchange = () => onchange(Number(input.value));
+  td.appendChild(input);
+  return td;
+}
+
+function renderWaypoints() {
+  const body = $("waypoints").querySelector("tbody");
+  body.innerHTML = "";
+  const wps = getPath(S.doc, "route.waypoints_m") || [];
+  wps.forEach((wp, i) => {
+    const tr = document.createElement("tr");
+    tr.innerHTML = `<td>${i}</td>`;
+    tr.appendChild(numberCell(wp[0], (v) => { wps[i][0] = v; edited(); }, `wp-${i}-north`));
+    tr.appendChild(numberCell(wp[1], (v) => { wps[i][1] = v; edited(); }, `wp-${i}-east`));
+    const del = document.createElement("td");
+    del.innerHTML = '<button type="button" title="delete">&times;</button>';
+    del.firstChild.onclick = () => { wps.splice(i, 1); edited(true); };
+    tr.appendChild(del);
+    body.appendChild(tr);
+  });
+}
+
+function renderObstacles() {
+  const body = $("obstacles").querySelector("tbody");
+  body.innerHTML = "";
+  const obstacles = getPath(S.doc, "environment.obstacles") || [];
+  obstacles.forEach((o, i) => {
+    const tr = document.createElement("tr");
+    tr.innerHTML = `<td>${i}</td>`;
+    if (o.shape === "circle") {
+      tr.appendChild(numberCell(o.center_m[0], (v) => { o.center_m[0] = v; edited(); }, `ob-${i}-north`));
+      tr.appendChild(numberCell(o.center_m[1], (v) => { o.center_m[1] = v; edited(); }, `ob-${i}-east`));
+      tr.appendChild(numberCell(o.radius_m, (v) => { o.radius_m = v; edited(); }, `ob-${i}-radius`));
+    } else {
+      tr.innerHTML += `<td colspan="3">polygon, ${o.points_m.length} points</td>`;
+    }
+    const del = document.createElement("td");
+    del.innerHTML = '<button type="button" title="delete">&times;</button>';
+    del.firstChild.onclick = () => { obstacles.splice(i, 1); edited(true); };
+    tr.appendChild(del);
+    body.appendChild(tr);
+  });
+}
+
+function edited(structural = false) {  // structural: rows were added or removed, redraw the tables
+  setDirty(true);
+  if (structural) { renderWaypoints(); renderObstacles(); }
+  $("json").value = JSON.stringify(S.doc, null, 2);
+  clearTimeout(S.validateTimer);
+  S.validateTimer = setTimeout(validateAndShow, 250);
+}
+
+function showErrors(errors) {
+  document.querySelectorAll(".error").forEach((e) => { e.textContent = ""; });
+  document.querySelectorAll(".invalid").forEach((e) => e.classList.remove("invalid"));
+  $("errors").innerHTML = "";
+  for (const e of errors) {
+    const slot = [...document.querySelectorAll(".error")].find((el) => el.dataset.path === e.path);
+    if (slot) { slot.textContent = e.message; slot.previousSibling?.querySelector?.("input,select")?.classList.add("invalid"); }
+    const li = document.createElement("li");
+    li.textContent = `${e.path || "(document)"}: ${e.message}`;
+    $("errors").appendChild(li);
+  }
+}
+
+async function validateAndShow() {
+  const r = await api("POST", "/api/missions/validate", S.doc);
+  if (r.status === 422) { showErrors(r.data.detail); $("run").disabled = true; return false; }
+  showErrors([]);
+  $("run").disabled = false;
+  $("mission-title").textContent = S.doc.name;
+  await showIn3d();
+  return true;
+}
+
+async function showIn3d() {
+  S.showing = (S.showing || 0) + 1;
+  try {
+    const r = await api("POST", "/api/live/show", { mission: S.doc });
+    if (r.ok) { S.shownRevision = Math.max(S.shownRevision, r.data.draft_revision); }
+  } finally { S.showing -= 1; }
+}
+
+async function pollDraft() {  // edits made in the 3-D view come back as a new draft revision
+  if (!S.doc || S.showing) { return; }
+  const r = await api("GET", "/api/live/draft");
+  if (r.ok && r.data.mission && r.data.edited_in_3d && r.data.revision > S.shownRevision && !S.showing) {
+    S.shownRevision = r.data.revision;
+    S.doc = r.data.mission;
+    renderEditor();
+    setDirty(true);
+    const check = await api("POST", "/api/missions/validate", S.doc);
+    showErrors(check.status === 422 ? check.data.detail : []);
+  }
+}
+
+async function save(asNew) {
+  let doc = S.doc;
+  if (asNew) {
+    const name = window.prompt("Save as (mission name):", doc.name + "-copy");
+    if (!name) { return; }
+    doc = { ...doc, name };
+  }
+  const r = (S.missionId && !asNew)
+    ? await api("PUT", `/api/missions/${S.missionId}`, doc, { "if-match": `"${S.revision}"` })
+    : await api("POST", "/api/missions", doc);
+  if (r.status === 422) { showErrors(r.data.detail); say("not saved: see the problems listed", true); return; }
+  if (r.status === 412) { say("someone saved this mission meanwhile: reload it", true); return; }
+  if (!r.ok) { say(`not saved: ${r.data && r.data.detail}`, true); return; }
+  S.doc = r.data.mission; S.missionId = r.data.id; S.revision = r.data.revision;
+  setDirty(false);
+  $("mission-title").textContent = S.doc.name;
+  say(`saved as ${r.data.id} (revision ${r.data.revision})`);
+  await loadSaved();
+}
+
+// ---- runs, replay, plots --------------------------------------------------------------------------
+async function run() {
+  if (!(await validateAndShow())) { say("fix the mission first", true); return; }
+  const body = { planner: $("planner").value, seed: Number($("seed").value) };
+  if ($("rules").value) { body.rules_id = $("rules").value; }
+  if (S.missionId && !S.dirty) { body.mission_id = S.missionId; } else { body.mission = S.doc; }
+  const r = await api("POST", "/api/runs", body);
+  if (!r.ok) {
+    const detail = Array.isArray(r.data.detail) ? r.data.detail.map((e) => `${e.path}: ${e.message}`).join("; ") : r.data.detail;
+    $("run-status").textContent = `refused: ${detail}`; return;
+  }
+  $("run-status").textContent = "queued";
+  let status = r.data;
+  while (status.status === "queued" || status.status === "running") {
+    await new Promise((ok) => setTimeout(ok, 300));
+    status = (await api("GET", `/api/runs/${r.data.id}`)).data;
+    $("run-status").textContent = status.status;
+  }
+  if (status.status !== "succeeded") { $("run-status").textContent = `${status.status}: ${status.error || ""}`; return; }
+  const m = status.metrics;
+  const headline = m.wall_distance_rmse_m !== null ? `wall RMSE ${m.wall_distance_rmse_m.toFixed(2)} m`
+    : m.target_band_frac !== null ? `target band ${(100 * m.target_band_frac).toFixed(0)} %` : `path ${m.path_length_m.toFixed(0)} m`;
+  $("run-status").textContent = `succeeded: ${headline}, ${m.collisions} collisions, goal ${m.reached_goal ? "reached" : "not reached"}`;
+  $("run-status").dataset.runId = status.id;
+  await loadRuns();
+  await openRun(status.id);
+}
+
+async function openRun(runId) {
+  const t = await api("GET", `/api/runs/${runId}/trajectory`);
+  S.runId = runId; S.table = t.data;
+  drawRunPlots([{ label: runId, table: t.data }]);
+  await api("POST", "/api/live/play", { run_id: runId, speed: speedValue() });
+  S.playing = true;
+  $("play").disabled = false; $("play").textContent = "Pause";
+  $("scrub").disabled = false;
+  $("scrub").max = String(t.data.series.t_s[t.data.rows - 1]);
+}
+
+function speedValue() { const v = $("speed").value; return v === "max" ? "max" : Number(v); }
+
+function distanceSeries(table) {
+  const s = table.series;
+  if (S.doc && S.doc.task.kind === "target_following") {
+    const y = s.t_s.map((_, i) => {
+      const n = s.target_est_north_m[i], e = s.target_est_east_m[i];
+      return n === null || e === null ? null : Math.hypot(n - s.north_m[i], e - s.east_m[i]);
+    });
+    return { y, title: "target distance (m, tracker estimate)", band: [S.doc.task.follow_distance_m - 1.0, S.doc.task.follow_distance_m + 1.5] };
+  }
+  const d = S.doc ? S.doc.task.wall_distance_m : undefined;
+  return { y: s.wall_sensed_m, title: "wall distance (m, sensed)", band: d ? [d - 1, d + 1] : undefined };
+}
+
+function breakAtWrap(headings) {  // 359 -> 1 deg is a small turn, not a line across the plot
+  return headings.map((h, i) => (i > 0 && h !== null && headings[i - 1] !== null && Math.abs(h - headings[i - 1]) > 180 ? null : h));
+}
+
+function drawRunPlots(entries, cursor) {
+  S.plotted = entries;
+  const dist = entries.map((e) => ({ x: e.table.series.t_s, y: distanceSeries(e.table).y, label: e.label }));
+  const first = distanceSeries(entries[0].table);
+  $("distance-title").textContent = first.title;
+  drawPlot($("plot-distance"), dist, { cursor, band: first.band });
+  drawPlot($("plot-heading"), entries.map((e) => ({ x: e.table.series.t_s, y: breakAtWrap(e.table.series.heading_deg), label: e.label })), { cursor });
+  drawPlot($("plot-speed"), entries.map((e) => ({ x: e.table.series.t_s, y: e.table.series.speed_mps, label: e.label })), { cursor });
+}
+
+async function loadRuns() {
+  if (!S.missionId) { $("runs").innerHTML = "<li>(save the mission to keep its runs together)</li>"; return; }
+  const r = await api("GET", `/api/runs?mission_id=${S.missionId}&limit=200`);
+  S.runs = r.data.items.filter((x) => x.status === "succeeded");
+  $("runs").innerHTML = "";
+  for (const x of S.runs) {
+    const li = document.createElement("li");
+    li.innerHTML = `<label><input type="checkbox" value="${x.id}"> ${x.planner} seed ${x.seed}</label> <a href="#" data-run="${x.id}">replay</a>`;
+    li.querySelector("a").onclick = (ev) => { ev.preventDefault(); openRun(x.id); };
+    $("runs").appendChild(li);
+  }
+  $("compare").disabled = S.runs.length < 2;
+}
+
+async function compareChecked() {
+  const ids = [...$("runs").querySelectorAll("input:checked")].map((i) => i.value);
+  if (ids.length < 2) { say("check two or more runs to compare", true); return; }
+  const entries = [];
+  for (const id of ids) {
+    const t = await api("GET", `/api/runs/${id}/trajectory`);
+    const meta = S.runs.find((x) => x.id === id);
+    entries.push({ label: `${meta.planner} s${meta.seed}`, table: t.data });
+  }
+  drawRunPlots(entries);
+  await api("POST", "/api/live/compare", { run_ids: ids });
+  S.playing = false;
+}
+
+async function pollLive() {
+  if (!S.runId) { return; }
+  const r = await api("GET", "/api/live");
+  if (!r.ok || r.data.run_id !== S.runId) { return; }
+  S.playing = r.data.playing;
+  $("play").textContent = r.data.playing ? "Pause" : "Play";
+  if (document.activeElement !== $("scrub")) { $("scrub").value = String(r.data.t_s); }
+  $("clock").textContent = `${r.data.t_s.toFixed(1)} / ${r.data.duration_s.toFixed(0)} s`;
+  if (S.plotted && S.plotted.length === 1) { drawRunPlots(S.plotted, r.data.t_s); }
+}
+
+// ---- optimisation --------------------------------------------------------------------------------
+async function optimise() {
+  const body = { kind: "optimize", method: $("opt-method").value, population: Number($("opt-population").value),
+                 iterations: Number($("opt-iterations").value), episodes: 1 };
+  if (S.missionId && !S.dirty) { body.mission_id = S.missionId; } else { body.mission = S.doc; }
+  const r = await api("POST", "/api/jobs", body);
+  if (!r.ok) { $("opt-status").textContent = `refused: ${JSON.stringify(r.data.detail)}`; return; }
+  const source = new EventSource(`/api/jobs/${r.data.id}/events`);
+  const onEvent = (ev) => {
+    const job = JSON.parse(ev.data);
+    const p = job.progress;
+    $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +
+      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "");
+    drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }]);
+    if (ev.type === "status") { source.close(); loadLibrary(); }
+  };
+  source.addEventListener("progress", onEvent);
+  source.addEventListener("status", onEvent);
+}
+
+// ---- wiring -----------------------------------------------------------------------------------------
+function wire() {
+  $("save").onclick = () => save(false);
+  $("save-as").onclick = () => save(true);
+  $("run").onclick = run;
+  $("compare").onclick = compareChecked;
+  $("optimise").onclick = optimise;
+  $("add-waypoint").onclick = () => {
+    const wps = getPath(S.doc, "route.waypoints_m") || [];
+    const last = wps[wps.length - 1] || S.doc.start.position_m;
+    wps.push([last[0] + 10, last[1]]); setPath(S.doc, "route.waypoints_m", wps); edited(true);
+  };
+  $("add-obstacle").onclick = () => {
+    const obstacles = getPath(S.doc, "environment.obstacles") || [];
+    const wps = getPath(S.doc, "route.waypoints_m") || [S.doc.start.position_m];
+    const at = wps[Math.floor(wps.length / 2)];
+    obstacles.push({ shape: "circle", center_m: [at[0], at[1]], radius_m: 2.0 });
+    setPath(S.doc, "environment.obstacles", obstacles); edited(true);
+  };
+  $("apply-json").onclick = () => {
+    try { S.doc = JSON.parse($("json").value); } catch (e) { showErrors([{ path: "", message: "not JSON: " + e.message }]); return; }
+    renderEditor(); edited(true);
+  };
+  $("download").onclick = () => {
+    const blob = new Blob([JSON.stringify(S.doc, null, 2) + "\n"], { type: "application/json" });
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(blob); a.download = `${S.doc.name}.json`; a.click();
+    URL.revokeObjectURL(a.href);
+  };
+  $("upload").onchange = async () => {
+    const file = $("upload").files[0];
+    if (!file || !confirmDiscard()) { return; }
+    let doc;
+    try { doc = JSON.parse(await file.text()); } catch (e) { say(`${file.name} is not JSON`, true); return; }
+    await openDocument(doc, null, null);
+    setDirty(true);
+    await validateAndShow();
+  };
+  document.querySelectorAll("#edit-tools button").forEach((b) => {
+    b.onclick = async () => {
+      document.querySelectorAll("#edit-tools button").forEach((x) => x.classList.toggle("active", x === b));
+      await api("POST", "/api/live/mode", { mode: b.dataset.mode });
+      if (S.doc && (!S.runId || !S.playing)) { await showIn3d(); }
+    };
+  });
+  $("play").onclick = async () => {
+    const r = await api("POST", "/api/live/control", { playing: !S.playing });
+    if (r.ok) { S.playing = r.data.playing; $("play").textContent = S.playing ? "Pause" : "Play"; }
+  };
+  $("speed").onchange = () => api("POST", "/api/live/control", { speed: speedValue() });
+  $("scrub").onchange = () => api("POST", "/api/live/control", { t_s: Number($("scrub").value) });
+  window.addEventListener("beforeunload", (ev) => { if (S.dirty) { ev.preventDefault(); ev.returnValue = ""; } });
+  setInterval(pollDraft, 800);
+  setInterval(pollLive, 500);
+}
+
+wire();
+loadLibrary().catch((e) => say(`cannot reach the studio API: ${e}`, true));
