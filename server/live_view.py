@@ -573,11 +573,11 @@ class LiveView:
         assert server is not None
         t = p.table
         row = max(int(np.searchsorted(t[:, _COL["t_s"]], p.t_s, side="right")) - 1, 0)
-        north, east = t[row, _COL["north_m"]], t[row, _COL["east_m"]]
+        north, east, yaw = _pose_at(t, row, p.t_s)
         with server.atomic():
             vehicle = p.nodes["vehicle"]
             vehicle.position = enu((north, east))
-            vehicle.wxyz = yaw_quaternion(math.radians(t[row, _COL["heading_deg"]]))
+            vehicle.wxyz = yaw_quaternion(yaw)
             self._render_trail(p, row, rewind)
             self._render_pings(p)
             self._render_grid(p)
@@ -681,6 +681,23 @@ class LiveView:
             if key.startswith("obstacle_"):
                 k = int(key.removeprefix("obstacle_"))
                 handle.position = enu(circles[k, 0:2] + p.t_s * circles[k, 3:5])
+
+
+def _pose_at(table: NDArray[np.float64], row: int, t_s: float) -> tuple[float, float, float]:
+    """North, east (m) and yaw (rad) at ``t_s``, between trajectory rows ``row`` and ``row + 1``: frames
+    come at 20 Hz, steps at 1/dt (5 Hz by default), so a 1x replay moves smoothly."""
+    a = table[row]
+    if row + 1 >= table.shape[0]:
+        return float(a[_COL["north_m"]]), float(a[_COL["east_m"]]), math.radians(a[_COL["heading_deg"]])
+    b = table[row + 1]
+    span = b[_COL["t_s"]] - a[_COL["t_s"]]
+    f = min(max((t_s - a[_COL["t_s"]]) / span, 0.0), 1.0) if span > 0 else 0.0
+    turn = (b[_COL["heading_deg"]] - a[_COL["heading_deg"]] + 180.0) % 360.0 - 180.0
+    return (
+        float(a[_COL["north_m"]] + f * (b[_COL["north_m"]] - a[_COL["north_m"]])),
+        float(a[_COL["east_m"]] + f * (b[_COL["east_m"]] - a[_COL["east_m"]])),
+        math.radians(a[_COL["heading_deg"]] + f * turn),
+    )
 
 
 def speed_value(speed: float | str) -> float:

@@ -7,20 +7,14 @@ worker processes behind.
 
 from __future__ import annotations
 
-import os
 import signal
-import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
-import httpx
 import pytest
 
-from tests.server.api_helpers import example, short_target
+from tests.server.api_helpers import Service, example, short_target
 
 # about ten seconds of work: long enough to be killed in the middle of it
 JOB = {
@@ -33,60 +27,6 @@ JOB = {
     "seed": 4,
 }
 TOTAL = 10 * 200
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Service:
-    """One ``auv-studio serve`` process in its own process group."""
-
-    def __init__(self, data: Path, log: Path) -> None:
-        self.port = _free_port()
-        self.log = log.open("ab")
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data)],
-            stdout=self.log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-        self.http = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=30.0)
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                if self.http.get("/api/health").status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert self.process.poll() is None, f"the service exited: see {log}"
-            assert time.monotonic() < deadline, "the service did not come up in 90 s"
-            time.sleep(0.1)
-
-    def wait_until_over(self, url: str, timeout_s: float = 180.0) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            body: dict[str, Any] = self.http.get(url).json()
-            if body["status"] not in ("queued", "running"):
-                return body
-            assert time.monotonic() < deadline, f"{url} still {body['status']}"
-            time.sleep(0.1)
-
-    def group_alive(self) -> bool:
-        try:
-            os.killpg(self.process.pid, 0)
-        except ProcessLookupError:
-            return False
-        return True
-
-    def kill_group(self) -> None:
-        if self.group_alive():
-            os.killpg(self.process.pid, signal.SIGKILL)
-        self.process.wait(timeout=30)
-        self.http.close()
-        self.log.close()
 
 
 @pytest.fixture

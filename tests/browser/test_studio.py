@@ -1,0 +1,113 @@
+"""The studio in a real browser: Debian's chromium driven by Playwright against a real server process.
+
+A new user's path: open the studio, open the canal example, move a waypoint in the editor, save,
+run, and see the trajectory replay in 3-D and the plots fill. A screenshot of the finished run is
+kept in ``test-artifacts/`` (``AUV_STUDIO_ARTIFACTS`` to choose the folder).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import Browser, Page, sync_playwright
+
+from tests.server.api_helpers import Service
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-unsafe-swiftshader",
+]
+ARTIFACTS = Path(
+    os.environ.get("AUV_STUDIO_ARTIFACTS", Path(__file__).resolve().parents[2] / "test-artifacts")
+)
+
+
+@pytest.fixture
+def service(tmp_path: Path) -> Iterator[Service]:
+    started = Service(tmp_path / "data", tmp_path / "service.log")
+    yield started
+    started.kill_group()
+
+
+@pytest.fixture
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield launched
+        launched.close()
+
+
+def _change(page: Page, selector: str, value: str) -> None:
+    page.fill(selector, value)
+    page.dispatch_event(selector, "change")
+
+
+def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> None:
+    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"http://127.0.0.1:{service.port}/")
+    page.click("li[data-example=canal_wall_following]")
+    page.wait_for_function("document.getElementById('field-name')?.value === 'canal-wall-following'")
+    page.wait_for_selector("#save-state[data-state=unsaved]")  # an example is not stored until saved
+
+    _change(page, "#field-sim-max_time_s", "150")  # a short run keeps the test quick
+    _change(page, "#wp-1-north", "980")  # move the last waypoint 20 m south
+    page.wait_for_function("S.doc.route.waypoints_m[1][0] === 980")
+    page.click("#save")
+    page.wait_for_selector("#save-state[data-state=saved]")
+    stored = service.http.get("/api/missions").json()["items"]
+    assert [m["name"] for m in stored] == ["canal-wall-following"]
+    mission = service.http.get(f"/api/missions/{stored[0]['id']}").json()["mission"]
+    assert mission["route"]["waypoints_m"][1] == [980, -120] and mission["sim"]["max_time_s"] == 150
+
+    # a bad value is refused at its field, and the run button waits for a valid mission
+    _change(page, "#field-vehicle-max_speed_mps", "-1")
+    page.wait_for_selector(".error[data-path='vehicle.max_speed_mps']:has-text('greater than 0')")
+    _change(page, "#field-vehicle-max_speed_mps", "2.57")
+    page.wait_for_function("document.querySelectorAll('#errors li').length === 0")
+    page.click("#save")  # the edit back is an edit: save it (a new revision) so the run names the mission
+    page.wait_for_selector("#save-state[data-state=saved]")
+    assert service.http.get(f"/api/missions/{stored[0]['id']}").json()["revision"] == 2
+
+    page.click("#run")
+    page.wait_for_function(
+        "document.getElementById('run-status').textContent.startsWith('succeeded')", timeout=120_000
+    )
+    run_id = page.get_attribute("#run-status", "data-run-id")
+    run = service.http.get(f"/api/runs/{run_id}").json()
+    assert run["status"] == "succeeded" and run["mission_id"] == stored[0]["id"]
+    # the plots hold the run: speed at every step, heading but where it wraps through north, wall
+    # distance where the wall was sensed
+    page.wait_for_function("Number(document.getElementById('plot-speed').dataset.points) > 0")
+    assert int(page.get_attribute("#plot-speed", "data-points") or 0) == run["steps"] + 1
+    assert int(page.get_attribute("#plot-heading", "data-points") or 0) > 0.95 * run["steps"]
+    assert int(page.get_attribute("#plot-distance", "data-points") or 0) > run["steps"] // 2
+    # the 3-D view replays it: the scene advances and a client is connected through the app
+    deadline = time.monotonic() + 60
+    while True:
+        live = service.http.get("/api/live").json()
+        if live["run_id"] == run_id and live["frames_sent"] > 20 and live["clients"] >= 1:
+            break
+        assert time.monotonic() < deadline, live
+        time.sleep(0.5)
+    page.wait_for_function("document.getElementById('clock').textContent.split(' / ')[0] !== '0.0'")
+    time.sleep(4)  # software WebGL: let a few frames render
+    canvas = page.frame_locator("#view3d").locator("canvas").first
+    assert canvas.bounding_box() is not None
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "studio-finished-run.png"))
+    assert errors == []

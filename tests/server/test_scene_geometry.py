@@ -1,0 +1,101 @@
+"""The 3-D view's geometry and the replay: NED to the Z-up view, headings as rotations, grid colours,
+and a replayed grid that ends as the simulator's grid (to the 1/255 the replay stores)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from missions.compile import compile_mission
+from missions.schema import load_mission
+from planner.simulator import simulate
+from server.replay import GRID_EVERY_STEPS, GridPlayer, GridRecorder, decode_replay, encode_replay
+from server.scene_geometry import enu, grid_tile_rgba, ping_returns, torpedo_mesh, yaw_quaternion
+from tests.server.api_helpers import short_target
+
+
+def _rotate(wxyz: tuple[float, float, float, float], v: np.ndarray) -> np.ndarray:
+    w, x, y, z = wxyz
+    q = np.array([x, y, z])
+    return v + 2.0 * np.cross(q, np.cross(q, v) + w * v)
+
+
+def test_enu_swaps_north_and_east_and_puts_depth_down() -> None:
+    np.testing.assert_array_equal(enu([[10.0, 3.0]], depth_m=5.0), [[3.0, 10.0, -5.0]])
+
+
+@pytest.mark.parametrize(
+    ("heading_deg", "bow"),
+    [
+        (0.0, (0, 1, 0)),
+        (90.0, (1, 0, 0)),
+        (180.0, (0, -1, 0)),
+        (270.0, (-1, 0, 0)),
+        (45.0, (math.sqrt(0.5), math.sqrt(0.5), 0)),
+    ],
+)
+def test_a_heading_turns_the_bow_where_the_compass_says(
+    heading_deg: float, bow: tuple[float, float, float]
+) -> None:
+    """The torpedo's bow is +x; heading 0 must point it north (+y), 90 east (+x)."""
+    rotated = _rotate(yaw_quaternion(math.radians(heading_deg)), np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_allclose(rotated, bow, atol=1e-12)
+
+
+def test_the_torpedo_points_its_nose_forward() -> None:
+    verts, faces = torpedo_mesh(5.5)
+    assert verts[:, 0].max() == pytest.approx(2.75) and verts[:, 0].min() == pytest.approx(-2.75)
+    assert faces.min() == 0 and faces.max() == len(verts) - 1
+    nose = verts[np.argmax(verts[:, 0])]
+    np.testing.assert_allclose(nose[1:], 0.0, atol=1e-6)
+
+
+def test_grid_colours_tell_occupied_empty_and_unknown_apart() -> None:
+    occupied = np.array([[1.0, 0.0, 0.0]], np.float32)
+    empty = np.array([[0.0, 1.0, 0.0]], np.float32)
+    rgba = grid_tile_rgba(occupied, empty)[0]
+    assert rgba[0, 0] > 200 and rgba[0, 2] < 60  # occupied: red
+    assert rgba[1, 2] > 200 and rgba[1, 0] < 150  # empty: blue
+    assert rgba[2, 3] < 40 < rgba[0, 3]  # unknown: grey and nearly transparent
+    assert rgba[0, 3] == rgba[1, 3] == 230
+
+
+def test_ping_returns_lie_at_range_along_the_beam() -> None:
+    # sensor at (2, 3), heading east (yaw 90 deg), beam 90 deg to starboard: the echo is due south
+    pings = np.array(
+        [[0.0, 2.0, 3.0, math.pi / 2, math.pi / 2, 10.0, 1.0], [0.1, 2.0, 3.0, 0.0, 0.0, np.nan, 4.0]],
+        np.float32,
+    )
+    points, from_target = ping_returns(pings)
+    np.testing.assert_allclose(points, [[-8.0, 3.0]], atol=1e-5)
+    assert from_target.tolist() == [True]
+
+
+def test_a_replayed_grid_ends_as_the_simulators_grid() -> None:
+    scenario = compile_mission(load_mission(short_target()))
+    recorder = GridRecorder(scenario.sim.dt_s)
+    result = simulate(
+        scenario,
+        rngs=[np.random.default_rng(4)],
+        record_pings=True,
+        on_frame=recorder,
+        chunk_steps=GRID_EVERY_STEPS,
+    )
+    replay = decode_replay(encode_replay(result, recorder))
+    assert replay.pings.shape == result.pings[0].shape
+    player = GridPlayer(replay)
+    halfway = player.advance_to(20.0)
+    assert halfway.size > 0
+    player.advance_to(1e9)
+    rows, cols = replay.grid_shape
+    np.testing.assert_allclose(
+        player.occupied.reshape(rows, cols), result.grid_occupied[0], atol=0.5 / 255 + 1e-6
+    )
+    np.testing.assert_allclose(player.empty.reshape(rows, cols), result.grid_empty[0], atol=0.5 / 255 + 1e-6)
+    # going back in time replays from the start: the grid at 20 s again
+    player.advance_to(20.0)
+    again = GridPlayer(replay)
+    again.advance_to(20.0)
+    np.testing.assert_array_equal(player.occupied, again.occupied)
