@@ -61,6 +61,7 @@ VISER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index
 TICK_S = 0.05
 MAX_SPEED = 200.0  # "as fast as it goes": 10 s of mission per 50 ms frame
 TRAIL_CHUNK = 200
+CURRENT_EVERY_S = 2.0
 PINGS_SHOWN = 400
 COMPARE_COLOURS = [
     (255, 140, 0),
@@ -88,6 +89,9 @@ class _Playback:
     trail_rows: int = 0
     pings_shown: int = -1
     frames_sent: int = 0
+    mission: Mission | None = None
+    current_scale: float | None = None
+    current_bucket: int = 0
 
     @property
     def duration_s(self) -> float:
@@ -397,12 +401,17 @@ class LiveView:
                     control.on_update(partial(self._dragged, ("wall", w, p), control))
                     self._handles.append(control)
 
-    def _draw_current(self, mission: Mission, t_s: float = 0.0) -> None:
+    def _draw_current(
+        self, mission: Mission, t_s: float = 0.0, scenario: Scenario | None = None, scale: float | None = None
+    ) -> float | None:
+        """Arrows of the current on a 7 x 7 lattice at ``t_s``; returns the metres-per-(m/s) scale used
+        (pass it back to keep arrow lengths comparable over a replay)."""
         assert self.server is not None
-        try:
-            scenario = compile_mission(mission)
-        except ValueError:
-            return
+        if scenario is None:
+            try:
+                scenario = compile_mission(mission)
+            except ValueError:
+                return None
         points = np.vstack(
             [
                 scenario.world.static_points_m(),
@@ -415,14 +424,14 @@ class LiveView:
         lattice = np.array([(n, e) for n in n_grid for e in e_grid])
         velocity = sample_current_batch(scenario.current, t_s, lattice)
         speed = np.hypot(velocity[:, 0], velocity[:, 1])
-        if not np.any(speed > 1e-3):
-            return
-        scale = (
-            0.6 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 10.0) / 7.0 / max(float(speed.max()), 1e-3)
-        )
+        if scale is None:
+            if not np.any(speed > 1e-3):
+                return None
+            scale = 0.6 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 10.0) / 7.0 / float(speed.max())
         tips = lattice + scale * velocity
         segments = np.stack([enu(lattice, -0.1), enu(tips, -0.1)], axis=1)
         self.server.scene.add_line_segments("/mission/current", segments, (0, 150, 150), thickness=0.25)
+        return scale
 
     def _set_camera(self, mission: Mission, around_start_m: float | None = None) -> None:
         """Frame the whole mission, or ``around_start_m`` metres around the start (to watch a run)."""
@@ -454,8 +463,17 @@ class LiveView:
             self._draft = None
             self._draw_mission(mission, editable=False, moving=False)
             nodes = self._draw_vehicle(mission, scenario)
+            scale = self._draw_current(mission, 0.0, scenario)
             self._playback = _Playback(
-                run_id, table, replay, scenario, GridPlayer(replay), speed=speed, nodes=nodes
+                run_id,
+                table,
+                replay,
+                scenario,
+                GridPlayer(replay),
+                speed=speed,
+                nodes=nodes,
+                mission=mission,
+                current_scale=scale,
             )
             self._set_camera(mission, around_start_m=3.0 * scenario.sonar.range_m)
 
@@ -583,7 +601,17 @@ class LiveView:
             self._render_grid(p)
             self._render_target(p, row)
             self._render_moving_obstacles(p)
+            self._render_current(p)
         p.frames_sent += 1
+
+    def _render_current(self, p: _Playback) -> None:
+        """A current that changes in time is redrawn every CURRENT_EVERY_S of mission time."""
+        if p.mission is None or p.current_scale is None or p.scenario.current.times_s.size < 2:
+            return
+        bucket = int(p.t_s // CURRENT_EVERY_S)
+        if bucket != p.current_bucket:
+            p.current_bucket = bucket
+            self._draw_current(p.mission, p.t_s, p.scenario, p.current_scale)
 
     def _render_trail(self, p: _Playback, row: int, rewind: bool) -> None:
         assert self.server is not None

@@ -74,6 +74,8 @@ def test_a_played_run_streams_scene_updates_through_the_app(client: TestClient) 
     assert _named(messages, "/run/pings"), "raw pings must arrive as a point cloud"
     assert _named(messages, "/run/trail/"), "the trail must grow"
     assert _named(messages, "/run/target_estimate"), "the tracker's estimate must be shown"
+    # the example's current varies in time: its arrows are redrawn as the replay goes (every 2 s)
+    assert len([m for m in messages if m.get("name") == "/mission/current"]) >= 5
     trail_nodes = {m["name"] for m in _named(messages, "/run/trail/")}
     assert len(trail_nodes) <= 2  # 40 s at 5 Hz = 200 samples: chunks of 200, not a node per sample
     state = client.get("/api/live").json()
