@@ -169,20 +169,27 @@ class JobRunner:
 
     async def _take_work(self) -> None:
         while True:
-            free = self.settings.workers - len(self._drivers)
-            if free > 0:
-                for table, item_id in self.store.queued(free + len(self._drivers)):
-                    if item_id in self._drivers or len(self._drivers) >= self.settings.workers:
-                        continue
-                    drive = self._drive_run if table == "runs" else self._drive_job
-                    task = asyncio.create_task(drive(item_id), name=f"auv-studio-{item_id}")
-                    self._drivers[item_id] = task
-                    task.add_done_callback(partial(self._finished, item_id))
+            try:
+                self._start_queued()
+            except Exception:  # e.g. the database locked for longer than its timeout: try again soon
+                log.exception("could not take queued work; retrying")
             try:
                 await asyncio.wait_for(self._wake.wait(), timeout=0.5)
             except TimeoutError:
                 pass
             self._wake.clear()
+
+    def _start_queued(self) -> None:
+        free = self.settings.workers - len(self._drivers)
+        if free <= 0:
+            return
+        for table, item_id in self.store.queued(free + len(self._drivers)):
+            if item_id in self._drivers or len(self._drivers) >= self.settings.workers:
+                continue
+            drive = self._drive_run if table == "runs" else self._drive_job
+            task = asyncio.create_task(drive(item_id), name=f"auv-studio-{item_id}")
+            self._drivers[item_id] = task
+            task.add_done_callback(partial(self._finished, item_id))
 
     def _finished(self, item_id: str, _: object = None) -> None:
         self._drivers.pop(item_id, None)

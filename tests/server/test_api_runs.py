@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import sqlite3
 from collections.abc import Callable
 from typing import Any
 
@@ -107,3 +108,24 @@ def test_a_failing_run_says_why_and_the_service_goes_on(make_client: Callable[..
     assert run["metrics"] is None
     assert client.get(f"/api/runs/{run_id}/trajectory").status_code == 409
     assert client.get("/api/health").json()["queued_or_running"] == 0
+
+
+def test_the_runner_survives_a_store_that_fails_for_a_moment(client: TestClient) -> None:
+    """A transient database error while taking work is logged and retried, not the end of the runner."""
+    store = client.app.state.studio.store  # type: ignore[attr-defined]
+    real_queued = store.queued
+    failures = {"left": 3}
+
+    def flaky(limit: int) -> list[tuple[str, str]]:
+        if failures["left"] > 0:
+            failures["left"] -= 1
+            raise sqlite3.OperationalError("database is locked")
+        return real_queued(limit)
+
+    store.queued = flaky
+    try:
+        run_id = client.post("/api/runs", json={"mission": short_target()}).json()["id"]
+        assert wait_until_over(client, f"/api/runs/{run_id}")["status"] == "succeeded"
+        assert failures["left"] == 0
+    finally:
+        store.queued = real_queued
