@@ -20,39 +20,13 @@ import argparse
 import asyncio
 import json
 import os
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 import msgspec
 import zstandard
+from served_studio import CANAL, ServedStudio, served_studio
 from websockets.asyncio.client import connect
-
-ROOT = Path(__file__).resolve().parents[1]
-CANAL = ROOT / "missions" / "examples" / "canal_wall_following.json"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _api(port: int, method: str, path: str, body: object = None) -> dict:
-    data = None if body is None else (body if isinstance(body, bytes) else json.dumps(body).encode())
-    req = urllib.request.Request(
-        f"http://127.0.0.1:{port}{path}",
-        data=data,
-        method=method,
-        headers={"content-type": "application/json"},
-    )
-    with urllib.request.urlopen(req, timeout=60) as response:
-        return json.loads(response.read())
 
 
 def _cpu_s(pid: int) -> float:
@@ -88,7 +62,8 @@ async def _measure(ws, seconds: float, pid: int) -> tuple[float, float, float, f
     return updates / wall, tiles / wall, nbytes / wall / 1e6, 100.0 * (_cpu_s(pid) - cpu0) / wall
 
 
-async def _run(port: int, pid: int, run_id: str, seconds: float) -> None:
+async def _run(studio: ServedStudio, run_id: str, seconds: float) -> None:
+    port, pid = studio.port, studio.pid
     async with connect(
         f"ws://127.0.0.1:{port}/viser", subprotocols=["viser-v1.1.1"], max_size=None, compression=None
     ) as ws:
@@ -102,7 +77,7 @@ async def _run(port: int, pid: int, run_id: str, seconds: float) -> None:
         rate, tiles, mb, cpu = await _measure(ws, seconds, pid)
         print(f"{'idle (baseline)':<22}{rate:>11.1f}{tiles:>14.1f}{mb:>8.2f}{cpu:>14.1f}")
         for speed in (1, 10):
-            _api(port, "POST", "/api/live/play", {"run_id": run_id, "speed": speed})
+            studio.api("POST", "/api/live/play", {"run_id": run_id, "speed": speed})
             await asyncio.sleep(0.5)
             rate, tiles, mb, cpu = await _measure(ws, seconds, pid)
             print(f"{f'playing at {speed}x':<22}{rate:>11.1f}{tiles:>14.1f}{mb:>8.2f}{cpu:>14.1f}")
@@ -112,26 +87,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
-    port = _free_port()
-    data = tempfile.mkdtemp(prefix="auv-studio-bench-live-")
-    server = subprocess.Popen(
-        [sys.executable, "-m", "server", "serve", "--port", str(port), "--data", data],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                _api(port, "GET", "/api/health")
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise SystemExit("the service did not start") from None
-                time.sleep(0.1)
-        run_id = _api(port, "POST", "/api/runs", {"mission": json.loads(CANAL.read_text())})["id"]
-        while (status := _api(port, "GET", f"/api/runs/{run_id}")["status"]) in ("queued", "running"):
+    with served_studio() as studio:
+        run_id = studio.api("POST", "/api/runs", {"mission": json.loads(CANAL.read_text())})["id"]
+        while (status := studio.api("GET", f"/api/runs/{run_id}")["status"]) in ("queued", "running"):
             time.sleep(0.2)
         if status != "succeeded":
             raise SystemExit(f"the canal run {status}")
@@ -139,10 +97,7 @@ def main() -> None:
             f"canal example run {run_id}; one client through /viser; {args.seconds:g} s per phase; "
             f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}"
         )
-        asyncio.run(_run(port, server.pid, run_id, args.seconds))
-    finally:
-        os.killpg(server.pid, signal.SIGKILL)
-        server.wait()
+        asyncio.run(_run(studio, run_id, args.seconds))
 
 
 if __name__ == "__main__":

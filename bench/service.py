@@ -19,38 +19,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import os
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[1]
-CANAL = ROOT / "missions" / "examples" / "canal_wall_following.json"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _request(port: int, method: str, path: str, body: bytes | None = None) -> dict:
-    req = urllib.request.Request(
-        f"http://127.0.0.1:{port}{path}",
-        data=body,
-        method=method,
-        headers={"content-type": "application/json"},
-    )
-    with urllib.request.urlopen(req, timeout=30) as response:
-        return json.loads(response.read())
+from served_studio import CANAL, served_studio
 
 
 async def _client(port: int, request: bytes, until: float, latencies: list[float], errors: list[int]) -> None:
@@ -122,26 +96,10 @@ def main() -> None:
     except ImportError:
         client_loop = "asyncio"
 
-    port = _free_port()
-    data = tempfile.mkdtemp(prefix="auv-studio-bench-")
-    server = subprocess.Popen(
-        [sys.executable, "-m", "server", "serve", "--port", str(port), "--data", data],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                _request(port, "GET", "/api/health")
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise SystemExit("the service did not start") from None
-                time.sleep(0.1)
+    with served_studio() as studio:
+        port = studio.port
         canal = CANAL.read_bytes()
-        mission_id = _request(port, "POST", "/api/missions", canal)["id"]
+        mission_id = studio.api("POST", "/api/missions", canal)["id"]
         cases = {
             "GET /api/health (baseline)": _http("GET", "/api/health"),
             "GET /api/missions/{id}": _http("GET", f"/api/missions/{mission_id}"),
@@ -165,29 +123,26 @@ def main() -> None:
                     "episodes": 2,
                 }
                 for seed in range(2):  # one per worker
-                    _request(port, "POST", "/api/jobs", json.dumps({**job, "seed": seed}).encode())
+                    studio.api("POST", "/api/jobs", {**job, "seed": seed})
                 deadline = time.monotonic() + 60
-                while _request(port, "GET", "/api/jobs?status=running")["items"].__len__() < 2:
+                while len(studio.api("GET", "/api/jobs?status=running")["items"]) < 2:
                     if time.monotonic() > deadline:
                         raise SystemExit("the jobs did not start")
                     time.sleep(0.2)
                 time.sleep(3.0)  # workers past their start-up, kernels loaded, cores busy
             for name, request in cases.items():
-                workers_before, started = _group_cpu_s(server.pid, server.pid), time.perf_counter()
+                workers_before, started = _group_cpu_s(studio.pid, studio.pid), time.perf_counter()
                 rate, p50, p99, errors = asyncio.run(_drive(port, request, args.clients, args.seconds))
-                workers = (_group_cpu_s(server.pid, server.pid) - workers_before) / (
+                workers = (_group_cpu_s(studio.pid, studio.pid) - workers_before) / (
                     time.perf_counter() - started
                 )
                 print(f"{name:<32}{phase:<10}{rate:>9.0f}{p50:>9.2f}{p99:>9.2f}{errors:>8}{workers:>14.2f}")
-        running = _request(port, "GET", "/api/jobs?status=running")["items"]
+        running = studio.api("GET", "/api/jobs?status=running")["items"]
         print(
             f"jobs still running at the end: {len(running)}; "
             f"evaluations done: {[j['progress']['evaluations_done'] for j in running]}; "
             f"load average {os.getloadavg()[0]:.2f}"
         )
-    finally:
-        os.killpg(server.pid, signal.SIGKILL)
-        server.wait()
 
 
 if __name__ == "__main__":
