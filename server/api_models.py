@@ -15,6 +15,8 @@ from missions.schema import Mission
 from server.store import Status
 
 __all__ = [
+    "StrictBody",
+    "MissionChoice",
     "ErrorItem",
     "ValidationProblem",
     "Problem",
@@ -49,8 +51,23 @@ Seed = Annotated[int, Field(ge=0, le=SEED_MAX)]
 Metrics = dict[str, float | int | bool | None]
 
 
-class _Strict(BaseModel):
+class StrictBody(BaseModel):
+    """A request body: unknown keys are errors, no string-to-number coercion."""
+
     model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class MissionChoice(StrictBody):
+    """A stored mission (``mission_id``) or one given inline (``mission``), exactly one of them."""
+
+    mission_id: Id | None = None
+    mission: Mission | None = None
+
+    @model_validator(mode="after")
+    def _one_mission(self) -> MissionChoice:
+        if (self.mission_id is None) == (self.mission is None):
+            raise ValueError("give exactly one of mission_id and mission")
+        return self
 
 
 class ErrorItem(BaseModel):
@@ -125,22 +142,14 @@ class ExampleList(BaseModel):
     items: list[ExampleSummary]
 
 
-class RunRequest(_Strict):
+class RunRequest(MissionChoice):
     """Fly a stored mission (``mission_id``) or one given inline (``mission``), exactly one of them."""
 
-    mission_id: Id | None = None
-    mission: Mission | None = None
     planner: PlannerKind | None = Field(None, description="default: the mission's planner.kind")
     rules_id: Id | None = Field(
         None, description="a stored rule set (fuzzy planners); default planner: the rule set's kind"
     )
     seed: Seed | None = Field(None, description="default: the mission's sim.seed")
-
-    @model_validator(mode="after")
-    def _one_mission(self) -> RunRequest:
-        if (self.mission_id is None) == (self.mission is None):
-            raise ValueError("give exactly one of mission_id and mission")
-        return self
 
 
 class RunRecord(BaseModel):
@@ -168,13 +177,11 @@ class RunPage(BaseModel):
 MAX_EPISODES_PER_JOB = 300_000
 
 
-class OptimizeJobRequest(_Strict):
+class OptimizeJobRequest(MissionChoice):
     """Optimise the fuzzy rules of a mission: ``population x iterations`` candidates, each flown on
     ``episodes`` seeds drawn from ``seed`` (common random numbers)."""
 
     kind: Literal["optimize"]
-    mission_id: Id | None = None
-    mission: Mission | None = None
     method: Literal["aco_pso", "pso", "aco"] = "aco_pso"
     population: Annotated[int, Field(ge=4, le=200)] = 60
     iterations: Annotated[int, Field(ge=1, le=1000)] = 150
@@ -186,14 +193,12 @@ class OptimizeJobRequest(_Strict):
 
     @model_validator(mode="after")
     def _checks(self) -> OptimizeJobRequest:
-        if (self.mission_id is None) == (self.mission is None):
-            raise ValueError("give exactly one of mission_id and mission")
         if self.population * self.iterations * self.episodes > MAX_EPISODES_PER_JOB:
             raise ValueError(f"population x iterations x episodes must be <= {MAX_EPISODES_PER_JOB}")
         return self
 
 
-class SweepJobRequest(_Strict):
+class SweepJobRequest(StrictBody):
     """Fly every planner on every mission over the same paired seeds; summarise per mission."""
 
     kind: Literal["sweep"]

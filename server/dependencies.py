@@ -9,8 +9,7 @@ from fastapi import Depends, Request
 from pydantic import ValidationError
 
 from missions.errors import ErrorItem, MissionError, describe_errors
-from missions.loading import parse_json_text
-from missions.schema import Mission
+from missions.schema import Mission, load_mission
 from server.api_errors import ApiError
 from server.job_runner import JobRunner
 from server.live_view import LiveView
@@ -67,16 +66,13 @@ async def mission_body(request: Request) -> Mission:
     try:
         return Mission.model_validate_json(body)
     except ValidationError as exc:
-        if not any(e["type"] == "json_invalid" for e in exc.errors(include_input=False, include_url=False)):
-            raise _body_problems(
-                describe_errors(exc.errors(include_input=False, include_url=False))
-            ) from None
+        errors = exc.errors(include_input=False, include_url=False)
+        if not any(e["type"] == "json_invalid" for e in errors):
+            raise _body_problems(describe_errors(errors)) from None
     try:
-        return Mission.model_validate(parse_json_text(body))
+        return load_mission(body)
     except MissionError as exc:
         raise _body_problems(exc.errors) from None
-    except ValidationError as exc:
-        raise _body_problems(describe_errors(exc.errors(include_input=False, include_url=False))) from None
 
 
 def _body_problems(errors: list[ErrorItem]) -> ApiError:

@@ -19,15 +19,15 @@ from typing import Annotated, Any, Literal
 from urllib.parse import urlsplit
 
 from fastapi import APIRouter, Response, WebSocket
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 from missions.schema import Mission
 from server.api_errors import ApiError, error_responses, problem
-from server.api_models import Id
+from server.api_models import Id, MissionChoice, StrictBody
 from server.dependencies import Studio, StudioDep
-from server.live_view import EDIT_MODES, VISER_PAGE, LiveView, speed_value
+from server.live_view import VISER_PAGE, EditMode, LiveView, speed_value
 from server.mission_refs import resolve_mission
 from server.replay import decode_replay
 from server.worker_tasks import decode_table
@@ -38,40 +38,29 @@ log = logging.getLogger("auv_studio.live")
 MAX_COMPARE = 6
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+class ShowRequest(MissionChoice):
+    """The mission to show and edit: stored (``mission_id``) or inline (``mission``)."""
 
 
-class ShowRequest(_Strict):
-    mission_id: Id | None = None
-    mission: Mission | None = None
-
-    @model_validator(mode="after")
-    def _one(self) -> ShowRequest:
-        if (self.mission_id is None) == (self.mission is None):
-            raise ValueError("give exactly one of mission_id and mission")
-        return self
-
-
-class ModeRequest(_Strict):
-    mode: Literal["view", "add_waypoint", "add_obstacle", "delete", "edit_walls"]
+class ModeRequest(StrictBody):
+    mode: EditMode
 
 
 Speed = Literal[1, 10, "max"]
 
 
-class PlayRequest(_Strict):
+class PlayRequest(StrictBody):
     run_id: Id
     speed: Speed = 1
 
 
-class ControlRequest(_Strict):
+class ControlRequest(StrictBody):
     playing: bool | None = None
     speed: Speed | None = None
     t_s: Annotated[float, Field(ge=0.0, le=1e7, allow_inf_nan=False)] | None = None
 
 
-class CompareRequest(_Strict):
+class CompareRequest(StrictBody):
     run_ids: Annotated[list[Id], Field(min_length=1, max_length=MAX_COMPARE)]
 
 
@@ -154,7 +143,6 @@ async def draft(studio: StudioDep) -> Draft:
 )
 async def set_mode(body: ModeRequest, studio: StudioDep) -> LiveState:
     live = _live(studio)
-    assert body.mode in EDIT_MODES
     live.set_mode(body.mode)
     return LiveState(**live.state())
 
