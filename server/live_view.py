@@ -21,7 +21,6 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -50,12 +49,11 @@ from server.scene_geometry import (
     yaw_quaternion,
 )
 
-__all__ = ["LiveView", "EditMode", "EDIT_MODES", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE"]
+__all__ = ["LiveView", "EditMode", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE"]
 
 log = logging.getLogger("auv_studio.live")
 
 EditMode = Literal["view", "add_waypoint", "add_obstacle", "delete", "edit_walls"]
-EDIT_MODES: tuple[str, ...] = ("view", "add_waypoint", "add_obstacle", "delete", "edit_walls")
 VISER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 """viser's browser client (one self-contained page); the app serves it at ``/viser/``."""
 TICK_S = 0.05
@@ -114,7 +112,6 @@ class LiveView:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._handles: list[Any] = []
-        self.on_draft_change: Callable[[int], None] | None = None
 
     # ---- lifecycle --------------------------------------------------------------------------------
     def start(self) -> None:
@@ -179,7 +176,7 @@ class LiveView:
             self._draw_mission(Mission.model_validate(document), editable=True)
             return self._draft_revision
 
-    def set_mode(self, mode: str) -> None:
+    def set_mode(self, mode: EditMode) -> None:
         with self._lock:
             self._mode = mode
             if self._draft is not None and self._playback is None and not self._compare:
@@ -195,8 +192,6 @@ class LiveView:
         except ValueError:  # an edit left it invalid (e.g. too few waypoints): the page shows why
             return
         self._draw_mission(mission, editable=True, handles=False)
-        if self.on_draft_change is not None:
-            self.on_draft_change(self._draft_revision)
 
     def _on_scene_click(self, event: Any) -> None:
         origin, direction = np.asarray(event.ray_origin), np.asarray(event.ray_direction)
@@ -354,52 +349,35 @@ class LiveView:
 
     def _add_edit_handles(self, mission: Mission) -> None:
         assert self.server is not None
-        scene = self.server.scene
         for k, point in enumerate(mission.route.waypoints_m or []):
-            control = scene.add_transform_controls(
-                f"/edit/waypoint_{k}",
-                scale=4.0,
-                position=enu(point),
-                active_axes=(True, True, False),
-                disable_rotations=True,
-                depth_test=False,
-            )
-            control.on_update(partial(self._dragged, ("waypoint", k), control))
-            self._handles.append(control)
+            self._add_gizmo(f"/edit/waypoint_{k}", 4.0, point, ("waypoint", k))
         for o, obstacle in enumerate(mission.environment.obstacles):
             if obstacle.shape != "circle":
                 continue
-            control = scene.add_transform_controls(
-                f"/edit/obstacle_{o}",
-                scale=3.0,
-                position=enu(obstacle.center_m),
-                active_axes=(True, True, False),
-                disable_rotations=True,
-                depth_test=False,
+            self._add_gizmo(f"/edit/obstacle_{o}", 3.0, obstacle.center_m, ("obstacle", o))
+            pick = self.server.scene.add_icosphere(
+                f"/edit/obstacle_pick_{o}", radius=0.8, color=(40, 40, 40), position=enu(obstacle.center_m)
             )
-            control.on_update(partial(self._dragged, ("obstacle", o), control))
-            self._handles.append(control)
-            ring = scene.add_icosphere(
-                f"/edit/obstacle_pick_{o}",
-                radius=0.8,
-                color=(40, 40, 40),
-                position=enu(obstacle.center_m),
-            )
-            ring.on_click(partial(self._clicked, "obstacle", o))
-            self._handles.append(ring)
+            pick.on_click(partial(self._clicked, "obstacle", o))
+            self._handles.append(pick)
         if self._mode == "edit_walls":
             for w, wall in enumerate(mission.environment.walls):
                 for p, point in enumerate(wall.points_m):
-                    control = scene.add_transform_controls(
-                        f"/edit/wall_{w}_{p}",
-                        scale=2.5,
-                        position=enu(point),
-                        active_axes=(True, True, False),
-                        disable_rotations=True,
-                        depth_test=False,
-                    )
-                    control.on_update(partial(self._dragged, ("wall", w, p), control))
-                    self._handles.append(control)
+                    self._add_gizmo(f"/edit/wall_{w}_{p}", 2.5, point, ("wall", w, p))
+
+    def _add_gizmo(self, name: str, scale: float, point_ne_m: Any, what: tuple[Any, ...]) -> None:
+        """A gizmo that slides ``what`` over the sea surface (x/y only, no rotation)."""
+        assert self.server is not None
+        control = self.server.scene.add_transform_controls(
+            name,
+            scale=scale,
+            position=enu(point_ne_m),
+            active_axes=(True, True, False),
+            disable_rotations=True,
+            depth_test=False,
+        )
+        control.on_update(partial(self._dragged, what, control))
+        self._handles.append(control)
 
     def _draw_current(
         self, mission: Mission, t_s: float = 0.0, scenario: Scenario | None = None, scale: float | None = None
