@@ -80,7 +80,6 @@ CREATE TABLE IF NOT EXISTS jobs (
     result TEXT,
     checkpoint BLOB,
     error TEXT,
-    cancel_requested INTEGER NOT NULL DEFAULT 0,
     idempotency_key TEXT UNIQUE,
     request_sha256 TEXT NOT NULL,
     version INTEGER NOT NULL DEFAULT 0,
@@ -323,8 +322,10 @@ class Store:
     def run_replay(self, run_id: str) -> tuple[bytes, bytes, str] | None:
         """Trajectory, replay and mission snapshot of a succeeded run (None otherwise)."""
         with self._lock:
-            row = self._db.execute("SELECT trajectory, replay, mission FROM runs WHERE id = ? AND "
-                                   "status = 'succeeded'", (run_id,)).fetchone()
+            row = self._db.execute(
+                "SELECT trajectory, replay, mission FROM runs WHERE id = ? AND status = 'succeeded'",
+                (run_id,),
+            ).fetchone()
         if row is None or row["trajectory"] is None or row["replay"] is None:
             return None
         return row["trajectory"], row["replay"], row["mission"]
@@ -438,7 +439,7 @@ class Store:
         return self._one(f"SELECT {self._JOB_COLUMNS} FROM jobs WHERE idempotency_key = ?", (key,))
 
     _JOB_COLUMNS = (
-        "id, kind, status, progress, result, error, cancel_requested, request_sha256, version, "
+        "id, kind, status, progress, result, error, request_sha256, version, "
         "created_at, started_at, finished_at, updated_at"
     )
 
@@ -448,7 +449,7 @@ class Store:
     def job_work(self, job_id: str) -> dict[str, Any] | None:
         """A job's request and last checkpoint (what the runner needs to go on)."""
         return self._one(
-            "SELECT id, kind, request, status, progress, checkpoint, cancel_requested FROM jobs WHERE id = ?",
+            "SELECT id, kind, request, status, progress, checkpoint FROM jobs WHERE id = ?",
             (job_id,),
         )
 
@@ -521,7 +522,7 @@ class Store:
                 return "finished"
             now = utc_now()
             db.execute(
-                "UPDATE jobs SET status = 'cancelled', cancel_requested = 1, finished_at = ?, "
+                "UPDATE jobs SET status = 'cancelled', finished_at = ?, "
                 "updated_at = ?, version = version + 1 WHERE id = ?",
                 (now, now, job_id),
             )
