@@ -17,7 +17,7 @@ from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.current import sample_current
 from planner.geometry import candidate_range, ray_circle, ray_segment
-from planner.jit import jit, jit_parallel, prange
+from planner.jit import jit, jit_parallel, prange, run_dynamically
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     decide,
@@ -114,14 +114,17 @@ def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts
 
 
 @jit
-def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, pts, pm,
           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
           ray_offsets, noise, uniform, pings, record_pings, grid_ok):
-    """One sonar ping at time ``tp`` (fraction ``frac`` through the step) of vehicle ``b``."""
-    s_n = prev[0] + frac * (vstate[b, 0] - prev[0])
-    s_e = prev[1] + frac * (vstate[b, 1] - prev[1])
-    s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vstate[b, 2] - prev[2]))
-    head = aux[b, A_HEAD]
+    """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
+    vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, pts, pm`` are that vehicle's rows of the batch
+    arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws: views are made once per call, since
+    every view of a batch array bumps a reference count that both threads share."""
+    s_n = prev[0] + frac * (vs[0] - prev[0])
+    s_e = prev[1] + frac * (vs[1] - prev[1])
+    s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vs[2] - prev[2]))
+    head = ax[A_HEAD]
     axis = s_yaw + head
     sonar_range = cfg[L.C_SONAR_RANGE]
     tgt_n = 0.0
@@ -138,22 +141,22 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
         if r < best:
             best = r
             best_target = is_t
-    dropout = uniform[slot] < cfg[L.C_DROPOUT]
+    dropout = uniform[k_step, slot] < cfg[L.C_DROPOUT]
     measured = math.nan
     flags = 0.0
-    aux[b, A_PING_ID] += 1.0
-    ping_id = int(aux[b, A_PING_ID])  # from 1: a stamp of 0 means no ping yet
+    ax[A_PING_ID] += 1.0
+    ping_id = int(ax[A_PING_ID])  # from 1: a stamp of 0 means no ping yet
     if dropout:
         flags = PING_DROPOUT
     else:
         has_return = best < math.inf
         if has_return:
-            measured = min(max(best + cfg[L.C_RANGE_NOISE] * noise[slot], 0.0), sonar_range)
+            measured = min(max(best + cfg[L.C_RANGE_NOISE] * noise[k_step, slot], 0.0), sonar_range)
             if best_target:
                 flags = PING_TARGET
         else:
             flags = PING_NO_RETURN
-        update_ping(grid_occ[b], grid_emp[b], stamp[b], ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
+        update_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
                     cfg[L.C_CELL], s_n, s_e, axis, measured if has_return else sonar_range, has_return,
                     not best_target, sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE],
                     cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
@@ -163,15 +166,15 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
             if best_target:
                 # the echo comes from the near side of a target of known radius: track its centre
                 centre = measured + cfg[L.C_TARGET_RADIUS]
-                T.update_track(track[b], tp, s_n + centre * math.cos(axis), s_e + centre * math.sin(axis),
+                T.update_track(trk, tp, s_n + centre * math.cos(axis), s_e + centre * math.sin(axis),
                                cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
             else:
-                if occupied_near(grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                if occupied_near(occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                  hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
-                    grid_ok[int(pmeta[b, 0])] = True  # the slot push_point fills
-                    push_point(points[b], pmeta[b], hit_n, hit_e, tp)
+                    grid_ok[int(pm[0])] = True  # the slot push_point fills
+                    push_point(pts, pm, hit_n, hit_e, tp)
     if record_pings:
-        row = int(aux[b, A_N_PINGS])
+        row = int(ax[A_N_PINGS])
         if row < pings.shape[1]:
             pings[b, row, 0] = tp
             pings[b, row, 1] = s_n
@@ -180,34 +183,34 @@ def _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, 
             pings[b, row, 4] = head
             pings[b, row, 5] = measured
             pings[b, row, 6] = flags
-            aux[b, A_N_PINGS] += 1.0
-    aux[b, A_HEAD], aux[b, A_HEAD_DIR] = advance_head(head, aux[b, A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+            ax[A_N_PINGS] += 1.0
+    ax[A_HEAD], ax[A_HEAD_DIR] = advance_head(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
                                                       cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
 
 
 @jit
-def _record(history, b, row, t_s, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed, track,
-            cur_n, cur_e, ref_radius):
-    h = history[b, row]
-    h[H_T] = t_s
-    h[H_N] = vstate[b, 0]
-    h[H_E] = vstate[b, 1]
-    h[H_YAW] = vstate[b, 2]
-    h[H_SPEED] = vstate[b, 3]
-    h[H_RATE] = vstate[b, 4]
-    h[H_COURSE_CMD] = course
-    h[H_SPEED_CMD] = speed_cmd
-    h[H_HEADING_CMD] = heading_cmd
-    h[H_WALL_SENSED] = wall_sensed
-    status = track[b, T.T_STATUS]
-    h[H_TGT_N] = track[b, T.T_N] if status != T.STATUS_NONE else math.nan
-    h[H_TGT_E] = track[b, T.T_E] if status != T.STATUS_NONE else math.nan
-    h[H_THETA_UR] = T.uncertainty_rate(track[b], ref_radius)
-    h[H_TRACK] = status
-    h[H_CUR_N] = cur_n
-    h[H_CUR_E] = cur_e
-    h[H_VG_N] = aux[b, A_VG_N]
-    h[H_VG_E] = aux[b, A_VG_E]
+def _record(hist, row, t_s, vs, ax, course, speed_cmd, heading_cmd, wall_sensed, trk, cur_n, cur_e,
+            ref_radius):
+    """Write history row ``row`` of one vehicle (``hist (T+1, N_HISTORY)``)."""
+    hist[row, H_T] = t_s
+    hist[row, H_N] = vs[0]
+    hist[row, H_E] = vs[1]
+    hist[row, H_YAW] = vs[2]
+    hist[row, H_SPEED] = vs[3]
+    hist[row, H_RATE] = vs[4]
+    hist[row, H_COURSE_CMD] = course
+    hist[row, H_SPEED_CMD] = speed_cmd
+    hist[row, H_HEADING_CMD] = heading_cmd
+    hist[row, H_WALL_SENSED] = wall_sensed
+    status = trk[T.T_STATUS]
+    hist[row, H_TGT_N] = trk[T.T_N] if status != T.STATUS_NONE else math.nan
+    hist[row, H_TGT_E] = trk[T.T_E] if status != T.STATUS_NONE else math.nan
+    hist[row, H_THETA_UR] = T.uncertainty_rate(trk, ref_radius)
+    hist[row, H_TRACK] = status
+    hist[row, H_CUR_N] = cur_n
+    hist[row, H_CUR_E] = cur_e
+    hist[row, H_VG_N] = ax[A_VG_N]
+    hist[row, H_VG_E] = ax[A_VG_E]
 
 
 @jit
@@ -224,6 +227,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     n_rays = int(cfg[L.C_RAYS])
     prev = np.empty(5)
     valid = np.zeros(points.shape[1], dtype=np.bool_)
+    fit_member = np.zeros(points.shape[1], dtype=np.bool_)
     grid_ok = np.ones(points.shape[1], dtype=np.bool_)
     wall = np.zeros(N_WALL)
     sect_dist = np.empty(N_SECTORS)
@@ -233,32 +237,40 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     firing = np.zeros(centres.shape[1])
     choice = np.zeros(centres.shape[1], dtype=np.int64)
     ray_offsets = np.empty(n_rays)
+    # this vehicle's rows, made once (every view of a batch array bumps a shared reference count)
+    vs, ax, trk, pts, pm, hist = vstate[b], aux[b], track[b], points[b], pmeta[b], history[b]
+    occ, emp, stmp = grid_occ[b], grid_emp[b], stamp[b]
+    cen, wid, con, qs, ex = centres[b], widths[b], consequents[b], qstate[b], explore[b]
+    nz, un = noise[b], uniform[b]
     for k in range(n_rays):
         ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
     for k in range(n_steps):
-        if aux[b, A_DONE] > 0.5:
+        if ax[A_DONE] > 0.5:
             break
         step = step0 + k
         t = step * dt
-        pos_n = vstate[b, 0]
-        pos_e = vstate[b, 1]
-        yaw = vstate[b, 2]
+        pos_n = vs[0]
+        pos_e = vs[1]
+        yaw = vs[2]
         # --- environment at the vehicle (the DVL measures it) ---
         c_n, c_e = sample_current(cur_times, cur_origin, cur_cell, cur_north, cur_east, t, pos_n, pos_e)
-        c_n += aux[b, A_GUST_N]
-        c_e += aux[b, A_GUST_E]
+        c_n += ax[A_GUST_N]
+        c_e += ax[A_GUST_E]
         # --- perception ---
-        count = int(pmeta[b, 1])
+        count = int(pm[1])
         if step % VALIDITY_EVERY_STEPS == 0:
             # the grid's verdict on old points changes slowly: re-check it once a second
             for q in range(count):
-                grid_ok[q] = point_is_valid(points[b], q, t, math.inf, grid_occ[b], grid_emp[b],
+                if t - pts[q, 2] > cfg[L.C_MAX_AGE]:
+                    grid_ok[q] = False  # expired for good (until its slot is refilled): skip the grid
+                    continue
+                grid_ok[q] = point_is_valid(pts, q, t, math.inf, occ, emp,
                                             cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                             cfg[L.C_OCC_BELIEF] * 0.75)
         for q in range(count):
-            valid[q] = grid_ok[q] and t - points[b, q, 2] <= cfg[L.C_MAX_AGE]
-        vg_n = aux[b, A_VG_N]
-        vg_e = aux[b, A_VG_E]
+            valid[q] = grid_ok[q] and t - pts[q, 2] <= cfg[L.C_MAX_AGE]
+        vg_n = ax[A_VG_N]
+        vg_e = ax[A_VG_E]
         vg = math.hypot(vg_n, vg_e)
         if vg > 0.2:
             course_n = vg_n / vg
@@ -269,45 +281,45 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         wall[W_FOUND] = 0.0
         if task == L.TASK_WALL:
             # look for a corner ahead early enough to round it on its arc
-            turn_radius = max(vstate[b, 3], 0.5) / cfg[L.C_MAX_YAW_RATE]
+            turn_radius = max(vs[3], 0.5) / cfg[L.C_MAX_YAW_RATE]
             anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
             reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
-            has_prev = t - aux[b, A_WALL_T] <= cfg[L.C_WALL_MEMORY]
+            has_prev = t - ax[A_WALL_T] <= cfg[L.C_WALL_MEMORY]
             # no hysteresis while rounding an end point: a wall further on may take over
-            penalty = 0.0 if aux[b, A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
-            estimate_wall(points[b], valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
+            penalty = 0.0 if ax[A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
+            estimate_wall(pts, valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
                           cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
-                          aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
-                          penalty, grid_occ[b], grid_emp[b], cfg[L.C_GRID_N0],
-                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall)
+                          ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
+                          penalty, occ, emp, cfg[L.C_GRID_N0],
+                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member)
             if wall[W_FOUND] > 0.5:
-                if has_prev and (wall[W_ROUNDING] > 0.5 or aux[b, A_WALL_ROUNDING] > 0.5):
-                    limit_wall_turn(wall, aux[b, A_WALL_NN], aux[b, A_WALL_NE], side,
+                if has_prev and (wall[W_ROUNDING] > 0.5 or ax[A_WALL_ROUNDING] > 0.5):
+                    limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,
                                     WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
-                aux[b, A_WALL_N] = wall[W_N]
-                aux[b, A_WALL_E] = wall[W_E]
-                aux[b, A_WALL_NN] = wall[W_NN]
-                aux[b, A_WALL_NE] = wall[W_NE]
-                aux[b, A_WALL_T] = t
-                aux[b, A_WALL_ROUNDING] = wall[W_ROUNDING]
+                ax[A_WALL_N] = wall[W_N]
+                ax[A_WALL_E] = wall[W_E]
+                ax[A_WALL_NN] = wall[W_NN]
+                ax[A_WALL_NE] = wall[W_NE]
+                ax[A_WALL_T] = t
+                ax[A_WALL_ROUNDING] = wall[W_ROUNDING]
             elif has_prev:
                 # dead reckoning on the last line for a while
-                remember_wall(aux[b, A_WALL_N], aux[b, A_WALL_E], aux[b, A_WALL_NN], aux[b, A_WALL_NE],
+                remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                               pos_n, pos_e, side, wall)
-        sector_obstacles(points[b], valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
+        sector_obstacles(pts, valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
                          cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
         # --- goal geometry and decision ---
         sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
         goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
-            cfg, t, pos_n, pos_e, yaw, wall, waypoints, aux[b, A_WAYPOINT], start_pos[0], start_pos[1],
-            track[b], sigma, aux[b, A_INTEGRAL])
+            cfg, t, pos_n, pos_e, yaw, wall, waypoints, ax[A_WAYPOINT], start_pos[0], start_pos[1],
+            trk, sigma, ax[A_INTEGRAL])
         v_ref = cfg[L.C_CRUISE]
         if task == L.TASK_TARGET:
-            if track[b, T.T_STATUS] == T.STATUS_NONE:
+            if trk[T.T_STATUS] == T.STATUS_NONE:
                 v_ref = 0.5 * cfg[L.C_CRUISE]
             else:
-                rng_t = math.hypot(track[b, T.T_N] - pos_n, track[b, T.T_E] - pos_e)
-                v_t = math.hypot(track[b, T.T_VN], track[b, T.T_VE])
+                rng_t = math.hypot(trk[T.T_N] - pos_n, trk[T.T_E] - pos_e)
+                v_t = math.hypot(trk[T.T_VN], trk[T.T_VE])
                 v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
                 v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
         if kind == L.KIND_LOS:
@@ -317,82 +329,82 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
             speed_cmd = v_ref
             if has_path and sigma > 0.0:
                 look = cfg[L.C_LOOKAHEAD]
-                shifted = cross + sigma * aux[b, A_INTEGRAL]
-                aux[b, A_INTEGRAL] += dt * look * cross / (shifted * shifted + look * look)
+                shifted = cross + sigma * ax[A_INTEGRAL]
+                ax[A_INTEGRAL] += dt * look * cross / (shifted * shifted + look * look)
                 lim = cfg[L.C_LOS_LIMIT]
-                aux[b, A_INTEGRAL] = min(max(aux[b, A_INTEGRAL], -lim), lim)
+                ax[A_INTEGRAL] = min(max(ax[A_INTEGRAL], -lim), lim)
         else:
             if task == L.TASK_TARGET:
                 task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
             else:
                 task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
             if kind == L.KIND_FUZZY:
-                fire(cfg, vstate[b, 3], task_distance, sect_dist, fuzzy_x, firing, centres[b], widths[b])
+                fire(cfg, vs[3], task_distance, sect_dist, fuzzy_x, firing, cen, wid)
                 if cfg[L.C_QL_ENABLED] > 0.5:
                     # fuzzy Q-learning (eqs 21-25): learn from the step just flown, then choose
                     reward = step_reward(cfg, task, wall, cross, tgt_n - pos_n, tgt_e - pos_e, tgt_w,
-                                         vstate[b, 4])
-                    td_update(qstate[b], firing, reward, cfg[L.C_QL_GAMMA], cfg[L.C_QL_STEP])
-                    choose_candidates(qstate[b], firing, cfg[L.C_QL_EPSILON], explore[b, k], choice)
-            course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vstate[b, 3], goal_n, goal_e, tgt_n,
-                                       tgt_e, tgt_w, sect_dist, sect_n, sect_e, firing, consequents[b],
+                                         vs[4])
+                    td_update(qs, firing, reward, cfg[L.C_QL_GAMMA], cfg[L.C_QL_STEP])
+                    choose_candidates(qs, firing, cfg[L.C_QL_EPSILON], ex[k], choice)
+            course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vs[3], goal_n, goal_e, tgt_n,
+                                       tgt_e, tgt_w, sect_dist, sect_n, sect_e, firing, con,
                                        choice, scales, v_ref)
-        if task == L.TASK_TARGET and track[b, T.T_STATUS] != T.STATUS_NONE:
+        if task == L.TASK_TARGET and trk[T.T_STATUS] != T.STATUS_NONE:
             speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
         heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
         # --- vehicle ---
         for q in range(5):
-            prev[q] = vstate[b, q]
-        step_vehicle(vstate[b], speed_cmd, heading_cmd, c_n, c_e, cfg[L.C_MAX_SPEED],
+            prev[q] = vs[q]
+        step_vehicle(vs, speed_cmd, heading_cmd, c_n, c_e, cfg[L.C_MAX_SPEED],
                      cfg[L.C_MAX_YAW_RATE], cfg[L.C_SPEED_TAU], cfg[L.C_YAW_TAU],
                      cfg[L.C_HEADING_GAIN], dt)
-        aux[b, A_VG_N] = (vstate[b, 0] - prev[0]) / dt
-        aux[b, A_VG_E] = (vstate[b, 1] - prev[1]) / dt
+        ax[A_VG_N] = (vs[0] - prev[0]) / dt
+        ax[A_VG_E] = (vs[1] - prev[1]) / dt
         # --- sonar pings during the step, each with its own pose ---
         slot = 0
         t_end = t + dt
-        while aux[b, A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
-            tp = aux[b, A_NEXT_PING]
+        while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
+            tp = ax[A_NEXT_PING]
             frac = (tp - t) / dt
-            _ping(b, tp, frac, slot, cfg, prev, vstate, aux, track, grid_occ, grid_emp, stamp, points,
-                  pmeta, segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times,
-                  tgt_pos, ray_offsets, noise[b, k], uniform[b, k], pings, record_pings, grid_ok)
-            aux[b, A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
+            _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, pts, pm, segments,
+                  seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
+                  nz, un, pings, record_pings, grid_ok)
+            ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
             slot += 1
         if task == L.TASK_TARGET:
-            T.predict_track(track[b], t_end, cfg[L.C_TRK_Q])
-            T.check_timeout(track[b], t_end, cfg[L.C_TRK_TIMEOUT])
+            T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
+            T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
         # --- gust (Gauss-Markov) ---
-        aux[b, A_GUST_N] = cfg[L.C_GUST_A] * aux[b, A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
-        aux[b, A_GUST_E] = cfg[L.C_GUST_A] * aux[b, A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
+        ax[A_GUST_N] = cfg[L.C_GUST_A] * ax[A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
+        ax[A_GUST_E] = cfg[L.C_GUST_A] * ax[A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
         wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
-        _record(history, b, step + 1, t_end, vstate, aux, course, speed_cmd, heading_cmd, wall_sensed,
-                track, c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
+        _record(hist, step + 1, t_end, vs, ax, course, speed_cmd, heading_cmd, wall_sensed, trk, c_n, c_e,
+                cfg[L.C_TRK_REF_RADIUS])
         if wall[W_FOUND] > 0.5:
             mode = 3.0 if wall[W_NEXT] > 0.5 else (2.0 if wall[W_ROUNDING] > 0.5 else 1.0)
         else:
             mode = 0.0
-        history[b, step + 1, H_WALL_MODE] = mode
+        hist[step + 1, H_WALL_MODE] = mode
         # --- route progress and end conditions ---
-        new_n = vstate[b, 0]
-        new_e = vstate[b, 1]
+        new_n = vs[0]
+        new_e = vs[1]
         n_wp = waypoints.shape[0]
         goal_n = waypoints[n_wp - 1, 0]
         goal_e = waypoints[n_wp - 1, 1]
         if task == L.TASK_TARGET:
             if t_end >= cfg[L.C_TARGET_END]:
-                aux[b, A_DONE] = 1.0
+                ax[A_DONE] = 1.0
         else:
-            idx = int(aux[b, A_WAYPOINT])
+            idx = int(ax[A_WAYPOINT])
             if task == L.TASK_WAYPOINTS and idx < n_wp - 1:
                 to_waypoint = math.hypot(waypoints[idx, 0] - new_n, waypoints[idx, 1] - new_e)
                 if to_waypoint < cfg[L.C_WAYPOINT_ACCEPT]:
-                    aux[b, A_WAYPOINT] = idx + 1.0
-                    aux[b, A_INTEGRAL] = 0.0
+                    ax[A_WAYPOINT] = idx + 1.0
+                    ax[A_INTEGRAL] = 0.0
             elif math.hypot(goal_n - new_n, goal_e - new_e) <= cfg[L.C_GOAL_TOL]:
-                aux[b, A_DONE] = 1.0
-        if aux[b, A_DONE] > 0.5:
-            aux[b, A_DONE_STEP] = step + 1.0
+                ax[A_DONE] = 1.0
+        if ax[A_DONE] > 0.5:
+            ax[A_DONE_STEP] = step + 1.0
 
 
 @jit
@@ -434,5 +446,7 @@ def advance(*args) -> None:
     the results are the same (vehicles are independent).
     """
     vstate = args[3]
-    kernel = advance_serial if vstate.shape[0] == 1 else advance_parallel
-    kernel(*args)
+    if vstate.shape[0] == 1:
+        advance_serial(*args)
+    else:
+        run_dynamically(advance_parallel, *args)

@@ -16,7 +16,7 @@ from typing import Any, TypeVar, cast
 
 import numba
 
-__all__ = ["jit", "jit_parallel", "prange"]
+__all__ = ["jit", "jit_parallel", "prange", "run_dynamically"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -57,3 +57,13 @@ def jit(func: _F) -> _F:
 def jit_parallel(func: _F) -> _F:
     """Compile a kernel whose outer ``prange`` loop runs over independent vehicles."""
     return cast(_F, numba.njit(cache=_CACHE, fastmath=False, nogil=True, parallel=True)(func))
+
+
+def run_dynamically(kernel: Callable[..., Any], *args: Any) -> None:
+    """Call a ``jit_parallel`` kernel handing its ``prange`` iterations to threads one at a time.
+
+    numba splits a ``prange`` into one block per thread up front; vehicles finish at different
+    steps, so a thread whose block ended early would wait at the barrier for the other's.
+    """
+    with numba.parallel_chunksize(1):
+        kernel(*args)

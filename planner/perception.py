@@ -66,14 +66,14 @@ def point_is_valid(points, k, t_s, max_age_s, grid_occ, grid_emp, origin_n, orig
 
 
 @jit
-def _fit_line(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out):
+def _fit_line(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member):
     _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
-                     math.inf, out)
+                     math.inf, out, member)
 
 
 @jit
 def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
-                     dir_e, lateral_max_m, out):
+                     dir_e, lateral_max_m, out, member):
     """Least-squares line through the valid points within ``fit_window_m`` of point ``anchor``
     (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
     ``dir``, so the followed wall's own points do not skew it).
@@ -82,21 +82,22 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     so far ends there (a corner turning away): the end point becomes the wall, with the normal
     pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
     ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
+    ``member (K,)`` is scratch space (which points the fit uses).
     """
     anchor_n = points[anchor, 0]
     anchor_e = points[anchor, 1]
     w2 = fit_window_m * fit_window_m
-    member = np.zeros(count, dtype=np.bool_)
     sum_n = 0.0
     sum_e = 0.0
     count_fit = 0
     for k in range(count):
+        member[k] = False
         if valid[k]:
             d_n = points[k, 0] - anchor_n
             d_e = points[k, 1] - anchor_e
             lateral = side_sign * (-dir_e * (points[k, 0] - pos_n) + dir_n * (points[k, 1] - pos_e))
-            if d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m:
-                member[k] = True
+            member[k] = d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m
+            if member[k]:
                 sum_n += points[k, 0]
                 sum_e += points[k, 1]
                 count_fit += 1
@@ -235,8 +236,9 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
 def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, side_sign, wall_distance_m,
                   anticipation_m,
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
-                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out):
-    """Fit the followed wall; fills ``out (N_WALL,)``. ``valid (K,)`` marks usable points.
+                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member):
+    """Fit the followed wall; fills ``out (N_WALL,)``. ``valid (K,)`` marks usable points;
+    ``member (K,)`` is scratch space for the line fits.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
@@ -282,7 +284,7 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
                 best_score = score
                 best = k
     if best >= 0:
-        _fit_line(points, valid, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
+        _fit_line(points, valid, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
     if front < 0 or front_d >= wall_distance_m + anticipation_m or front == best:
         return
     if out[W_ROUNDING] > 0.5:
@@ -291,11 +293,11 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
         # no followed wall yet: a wall ahead is taken only when near (far ahead it may well be
         # the opposite bank, which the course points at while crabbing across a current)
         if front_d < wall_distance_m + 0.25 * anticipation_m:
-            _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out)
+            _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
         return
     ahead_line = np.zeros(N_WALL)
     _fit_line_within(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
-                     course_e, front_half_width, ahead_line)
+                     course_e, front_half_width, ahead_line, member)
     t1_n = out[W_TN]
     t1_e = out[W_TE]
     t2_n = ahead_line[W_TN]

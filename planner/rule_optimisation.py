@@ -21,7 +21,7 @@ from planner.optimise import OptimiseProgress, OptimiseResult, OptimiseState, mi
 from planner.rule_encoding import RuleEncoding
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
-from planner.simulator import simulate
+from planner.simulator import SimWorkspace, simulate
 
 __all__ = ["rule_cost", "optimise_rules", "optimiser_params", "training_seeds", "PLANNER_OF_METHOD"]
 
@@ -36,12 +36,13 @@ def rule_cost(scenario: Scenario, encoding: RuleEncoding,
     fuzzy = scenario if scenario.planner.is_fuzzy else replace(
         scenario, planner=replace(scenario.planner, kind="fixed_fuzzy"))
     n_seeds = len(seeds)
+    workspace = SimWorkspace()  # every iteration flies the same batch shape: reuse its memory
 
     def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
         rules = encoding.decode_population(population)
         batch_rules = [r for r in rules for _ in range(n_seeds)]
         rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
-        result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False)
+        result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False, workspace=workspace)
         cruise = fuzzy.vehicle.cruise_speed_mps
         scores = np.array([episode_fitness(fuzzy.task, compute_metrics(result, b, with_grid=False), cruise)
                            for b in range(len(batch_rules))])

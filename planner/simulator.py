@@ -61,7 +61,7 @@ from planner.vehicle import heading_gain_per_s
 from planner.world import World
 
 __all__ = ["simulate", "SimResult", "SimProgress", "FrameCallback", "followed_wall_index", "grid_layout_for",
-           "rules_for", "pack_config", "CHUNK_STEPS"]
+           "rules_for", "pack_config", "CHUNK_STEPS", "SimWorkspace"]
 
 CHUNK_STEPS = 250
 FrameCallback = Callable[["SimProgress"], bool | None]
@@ -108,6 +108,31 @@ class SimResult:
         from planner.run_metrics import compute_metrics
 
         return compute_metrics(self, b)
+
+
+class SimWorkspace:
+    """The batch's big buffers (grids, history), kept for the next ``simulate`` call that is given it.
+
+    Fresh memory is expensive here: numpy backs large arrays with huge pages, so the first write
+    into every 2 MB of a sparsely touched grid makes the kernel zero the whole page (on this 2-core
+    VM that was a third of an optimisation's time). A caller that flies batch after batch (the rule
+    optimiser) keeps one workspace: the arrays of a result are views into it and stay valid only
+    until the next call with the same workspace.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, NDArray[np.float64]] = {}
+
+    def take(self, name: str, shape: tuple[int, ...], fill: float) -> NDArray[np.float64]:
+        """A C-contiguous ``shape`` array set to ``fill``, reusing the last one of that name and size."""
+        size = math.prod(shape)
+        buffer = self._buffers.get(name)
+        if buffer is None or buffer.size < size:
+            buffer = np.empty(size)
+            self._buffers[name] = buffer
+        view = buffer[:size].reshape(shape)
+        view.fill(fill)
+        return view
 
 
 def _draw_block(rngs: Sequence[np.random.Generator], steps: int, slots: int, n_explore: int,
@@ -276,7 +301,8 @@ def _stack_rules(rules: Sequence[FuzzyRules | None]) -> tuple[NDArray[np.float64
 
 def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None = None,
              rules: Sequence[FuzzyRules] | None = None, record_pings: bool | None = None,
-             on_frame: FrameCallback | None = None, chunk_steps: int = CHUNK_STEPS) -> SimResult:
+             on_frame: FrameCallback | None = None, chunk_steps: int = CHUNK_STEPS,
+             workspace: SimWorkspace | None = None) -> SimResult:
     """Fly ``len(rngs)`` vehicles (default: one, seeded from ``scenario.sim.seed``).
 
     Args:
@@ -285,6 +311,8 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         record_pings: keep every raw ping (default: only for a batch of one).
         on_frame: called after every ``chunk_steps`` steps (rounded up to a multiple of 5; a run never
             depends on it); returning False stops the run early.
+        workspace: reuse its buffers (the result's grids and history are then views into it, valid
+            until the next call given the same workspace).
     """
     if rngs is None:
         rngs = [np.random.default_rng(scenario.sim.seed)]
@@ -323,13 +351,16 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     track = np.zeros((n_vehicles, T.N_TRACK))
     # m(O), m(E) and the last ping that touched a cell, side by side: one cache line per cell visit
     # (zeros: untouched pages stay unallocated; ping ids start at 1)
-    grid = np.zeros((n_vehicles, *layout.shape, 3))
+    grid_shape = (n_vehicles, *layout.shape, 3)
+    grid = workspace.take("grid", grid_shape, 0.0) if workspace is not None else np.zeros(grid_shape)
     grid_occ = grid[..., 0]
     grid_emp = grid[..., 1]
     stamp = grid[..., 2]
     points = np.zeros((n_vehicles, capacity, 3))
     pmeta = np.zeros((n_vehicles, 2), dtype=np.int64)
-    history = np.full((n_vehicles, n_steps + 1, N_HISTORY), np.nan)
+    history_shape = (n_vehicles, n_steps + 1, N_HISTORY)
+    history = (workspace.take("history", history_shape, np.nan) if workspace is not None
+               else np.full(history_shape, np.nan))
     history[:, 0, 0] = 0.0
     history[:, 0, 1:6] = vstate
     history[:, 0, 13] = 0.0

@@ -186,3 +186,36 @@ def test_beside_scipy_differential_evolution_at_the_same_budget(method: str, fun
         de.append(result.fun)
     ours = _median_cost(function, method, dim=dim, seeds=3)
     assert ours <= 10.0 * max(float(np.median(de)), 1e-12)
+
+
+def _pyswarms_median(function: str, dim: int, seeds: int, shift: float) -> float:
+    """pyswarms' GlobalBestPSO (NOTES 2 settings: w .7298, c1 = c2 = 1.49618), 60 particles x 150
+    iterations = 9000 evaluations; it draws from numpy's global state, so each seed sets it."""
+    import pyswarms
+
+    f, bound = FUNCTIONS[function]
+    costs = []
+    for seed in range(seeds):
+        np.random.seed(seed)  # noqa: NPY002 - pyswarms has no Generator argument
+        swarm = pyswarms.single.GlobalBestPSO(
+            n_particles=60, dimensions=dim, options={"c1": 1.49618, "c2": 1.49618, "w": 0.7298},
+            bounds=(np.full(dim, -bound), np.full(dim, bound)))
+        cost, _ = swarm.optimize(lambda x: f(x - shift), iters=150, verbose=False)
+        assert len(swarm.cost_history) == 150
+        costs.append(cost)
+    return float(np.median(costs))
+
+
+@pytest.mark.parametrize("method", ["pso", "aco_pso", "aco"])
+@pytest.mark.parametrize(("function", "dim"), [("sphere", 10), ("rosenbrock", 10), ("rastrigin", 10),
+                                               ("ackley", 10), ("rastrigin", 30), ("ackley", 30)])
+def test_beside_pyswarms_at_the_same_budget(method: str, function: str, dim: int) -> None:
+    """The PSO oracle in the same run, same budget and seeds, optimum shifted off the box centre:
+    ours no worse than 10x pyswarms' median. Our PSO is the same algorithm (constriction form), so
+    it must also not be far better (more than 100x would mean leakage, not skill)."""
+    shift = 0.17 * FUNCTIONS[function][1]
+    theirs = _pyswarms_median(function, dim, seeds=3, shift=shift)
+    ours = _median_cost(function, method, dim=dim, seeds=3, shift=shift)
+    assert ours <= 10.0 * max(theirs, 1e-12)
+    if method == "pso":
+        assert ours >= theirs / 100.0
