@@ -15,6 +15,7 @@ import re
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from missions.bundled_rules import bundled_rules
 from missions.current import Current, GridCurrent, TimeSeriesCurrent, UniformCurrent
 from missions.environment import CircleObstacle, Environment
 from missions.errors import MissionError
@@ -183,7 +184,8 @@ def _task(mission: Mission, target: TargetTrack | None) -> Task:
         return WaypointsGoal()
 
 
-def _rules(settings: PlannerSettings, kind: str, rules: FuzzyRules | None) -> FuzzyRules | None:
+def _rules(settings: PlannerSettings, kind: str, rules: FuzzyRules | None,
+           task_kind: str) -> FuzzyRules | None:
     if rules is not None:
         return rules
     if isinstance(settings.rules, InlineRules):
@@ -194,6 +196,8 @@ def _rules(settings: PlannerSettings, kind: str, rules: FuzzyRules | None) -> Fu
     if isinstance(settings.rules, str) and kind.endswith("_fuzzy"):
         raise MissionError.at("planner.rules", f"names the stored rule set {settings.rules!r}, which the "
                               "mission alone cannot resolve: load it and pass it as rules")
+    if settings.rules is None:
+        return bundled_rules(kind, task_kind)  # None for fixed_fuzzy and route tasks
     return None
 
 
@@ -211,7 +215,7 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
             apf = ApfParams(**settings.apf.model_dump())
         return PlannerConfig(
             kind=kind,  # type: ignore[arg-type]  # checked against PLANNER_KINDS above
-            rules=_rules(settings, kind, rules),
+            rules=_rules(settings, kind, rules, task.kind),
             apf=apf,
             fuzzy=FuzzyParams(firing=settings.firing),
             los=LosParams(lookahead_m=settings.los.lookahead_m, integral_gain=settings.los.integral_gain),
@@ -239,7 +243,8 @@ def compile_mission(mission: Mission, *, planner_kind: str | None = None, seed: 
         seed: use this seed instead of ``mission.sim.seed``.
         rules: fuzzy rules to fly (e.g. a loaded stored rule set, or an optimiser's candidate); they
             take precedence over inline ``planner.rules``. Required when the mission names a stored
-            rule set by id and a fuzzy planner flies.
+            rule set by id and a fuzzy planner flies. A mission that names no rules flies the
+            bundled set of its planner and task (``missions.bundled_rules``), where one ships.
 
     Raises:
         MissionError: a value the planner rejects, at its JSON path (``""`` if it cannot be told).

@@ -6,12 +6,13 @@ All keys are always present; a key that does not apply to the task is ``None``. 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.geometry import point_segment_distance
+from planner.geometry import SegmentIndex, build_segment_index, candidate_range, point_segment_distance
 from planner.jit import jit
 
 __all__ = ["METRIC_KEYS", "clearance_series", "polyline_distance_series", "collision_entries",
@@ -25,18 +26,49 @@ METRIC_KEYS = (
 )
 
 
+# Distances are searched among the segments the bucket index lists within this reach first (exact:
+# a segment closer than the reach is always listed); farther than that, among all segments.
+NEAREST_SEARCH_REACH_M = 20.0
+
+
+@lru_cache(maxsize=32)
+def _index_of(segment_bytes: bytes) -> SegmentIndex:
+    return build_segment_index(np.frombuffer(segment_bytes).reshape(-1, 4), NEAREST_SEARCH_REACH_M)
+
+
+def _segment_index(segments: NDArray[np.float64]) -> SegmentIndex:
+    """The (memoised) nearest-search index of ``segments (S, 4)``: every episode of an optimisation
+    scores against the same walls."""
+    return _index_of(np.ascontiguousarray(segments, dtype=np.float64).tobytes())
+
+
 @jit
-def clearance_series(times, north, east, segments, circles):
-    """True distance ``(T,)`` from the hull centre to the nearest wall or obstacle (inf if none)."""
+def _nearest_segment_distance(p_n, p_e, segments, meta, starts, items, reach_m):
+    """Distance from a point to the nearest of ``segments`` (inf if there are none)."""
+    best = math.inf
+    first, last, use_items = candidate_range(meta, starts, segments.shape[0], p_n, p_e)
+    if use_items:
+        for q in range(first, last):
+            s = items[q]
+            d = point_segment_distance(p_n, p_e, segments[s, 0], segments[s, 1], segments[s, 2],
+                                       segments[s, 3])
+            if d < best:
+                best = d
+        if best <= reach_m:
+            return best
+    for s in range(segments.shape[0]):
+        d = point_segment_distance(p_n, p_e, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3])
+        if d < best:
+            best = d
+    return best
+
+
+@jit
+def _clearance_kernel(times, north, east, segments, circles, meta, starts, items, reach_m):
     n_rows = times.shape[0]
     out = np.full(n_rows, math.inf)
     for k in range(n_rows):
-        best = math.inf
-        for s in range(segments.shape[0]):
-            d = point_segment_distance(north[k], east[k], segments[s, 0], segments[s, 1],
-                                       segments[s, 2], segments[s, 3])
-            if d < best:
-                best = d
+        best = _nearest_segment_distance(north[k], east[k], segments, meta, starts, items, reach_m)
         for c in range(circles.shape[0]):
             c_n = circles[c, 0] + circles[c, 3] * times[k]
             c_e = circles[c, 1] + circles[c, 4] * times[k]
@@ -48,19 +80,28 @@ def clearance_series(times, north, east, segments, circles):
 
 
 @jit
-def polyline_distance_series(north, east, segments):
-    """Distance ``(T,)`` of each position to a polyline given as segments ``(S, 4)``."""
+def _polyline_kernel(north, east, segments, meta, starts, items, reach_m):
     n_rows = north.shape[0]
     out = np.full(n_rows, math.inf)
     for k in range(n_rows):
-        best = math.inf
-        for s in range(segments.shape[0]):
-            d = point_segment_distance(north[k], east[k], segments[s, 0], segments[s, 1],
-                                       segments[s, 2], segments[s, 3])
-            if d < best:
-                best = d
-        out[k] = best
+        out[k] = _nearest_segment_distance(north[k], east[k], segments, meta, starts, items, reach_m)
     return out
+
+
+def clearance_series(times: NDArray[np.float64], north: NDArray[np.float64], east: NDArray[np.float64],
+                     segments: NDArray[np.float64], circles: NDArray[np.float64]) -> NDArray[np.float64]:
+    """True distance ``(T,)`` from the hull centre to the nearest wall or obstacle (inf if none)."""
+    index = _segment_index(segments)
+    return _clearance_kernel(times, north, east, np.ascontiguousarray(segments, dtype=np.float64), circles,
+                             index.meta, index.starts, index.items, NEAREST_SEARCH_REACH_M)
+
+
+def polyline_distance_series(north: NDArray[np.float64], east: NDArray[np.float64],
+                             segments: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Distance ``(T,)`` of each position to a polyline given as segments ``(S, 4)``."""
+    index = _segment_index(segments)
+    return _polyline_kernel(north, east, np.ascontiguousarray(segments, dtype=np.float64), index.meta,
+                            index.starts, index.items, NEAREST_SEARCH_REACH_M)
 
 
 def collision_entries(clearance_m: NDArray[np.float64], safety_radius_m: float) -> int:

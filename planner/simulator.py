@@ -164,8 +164,9 @@ def rules_for(scenario: Scenario) -> FuzzyRules | None:
     if cfg.kind == "fixed_fuzzy":
         return fixed_rules()
     raise PlannerError(f"planner.rules: planner '{cfg.kind}' needs an optimised rule set and none ships "
-                       "yet: give planner.rules, or make one with 'auv-studio optimize' and fly it with "
-                       "'run --rules', or use fixed_fuzzy")
+                       "for this task (bundled sets cover wall and target following): give planner.rules, "
+                       "or make one with 'auv-studio optimize' and fly it with 'run --rules', or use "
+                       "fixed_fuzzy")
 
 
 def grid_layout_for(scenario: Scenario) -> GridLayout:
