@@ -2,8 +2,9 @@
 
 The job is issue 3's: ACO-PSO with 60 candidates per iteration on the canal example, one episode
 (the full mission) per candidate. By default it times ``--iterations`` (5) batched iterations and
-one unbatched iteration (60 single-vehicle runs) and extrapolates both to 150 iterations (9000
-episodes); ``--full`` runs all 150 batched iterations instead.
+extrapolates to 150 iterations (9000 episodes); ``--full`` runs all 150. The first, middle and last
+iterations' candidates are then flown again one simulate call each (the unbatched evaluation of
+the same work), which gives the batched/unbatched ratio on identical candidates.
 
     .venv/bin/python bench/optimise.py [--iterations N] [--full]
 """
@@ -40,36 +41,56 @@ def main() -> None:
 
     scenario = compile_mission(load_mission(CANAL), planner_kind="fixed_fuzzy")
     encoding = RuleEncoding.default()
-    cost = rule_cost(scenario, encoding, seeds=(0,))
-    rng = np.random.default_rng(0)
+    batched_cost = rule_cost(scenario, encoding, seeds=(0,))
     box = encoding.bounds()
-    cost(rng.uniform(box[:, 0], box[:, 1], (2, box.shape[0])))  # compile / load kernels
+    rng = np.random.default_rng(0)
+    batched_cost(rng.uniform(box[:, 0], box[:, 1], (2, box.shape[0])))  # compile / load kernels
+    sampled = {0, iterations // 2, iterations - 1}  # iterations whose candidates also fly one by one
+    populations: dict[int, tuple[np.ndarray, float]] = {}
 
+    def cost(population: np.ndarray) -> np.ndarray:
+        started = time.perf_counter()
+        values = batched_cost(population)
+        k = len(timings)
+        timings.append(time.perf_counter() - started)
+        if k in sampled:
+            populations[k] = (population.copy(), timings[-1])
+        return values
+
+    timings: list[float] = []
     started = time.perf_counter()
     result = minimise(cost, box, method="aco_pso", params=AcoPsoParams(population=POPULATION),
                       iterations=iterations, rng=np.random.default_rng(1))
     batched_s = time.perf_counter() - started
     per_iteration_batched = batched_s / iterations
 
-    candidates = rng.uniform(box[:, 0], box[:, 1], (POPULATION, box.shape[0]))
-    started = time.perf_counter()
-    for vector in candidates:  # the same job, one candidate at a time
-        run = simulate(scenario, rngs=[np.random.default_rng(0)], rules=[encoding.decode(vector)],
-                       record_pings=False)
-        episode_fitness(scenario.task, compute_metrics(run, 0, with_grid=False),
-                        scenario.vehicle.cruise_speed_mps)
-    per_iteration_unbatched = time.perf_counter() - started
+    unbatched = []
+    same_batched = []
+    for population, batch_s in populations.values():
+        started = time.perf_counter()
+        for vector in population:  # the same candidates, one simulate call each
+            run = simulate(scenario, rngs=[np.random.default_rng(0)], rules=[encoding.decode(vector)],
+                           record_pings=False)
+            episode_fitness(scenario.task, compute_metrics(run, 0, with_grid=False),
+                            scenario.vehicle.cruise_speed_mps)
+        unbatched.append(time.perf_counter() - started)
+        same_batched.append(batch_s)
+    per_iteration_unbatched = float(np.mean(unbatched))
+    ratio = float(np.sum(unbatched) / np.sum(same_batched))
 
     print("Rule optimisation, canal example, ACO-PSO, 60 candidates x 1 episode per iteration")
     print(f"machine: {os.cpu_count()} cores; best fitness after {result.evaluations} evaluations: "
           f"{result.cost:.3f}")
-    print(f"{'figure':<46}{'batched':>12}{'unbatched':>12}{'ratio':>8}")
-    print(f"{'one iteration (60 episodes), s':<46}{per_iteration_batched:>12.2f}"
-          f"{per_iteration_unbatched:>12.2f}{per_iteration_unbatched / per_iteration_batched:>7.1f}x")
+    print(f"{'figure':<50}{'batched':>10}{'unbatched':>11}{'ratio':>8}")
+    print(f"{'one iteration (60 episodes), s':<50}{per_iteration_batched:>10.2f}"
+          f"{per_iteration_unbatched:>11.2f}{ratio:>7.1f}x")
     label = "150 iterations (9000 episodes), s" + ("" if args.full else " (extrapolated)")
     full_batched = batched_s if args.full else per_iteration_batched * PAPER_ITERATIONS
-    print(f"{label:<46}{full_batched:>12.0f}{per_iteration_unbatched * PAPER_ITERATIONS:>12.0f}")
-    print(f"measured: {iterations} batched iterations in {batched_s:.1f} s; 1 unbatched iteration")
+    print(f"{label:<50}{full_batched:>10.0f}{ratio * full_batched:>11.0f}")
+    print(f"measured: {iterations} batched iterations in {batched_s:.1f} s (slowest iteration "
+          f"{max(timings):.2f} s, fastest {min(timings):.2f} s); iterations {sorted(populations)} flown "
+          f"again one candidate at a time ({sum(unbatched):.1f} s vs {sum(same_batched):.1f} s batched: "
+          f"the ratio); unbatched total = ratio x batched total")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
 """Rule sets against the hand-written rules on the shipped examples and on missions never trained on.
 
 Every rule set flies every case on the same seeds as ``fixed_fuzzy`` (paired): canals of other
-shapes (S-bends, 90-degree corners either way, narrowing, a wide gentle bend, a zigzag; either wall;
-cross currents) and target tracks (S-curve, fast, turning back either way, slow and tight; with and
-without a cross current), plus the two shipped examples on seeds 100-109. Prints per case the
+shapes (S-bends, 90-degree corners either way, narrowing, a wide gentle bend, a zigzag, a moored
+boat hiding the bank; either wall; cross currents) and target tracks (S-curve, fast, turning back
+either way, slow and tight, straight; with and without a cross current), plus the two shipped
+examples on seeds 100-109. Prints per case the
 median wall RMSE (or target range RMSE and band fraction), collisions and goals, and over all
 pairs the wins and a Wilcoxon signed-rank test.
 
@@ -62,6 +63,12 @@ def wall_cases(seeds: tuple[int, ...]) -> list[Case]:
             current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
             cases.append(Case(f"{name} {side}", canal_scenario(centre, width, side, current_mps=current,
                                                                gust_sigma_mps=0.05), seeds))
+    for side in ("starboard", "port"):  # a moored boat 4 m out from the followed bank hides it
+        sign = 1.0 if side == "starboard" else -1.0
+        boat = ((150.0, sign * 8.5), 2.5)
+        scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
+                                  current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
+        cases.append(Case(f"moored boat {side}", scenario, seeds))
     return cases
 
 

@@ -43,6 +43,10 @@ class Provenance(MissionModel):
     fitness_history: Annotated[list[FiniteFloat], Field(max_length=MAX_HISTORY,
                                                         description="best so far after each iteration")]
     training_time_s: Annotated[FiniteFloat, Field(ge=0.0)]
+    trust: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False,
+                                  description="the search's trust region around the hand-written rules "
+                                              "(None: the whole box)")] | None = None
+    tune: Literal["all", "open_water"] = Field("all", description="which rule parameters were optimised")
 
 
 class RuleSetFile(MissionModel):

@@ -88,8 +88,16 @@ def ray_segment(origin_n, origin_e, dir_n, dir_e, n0, e0, n1, e1):
         return NO_HIT
     rel_n = n0 - origin_n
     rel_e = e0 - origin_e
-    t = (rel_n * seg_e - rel_e * seg_n) / denom
-    u = (rel_n * dir_e - rel_e * dir_n) / denom
+    num_t = rel_n * seg_e - rel_e * seg_n
+    num_u = rel_n * dir_e - rel_e * dir_n
+    # most segments are missed: decide that on the numerators, without dividing
+    if denom > 0.0:
+        if num_t < 0.0 or num_u < 0.0 or num_u > denom:
+            return NO_HIT
+    elif num_t > 0.0 or num_u > 0.0 or num_u < denom:
+        return NO_HIT
+    t = num_t / denom
+    u = num_u / denom
     if t < 0.0 or u < 0.0 or u > 1.0:
         return NO_HIT
     return t

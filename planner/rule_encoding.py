@@ -8,7 +8,8 @@ centre and width of each input the rule uses, then its six consequent gains::
 
 Bounds: centres in [0, 1] (inputs are scaled to [0, 1]); widths in [0.05, 1] (Juang's floor 0.05);
 ``k_att`` [0.1, 3], ``k_rep`` [0, 150], ``d_max_m`` [2, 25], ``xi`` [0, 2], ``lambda`` [0, 1],
-``speed_factor`` [0.2, 1.2]. With the fixed template that is 2 x 15 + 8 x 6 = 78 dimensions.
+``speed_factor`` [0.2, 1.2]. With the fixed template that is 2 x 15 + 8 x 6 = 78 dimensions; the
+``open_water`` scope holds only the consequents of rules 0, 6 and 7 (18 dimensions).
 """
 
 from __future__ import annotations
@@ -21,52 +22,101 @@ from numpy.typing import ArrayLike, NDArray
 from planner.errors import PlannerError
 from planner.fuzzy import DONT_CARE_WIDTH, N_CONSEQUENTS, FuzzyRules, fixed_rules
 
-__all__ = ["RuleEncoding", "CONSEQUENT_BOUNDS", "WIDTH_BOUNDS"]
+__all__ = ["RuleEncoding", "CONSEQUENT_BOUNDS", "WIDTH_BOUNDS", "TUNING_SCOPES", "OPEN_WATER_RULES"]
 
 WIDTH_BOUNDS = (0.05, 1.0)
 CONSEQUENT_BOUNDS = ((0.1, 3.0), (0.0, 150.0), (2.0, 25.0), (0.0, 2.0), (0.0, 1.0), (0.2, 1.2))
 
 
+TUNING_SCOPES = ("all", "open_water")
+OPEN_WATER_RULES = (0, 6, 7)  # cruise, goal near, fast and clear ahead (see ``fixed_rules``)
+
+
 @dataclass(frozen=True, eq=False)
 class RuleEncoding:
-    """Maps vectors ``(N,)`` / populations ``(S, N)`` to rule bases shaped like ``template``."""
+    """Maps vectors ``(N,)`` / populations ``(S, N)`` to rule bases shaped like ``template``.
+
+    ``tuned`` lists the rules whose consequents the vector holds (None: all) and ``antecedents``
+    whether it holds the membership centres and widths; what it does not hold stays as in the
+    template.
+    """
 
     template: FuzzyRules
+    tuned: tuple[int, ...] | None = None
+    antecedents: bool = True
 
     @classmethod
     def default(cls) -> RuleEncoding:
         return cls(fixed_rules())
+
+    @classmethod
+    def for_scope(cls, scope: str) -> RuleEncoding:
+        """``all``: the 78-D encoding; ``open_water``: only the consequents of the rules for open
+        water (cruise, goal near, fast and clear ahead; 18-D), the obstacle rules and every
+        membership as hand-written. A mission without obstacles gives the obstacle rules nothing
+        to learn from but the followed wall (or the target), and tuning them to it trades away the
+        caution they were written for (docs/RESULTS.md)."""
+        if scope == "all":
+            return cls.default()
+        if scope == "open_water":
+            return cls(fixed_rules(), tuned=OPEN_WATER_RULES, antecedents=False)
+        raise PlannerError(f"tuning scope must be one of {', '.join(TUNING_SCOPES)}")
 
     @property
     def used(self) -> NDArray[np.bool_]:
         """``(8, 9)``: inputs each rule uses."""
         return self.template.widths < DONT_CARE_WIDTH
 
+    def _tunes(self, p: int) -> bool:
+        return self.tuned is None or p in self.tuned
+
     @property
     def size(self) -> int:
-        return int(2 * self.used.sum() + self.template.consequents.size)
+        n_rules = self.template.centres.shape[0]
+        tuned = sum(self._tunes(p) for p in range(n_rules))
+        return int((2 * self.used.sum() if self.antecedents else 0) + tuned * N_CONSEQUENTS)
 
-    def bounds(self) -> NDArray[np.float64]:
-        """``(N, 2)`` box of the encoding."""
+    def bounds(self, trust: float | None = None) -> NDArray[np.float64]:
+        """``(N, 2)`` box of the encoding; with ``trust`` in (0, 1], only the template's value plus or
+        minus ``trust`` times each full range (clipped to it): a trust region that fine-tunes the
+        hand-written rules instead of replacing them, so the caution they encode survives in
+        situations the training missions never show (an obstacle on a canal trained without one)."""
+        box = self._full_box()
+        if trust is None:
+            return box
+        if not 0.0 < trust <= 1.0:
+            raise PlannerError("trust must be in (0, 1]")
+        centre = np.clip(self._vector(self.template), box[:, 0], box[:, 1])
+        half = trust * (box[:, 1] - box[:, 0])
+        return np.stack([np.maximum(box[:, 0], centre - half), np.minimum(box[:, 1], centre + half)], axis=1)
+
+    def _full_box(self) -> NDArray[np.float64]:
         rows: list[tuple[float, float]] = []
         for p in range(self.template.centres.shape[0]):
-            for _ in np.nonzero(self.used[p])[0]:
-                rows.append((0.0, 1.0))
-                rows.append(WIDTH_BOUNDS)
-            rows.extend(CONSEQUENT_BOUNDS)
+            if self.antecedents:
+                for _ in np.nonzero(self.used[p])[0]:
+                    rows.append((0.0, 1.0))
+                    rows.append(WIDTH_BOUNDS)
+            if self._tunes(p):
+                rows.extend(CONSEQUENT_BOUNDS)
         return np.array(rows, dtype=np.float64)
 
     def encode(self, rules: FuzzyRules) -> NDArray[np.float64]:
         """The vector of ``rules`` (which must share the template's structure), clipped to bounds."""
+        box = self._full_box()
+        return np.clip(self._vector(rules), box[:, 0], box[:, 1])
+
+    def _vector(self, rules: FuzzyRules) -> NDArray[np.float64]:
         if not np.array_equal(rules.widths < DONT_CARE_WIDTH, self.used):
             raise PlannerError("rules do not share the encoding's antecedent structure")
         parts: list[float] = []
         for p in range(rules.centres.shape[0]):
-            for i in np.nonzero(self.used[p])[0]:
-                parts.extend((float(rules.centres[p, i]), float(rules.widths[p, i])))
-            parts.extend(float(v) for v in rules.consequents[p])
-        box = self.bounds()
-        return np.clip(np.array(parts), box[:, 0], box[:, 1])
+            if self.antecedents:
+                for i in np.nonzero(self.used[p])[0]:
+                    parts.extend((float(rules.centres[p, i]), float(rules.widths[p, i])))
+            if self._tunes(p):
+                parts.extend(float(v) for v in rules.consequents[p])
+        return np.array(parts)
 
     def decode(self, vector: ArrayLike, name: str = "optimised") -> FuzzyRules:
         """The rule base of one vector ``(N,)``."""
@@ -75,15 +125,17 @@ class RuleEncoding:
             raise PlannerError(f"rule vector has {v.shape[0]} values, the encoding needs {self.size}")
         centres = self.template.centres.copy()
         widths = self.template.widths.copy()
-        consequents = np.empty_like(self.template.consequents)
+        consequents = self.template.consequents.copy()
         k = 0
         for p in range(centres.shape[0]):
-            for i in np.nonzero(self.used[p])[0]:
-                centres[p, i] = v[k]
-                widths[p, i] = max(v[k + 1], WIDTH_BOUNDS[0])
-                k += 2
-            consequents[p] = v[k:k + N_CONSEQUENTS]
-            k += N_CONSEQUENTS
+            if self.antecedents:
+                for i in np.nonzero(self.used[p])[0]:
+                    centres[p, i] = v[k]
+                    widths[p, i] = max(v[k + 1], WIDTH_BOUNDS[0])
+                    k += 2
+            if self._tunes(p):
+                consequents[p] = v[k:k + N_CONSEQUENTS]
+                k += N_CONSEQUENTS
         lo = np.array([b[0] for b in CONSEQUENT_BOUNDS])
         hi = np.array([b[1] for b in CONSEQUENT_BOUNDS])
         return FuzzyRules(centres, widths, np.clip(consequents, lo, hi), name=name)

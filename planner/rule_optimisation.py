@@ -74,17 +74,19 @@ def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: i
                    iterations: int = 150, seeds: Sequence[int] = (0, 1), rng: np.random.Generator | None,
                    encoding: RuleEncoding | None = None,
                    callback: Callable[[OptimiseProgress], bool | None] | None = None,
-                   state: OptimiseState | None = None) -> tuple[FuzzyRules, OptimiseResult]:
+                   state: OptimiseState | None = None,
+                   trust: float | None = None) -> tuple[FuzzyRules, OptimiseResult]:
     """Optimise the rule base of ``scenario``; returns the best rules and the optimiser's result.
 
     ``state`` (from a result or a progress of an earlier call with the same arguments) resumes a
-    stopped run exactly; ``rng`` may then be None.
+    stopped run exactly; ``rng`` may then be None. ``trust`` limits the search to a region around
+    the hand-written rules (``RuleEncoding.bounds``); None searches the whole box.
     """
     encoding = encoding or RuleEncoding.default()
     params = optimiser_params(method, population)
     # the hand-written rules seed the first population: the paper optimises its preliminary rules
     start = encoding.encode(encoding.template)[None, :]
-    result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(), method=method,  # type: ignore[arg-type]
+    result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(trust), method=method,  # type: ignore[arg-type]
                       params=params, iterations=iterations, rng=rng, callback=callback, initial=start,
                       state=state)
     rules = encoding.decode(result.x, name=f"{method}-optimised")

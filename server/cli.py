@@ -17,12 +17,14 @@ from typing import Any, TextIO
 import numpy as np
 
 from missions import MissionError, load_mission
+from missions.bundled_rules import bundled_rules
 from missions.compile import compile_mission
 from missions.rules_file import load_rules, rules_document
 from missions.trajectory_export import trajectory_csv
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseProgress
+from planner.rule_encoding import TUNING_SCOPES, RuleEncoding
 from planner.rule_optimisation import optimise_rules, training_seeds
 from planner.scenario import PLANNER_KINDS
 from planner.simulator import SimProgress, simulate
@@ -57,6 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seeds every candidate flies (common random numbers), default 2")
     opt.add_argument("--train-time", type=float, default=None,
                      help="fly candidates for at most this many seconds of mission time")
+    opt.add_argument("--tune", choices=TUNING_SCOPES, default="all",
+                     help="what the optimiser moves: all 78 rule parameters, or only the consequents of "
+                          "the open-water rules (18), the obstacle rules and memberships as written")
+    opt.add_argument("--trust", type=float, default=None,
+                     help="search only within this fraction (0-1] of each range around the hand-written "
+                          "rules (default: the whole box)")
     opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
     opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")
@@ -194,6 +202,8 @@ def _optimize(args: argparse.Namespace) -> int:
     max_time_s = compile_mission(mission).sim.max_time_s
     if args.train_time is not None and not 1.0 <= args.train_time <= max_time_s:
         return _error(f"--train-time must be in 1 .. {max_time_s:g} s")
+    if args.trust is not None and not 0.0 < args.trust <= 1.0:
+        return _error("--trust must be in (0, 1]")
     scenario = optimisation_scenario(mission, args.train_time)
     seeds = training_seeds(args.seed, args.episodes)
     started = time.perf_counter()
@@ -210,12 +220,14 @@ def _optimize(args: argparse.Namespace) -> int:
 
     rules, result = optimise_rules(scenario, method=args.method, population=args.population,
                                    iterations=args.iterations, seeds=seeds,
-                                   rng=np.random.default_rng(args.seed), callback=progress)
+                                   rng=np.random.default_rng(args.seed), callback=progress, trust=args.trust,
+                                   encoding=RuleEncoding.for_scope(args.tune))
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     provenance = optimisation_provenance(mission, method=args.method, seed=args.seed, seeds=seeds,
                                          population=args.population, iterations=args.iterations,
-                                         result=result, training_time_s=time.perf_counter() - started)
+                                         result=result, training_time_s=time.perf_counter() - started,
+                                         trust=args.trust, tune=args.tune)
     text = json.dumps(rules_document(rules, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
@@ -243,9 +255,10 @@ def _compare(args: argparse.Namespace) -> int:
         if document.provenance.planner_kind not in planners:
             planners.append(document.provenance.planner_kind)
     missing = [p for p in planners if p in ("pso_fuzzy", "aco_pso_fuzzy") and p not in rules
-               and mission.planner.rules is None]
+               and mission.planner.rules is None and bundled_rules(p, mission.task.kind) is None]
     if missing:
-        return _error(f"{', '.join(missing)} needs an optimised rule set: give --rules RULES.json")
+        return _error(f"{', '.join(missing)} needs an optimised rule set (none ships for {mission.task.kind} "
+                      "missions): give --rules RULES.json")
     seeds = list(range(args.seeds))
     summaries = compare_planners(mission, planners, seeds, rules)
     if args.plot is not None:

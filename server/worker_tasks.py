@@ -29,6 +29,7 @@ from missions.schema import Mission, load_mission
 from missions.trajectory_export import trajectory_table
 from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseResult, OptimiseState
+from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, training_seeds
 from planner.scenario import Scenario
 from planner.simulator import simulate
@@ -180,6 +181,8 @@ def optimisation_provenance(
     iterations: int,
     result: OptimiseResult,
     training_time_s: float,
+    trust: float | None = None,
+    tune: str = "all",
 ) -> dict[str, Any]:
     """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation."""
     return {
@@ -195,6 +198,8 @@ def optimisation_provenance(
         "best_fitness": result.cost,
         "fitness_history": per_iteration_best(result.state, population),
         "training_time_s": round(training_time_s, 3),
+        "trust": trust,
+        "tune": tune,
     }
 
 
@@ -208,7 +213,7 @@ def optimise_chunk(
 ) -> dict[str, Any]:
     """Go on with an optimisation for about ``budget_s`` seconds (at least one iteration).
 
-    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s``. Returns
+    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s, trust, tune``. Returns
     ``{"checkpoint", "progress", "done"}`` and, when done, ``"rules_document"`` (``auv-rules/1``)
     and ``"result"``.
     """
@@ -231,6 +236,8 @@ def optimise_chunk(
         rng=np.random.default_rng(request["seed"]) if state is None else None,
         callback=within_budget,
         state=state,
+        trust=request.get("trust"),
+        encoding=RuleEncoding.for_scope(request.get("tune", "all")),
     )
     spent_s += time.perf_counter() - started
     done = result.iterations >= iterations
@@ -257,6 +264,8 @@ def optimise_chunk(
             iterations=iterations,
             result=result,
             training_time_s=spent_s,
+            trust=request.get("trust"),
+            tune=request.get("tune", "all"),
         )
         out["rules_document"] = rules_document(rules, provenance)
         out["result"] = {

@@ -74,6 +74,8 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         "seed": body.seed,
         "episodes": body.episodes,
         "train_time_s": body.train_time_s,
+        "trust": body.trust,
+        "tune": body.tune,
     }
     progress: dict[str, Any] = {
         "evaluations_done": 0,

@@ -8,7 +8,7 @@ import pytest
 from planner.errors import PlannerError
 from planner.fitness import episode_fitness
 from planner.fuzzy import DONT_CARE_WIDTH, fixed_rules
-from planner.rule_encoding import CONSEQUENT_BOUNDS, WIDTH_BOUNDS, RuleEncoding
+from planner.rule_encoding import CONSEQUENT_BOUNDS, OPEN_WATER_RULES, WIDTH_BOUNDS, RuleEncoding
 from planner.tasks import TargetFollowingTask, WallFollowingTask, WaypointsTask
 from planner.world import TargetTrack
 
@@ -68,3 +68,45 @@ SLOW = 5.0 * (1.0 - 700.0 / 500.0 / 2.0)  # cruise 2 m/s, 1.4 m/s made good
 ])
 def test_episode_fitness_follows_the_frozen_formulas(task, extra: dict, expected: float) -> None:
     assert episode_fitness(task, BASE | extra, 2.0) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("trust", [0.05, 0.15, 1.0])
+def test_trust_region_is_a_box_around_the_template_inside_the_full_box(trust: float) -> None:
+    encoding = RuleEncoding.default()
+    full = encoding.bounds()
+    box = encoding.bounds(trust)
+    template = encoding.encode(encoding.template)
+    assert np.all(box[:, 0] >= full[:, 0]) and np.all(box[:, 1] <= full[:, 1])
+    assert np.all(box[:, 0] <= template) and np.all(template <= box[:, 1])
+    span = full[:, 1] - full[:, 0]
+    assert np.all(box[:, 1] - box[:, 0] <= 2.0 * trust * span + 1e-12)
+    # unclipped sides reach exactly trust x range from the template
+    inner = (template - trust * span > full[:, 0])
+    np.testing.assert_allclose(box[inner, 0], template[inner] - trust * span[inner])
+    if trust == 1.0:
+        np.testing.assert_array_equal(box, full)
+
+
+@pytest.mark.parametrize("trust", [0.0, -0.1, 1.5])
+def test_trust_outside_zero_one_is_a_clear_error(trust: float) -> None:
+    with pytest.raises(PlannerError, match="trust"):
+        RuleEncoding.default().bounds(trust)
+
+
+def test_open_water_scope_moves_only_the_open_water_consequents() -> None:
+    encoding = RuleEncoding.for_scope("open_water")
+    template = encoding.template
+    assert encoding.size == 3 * 6 == encoding.bounds().shape[0]
+    rng = np.random.default_rng(3)
+    box = encoding.bounds()
+    vector = rng.uniform(box[:, 0], box[:, 1])
+    rules = encoding.decode(vector)
+    np.testing.assert_array_equal(rules.centres, template.centres)
+    np.testing.assert_array_equal(rules.widths, template.widths)
+    frozen = [p for p in range(8) if p not in OPEN_WATER_RULES]
+    np.testing.assert_array_equal(rules.consequents[frozen], template.consequents[frozen])
+    np.testing.assert_allclose(rules.consequents[list(OPEN_WATER_RULES)].reshape(-1), vector)
+    np.testing.assert_allclose(encoding.encode(rules), vector)
+    assert RuleEncoding.for_scope("all").size == 78
+    with pytest.raises(PlannerError, match="scope"):
+        RuleEncoding.for_scope("obstacles")

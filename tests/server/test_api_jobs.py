@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from missions.rules_file import inline_rules
 from missions.schema import load_mission
+from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import optimise_rules, training_seeds
 from server.comparison import compare_planners
 from server.worker_tasks import optimisation_scenario
@@ -73,6 +74,25 @@ def test_an_optimisation_in_chunks_equals_the_uninterrupted_one(clients: Clients
     assert (
         run["status"] == "succeeded" and run["planner"] == "pso_fuzzy" and run["rules_id"] == stored_id(job)
     )
+
+
+def test_a_scoped_trust_region_job_equals_the_same_optimisation_in_process(client: TestClient) -> None:
+    doc = short_target()
+    job_id = _optimize(client, doc, method="aco_pso", tune="open_water", trust=0.2, **SMALL)
+    job = wait_until_over(client, f"/api/jobs/{job_id}")
+    assert job["status"] == "succeeded", job["error"]
+    mission = load_mission(doc)
+    rules, reference = optimise_rules(
+        optimisation_scenario(mission, SMALL["train_time_s"]), method="aco_pso", population=SMALL["population"],
+        iterations=SMALL["iterations"], seeds=training_seeds(SMALL["seed"], SMALL["episodes"]),
+        rng=np.random.default_rng(SMALL["seed"]), encoding=RuleEncoding.for_scope("open_water"), trust=0.2)
+    assert job["result"]["best_fitness"] == reference.cost
+    stored = client.get(f"/api/rules/{stored_id(job)}").json()
+    assert stored["rules"]["consequents"] == rules.consequents.tolist()
+    assert (stored["provenance"]["tune"], stored["provenance"]["trust"]) == ("open_water", 0.2)
+    bad = client.post("/api/jobs", json={"kind": "optimize", "mission": doc, "trust": 0.0, "tune": "most"})
+    assert bad.status_code == 422
+    assert {e["path"] for e in bad.json()["detail"]} >= {"trust", "tune"}
 
 
 def stored_id(job: dict[str, Any]) -> str:
@@ -188,8 +208,8 @@ def test_bad_job_requests_name_the_field(client: TestClient) -> None:
         ({"kind": "optimize", "mission": doc, "train_time_s": float("nan")}, "train_time_s"),
         ({"kind": "sweep", "missions": [], "planners": ["los"], "seeds": 2}, "missions"),
         ({"kind": "sweep", "missions": [doc], "planners": ["los", "los"], "seeds": 2}, ""),
-        (
-            {"kind": "sweep", "missions": [doc], "planners": ["pso_fuzzy"], "seeds": 2},
+        (  # no bundled rule set for route tasks
+            {"kind": "sweep", "missions": [example("cluttered_transit")], "planners": ["pso_fuzzy"], "seeds": 2},
             "missions[0].planner.rules",
         ),
         ({"kind": "sweep", "missions": [doc], "planners": ["los"], "seeds": 0}, "seeds"),

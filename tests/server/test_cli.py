@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from missions.trajectory_export import TRAJECTORY_COLUMNS
+from planner.rule_encoding import RuleEncoding
 from server.cli import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
@@ -106,11 +107,17 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     mission = _short_target(tmp_path)
     out = tmp_path / "rules.json"
     assert main(["optimize", str(mission), "--method", "pso", "--population", "4", "--iterations", "2",
-                 "--episodes", "1", "--seed", "5", "--out", str(out), "--quiet"]) == 0
+                 "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water", "--out", str(out),
+                 "--quiet"]) == 0
     assert "best fitness" in capsys.readouterr().out
     rules, document = load_rules(out)
     provenance = document.provenance
     assert (provenance.method, provenance.population, provenance.evaluations) == ("pso", 4, 8)
+    assert (provenance.trust, provenance.tune) == (0.1, "open_water")
+    encoding = RuleEncoding.for_scope("open_water")
+    box = encoding.bounds(0.1)
+    vector = encoding.encode(rules)
+    assert np.all(vector >= box[:, 0] - 1e-12) and np.all(vector <= box[:, 1] + 1e-12)
     assert len(provenance.fitness_history) == 2 and provenance.planner_kind == "pso_fuzzy"
     assert main(["run", str(mission), "--rules", str(out), "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["planner"] == "pso_fuzzy"
@@ -122,6 +129,8 @@ def test_bad_rules_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureF
     assert main(["run", str(_short_target(tmp_path)), "--rules", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "provenance" in err and "Traceback" not in err
+    assert main(["optimize", str(_short_target(tmp_path)), "--trust", "0"]) == 2
+    assert "--trust must be in (0, 1]" in capsys.readouterr().err
     with pytest.raises(SystemExit) as info:  # argparse: out-of-range population
         main(["optimize", str(_short_target(tmp_path)), "--population", "2"])
     assert info.value.code == 2
@@ -148,8 +157,9 @@ def test_compare_pairs_seeds_and_reports_median_iqr(tmp_path: Path,
 
 def test_compare_needs_rules_for_optimised_planners(tmp_path: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["compare", str(_short_target(tmp_path)), "--planners", "aco_pso_fuzzy"]) == 2
-    assert "--rules" in capsys.readouterr().err
+    transit = Path(__file__).resolve().parents[2] / "missions" / "examples" / "cluttered_transit.json"
+    assert main(["compare", str(transit), "--planners", "aco_pso_fuzzy"]) == 2
+    assert "--rules" in capsys.readouterr().err  # no bundled set for route tasks
     assert main(["compare", str(_short_target(tmp_path)), "--planners", "magic"]) == 2
     assert "unknown planner magic" in capsys.readouterr().err
 
