@@ -46,7 +46,8 @@ class Provenance(MissionModel):
     trust: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False,
                                   description="the search's trust region around the hand-written rules "
                                               "(None: the whole box)")] | None = None
-    tune: Literal["all", "open_water"] = Field("all", description="which rule parameters were optimised")
+    tune: Literal["all", "open_water", "cautious"] = Field("all",
+                                                           description="which rule parameters were optimised")
 
 
 class RuleSetFile(MissionModel):

@@ -28,7 +28,7 @@ WIDTH_BOUNDS = (0.05, 1.0)
 CONSEQUENT_BOUNDS = ((0.1, 3.0), (0.0, 150.0), (2.0, 25.0), (0.0, 2.0), (0.0, 1.0), (0.2, 1.2))
 
 
-TUNING_SCOPES = ("all", "open_water")
+TUNING_SCOPES = ("all", "open_water", "cautious")
 OPEN_WATER_RULES = (0, 6, 7)  # cruise, goal near, fast and clear ahead (see ``fixed_rules``)
 
 
@@ -38,12 +38,14 @@ class RuleEncoding:
 
     ``tuned`` lists the rules whose consequents the vector holds (None: all) and ``antecedents``
     whether it holds the membership centres and widths; what it does not hold stays as in the
-    template.
+    template. ``cautious`` bounds each rule's caution by the template's: ``k_rep`` and ``d_max_m``
+    no lower, ``speed_factor`` no higher.
     """
 
     template: FuzzyRules
     tuned: tuple[int, ...] | None = None
     antecedents: bool = True
+    cautious: bool = False
 
     @classmethod
     def default(cls) -> RuleEncoding:
@@ -53,13 +55,16 @@ class RuleEncoding:
     def for_scope(cls, scope: str) -> RuleEncoding:
         """``all``: the 78-D encoding; ``open_water``: only the consequents of the rules for open
         water (cruise, goal near, fast and clear ahead; 18-D), the obstacle rules and every
-        membership as hand-written. A mission without obstacles gives the obstacle rules nothing
+        membership as hand-written; ``cautious``: every consequent (48-D), none less cautious than
+        written (repulsion and its reach no lower, speed no higher), memberships as written. A mission without obstacles gives the obstacle rules nothing
         to learn from but the followed wall (or the target), and tuning them to it trades away the
         caution they were written for (docs/RESULTS.md)."""
         if scope == "all":
             return cls.default()
         if scope == "open_water":
             return cls(fixed_rules(), tuned=OPEN_WATER_RULES, antecedents=False)
+        if scope == "cautious":
+            return cls(fixed_rules(), antecedents=False, cautious=True)
         raise PlannerError(f"tuning scope must be one of {', '.join(TUNING_SCOPES)}")
 
     @property
@@ -98,7 +103,12 @@ class RuleEncoding:
                     rows.append((0.0, 1.0))
                     rows.append(WIDTH_BOUNDS)
             if self._tunes(p):
-                rows.extend(CONSEQUENT_BOUNDS)
+                if self.cautious:
+                    k_att, k_rep, d_max, xi, lam, speed = CONSEQUENT_BOUNDS
+                    own = self.template.consequents[p]
+                    rows.extend((k_att, (own[1], k_rep[1]), (own[2], d_max[1]), xi, lam, (speed[0], own[5])))
+                else:
+                    rows.extend(CONSEQUENT_BOUNDS)
         return np.array(rows, dtype=np.float64)
 
     def encode(self, rules: FuzzyRules) -> NDArray[np.float64]:

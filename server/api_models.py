@@ -190,9 +190,10 @@ class OptimizeJobRequest(MissionChoice):
     train_time_s: Annotated[float, Field(ge=1.0, le=86_400.0, allow_inf_nan=False)] | None = Field(
         None, description="fly candidates for at most this much mission time (default: the whole mission)"
     )
-    tune: Literal["all", "open_water"] = Field(
-        "all", description="what the optimiser moves: all 78 rule parameters, or only the consequents of "
-                           "the open-water rules (18), the obstacle rules and memberships as written")
+    tune: Literal["all", "open_water", "cautious"] = Field(
+        "all", description="what the optimiser moves: all 78 rule parameters; only the consequents of "
+                           "the open-water rules (18); or every consequent, none less cautious than written "
+                           "(48); memberships as written in both")
     trust: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False)] | None = Field(
         None, description="search only within this fraction of each parameter's range around the "
                           "hand-written rules (default: the whole box)"

@@ -60,8 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--train-time", type=float, default=None,
                      help="fly candidates for at most this many seconds of mission time")
     opt.add_argument("--tune", choices=TUNING_SCOPES, default="all",
-                     help="what the optimiser moves: all 78 rule parameters, or only the consequents of "
-                          "the open-water rules (18), the obstacle rules and memberships as written")
+                     help="what the optimiser moves: all 78 rule parameters; only the consequents of the "
+                          "open-water rules (18); or every consequent, none less cautious than written (48); "
+                          "memberships as written in both")
     opt.add_argument("--trust", type=float, default=None,
                      help="search only within this fraction (0-1] of each range around the hand-written "
                           "rules (default: the whole box)")

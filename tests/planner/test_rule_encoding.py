@@ -110,3 +110,17 @@ def test_open_water_scope_moves_only_the_open_water_consequents() -> None:
     assert RuleEncoding.for_scope("all").size == 78
     with pytest.raises(PlannerError, match="scope"):
         RuleEncoding.for_scope("obstacles")
+
+
+def test_cautious_scope_never_lowers_the_written_caution() -> None:
+    encoding = RuleEncoding.for_scope("cautious")
+    template = encoding.template
+    assert encoding.size == 8 * 6
+    box = encoding.bounds()
+    rules = encoding.decode(np.random.default_rng(4).uniform(box[:, 0], box[:, 1]))
+    np.testing.assert_array_equal(rules.centres, template.centres)
+    np.testing.assert_array_equal(rules.widths, template.widths)
+    assert np.all(rules.consequents[:, 1] >= template.consequents[:, 1])  # k_rep
+    assert np.all(rules.consequents[:, 2] >= template.consequents[:, 2])  # d_max_m
+    assert np.all(rules.consequents[:, 5] <= template.consequents[:, 5])  # speed_factor
+    assert np.any(rules.consequents != template.consequents)

@@ -9,7 +9,7 @@ from typing import Any
 from fastapi.testclient import TestClient
 
 from missions.schema import load_mission
-from tests.server.api_helpers import EXAMPLES, short_target
+from tests.server.api_helpers import EXAMPLES, example, short_target
 
 
 def _post(client: TestClient, url: str, text: str, **headers: str) -> Any:
@@ -119,7 +119,10 @@ def test_validate_reports_compile_time_problems(client: TestClient) -> None:
         "planner_kind": "fixed_fuzzy",
     }
     doc = short_target()
-    doc["planner"] = {"kind": "pso_fuzzy"}  # an optimised planner with no rules cannot fly
+    doc["planner"] = {"kind": "pso_fuzzy"}  # no rules named: the bundled target-following set flies
+    assert client.post("/api/missions/validate", json=doc).status_code == 200
+    doc = example("cluttered_transit")
+    doc["planner"] = {"kind": "pso_fuzzy"}  # no bundled set for route tasks: it cannot fly
     response = client.post("/api/missions/validate", json=doc)
     assert response.status_code == 422 and response.json()["detail"][0]["path"] == "planner.rules"
 

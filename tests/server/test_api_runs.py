@@ -16,7 +16,7 @@ from missions.compile import compile_mission
 from missions.schema import load_mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS, trajectory_table
 from planner.simulator import simulate
-from tests.server.api_helpers import FailingExecutor, IdleExecutor, short_target, wait_until_over
+from tests.server.api_helpers import FailingExecutor, IdleExecutor, example, short_target, wait_until_over
 
 
 def _headless(
@@ -73,7 +73,7 @@ def test_bad_run_requests_name_the_field(client: TestClient) -> None:
         ({"mission": doc, "seed": -1}, "seed"),
         ({"mission": doc, "seed": "3"}, "seed"),
         ({"mission": doc, "planner": "magic"}, "planner"),
-        ({"mission": doc, "planner": "pso_fuzzy"}, "mission.planner.rules"),
+        ({"mission": example("cluttered_transit"), "planner": "pso_fuzzy"}, "mission.planner.rules"),
         ({"mission": doc, "rules_id": "rs_missing"}, "rules_id"),
         ({"mission": doc, "colour": 1}, "colour"),
     ]

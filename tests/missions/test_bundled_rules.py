@@ -1,0 +1,145 @@
+"""The bundled rule sets: trained only on the shipped examples, flown by ``aco_pso_fuzzy`` and
+``pso_fuzzy`` when a mission names no rules, and better than the hand-written rules on the seeds
+and missions they never saw (``aco_pso_fuzzy``: canals and target tracks of other shapes, the other
+wall, cross currents), with no collision. docs/RESULTS.md has the per-case figures, also where they
+are worse (a boat moored along the followed wall; a target turning back at 6 deg/s)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from missions import load_mission
+from missions.bundled_rules import BUNDLED_TASKS, bundled_rule_file, bundled_rules
+from missions.compile import compile_mission
+from missions.rules_file import load_rules, mission_sha256
+from planner.errors import PlannerError
+from planner.fuzzy import FuzzyRules, fixed_rules
+from planner.scenario import Scenario
+from planner.simulator import rules_for, simulate
+from tests.planner.canal_cases import canal_scenario, smooth_centre
+from tests.planner.target_cases import curving_track, target_scenario
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
+EXAMPLE_OF_TASK = {"wall_following": "canal_wall_following.json", "target_following": "target_following.json"}
+KINDS = ("aco_pso_fuzzy", "pso_fuzzy")
+EVALUATION_SEEDS = set(range(0, 4)) | set(range(100, 110))
+WIN_SHARE = 0.6  # of the paired episodes on missions never seen
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("task", BUNDLED_TASKS)
+def test_bundled_set_was_trained_only_on_its_shipped_example(kind: str, task: str) -> None:
+    path = bundled_rule_file(kind, task)
+    assert path is not None and path.is_file()
+    _, document = load_rules(str(path))
+    provenance = document.provenance
+    example = load_mission(EXAMPLES / EXAMPLE_OF_TASK[task])
+    assert provenance.mission_sha256 == mission_sha256(example)
+    assert provenance.planner_kind == kind
+    assert provenance.evaluations == provenance.population * provenance.iterations
+    assert len(provenance.fitness_history) == provenance.iterations
+    assert provenance.fitness_history[-1] == pytest.approx(provenance.best_fitness)
+    assert not EVALUATION_SEEDS & set(provenance.seeds)  # the seeds judged on were never trained on
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_missions_without_rules_fly_the_bundled_set(kind: str) -> None:
+    canal = load_mission(EXAMPLES / "canal_wall_following.json")
+    scenario = compile_mission(canal, planner_kind=kind)
+    expected = bundled_rules(kind, "wall_following")
+    assert expected is not None
+    flown = rules_for(scenario)
+    assert flown is not None and np.array_equal(flown.consequents, expected.consequents)
+    assert compile_mission(canal, planner_kind="fixed_fuzzy").planner.rules is None  # fixed stays fixed
+    transit = compile_mission(load_mission(EXAMPLES / "cluttered_transit.json"), planner_kind=kind)
+    with pytest.raises(PlannerError, match="planner.rules"):
+        rules_for(transit)
+
+
+def _metrics(scenario: Scenario, rules: FuzzyRules, seeds: tuple[int, ...]) -> list[dict]:
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], rules=[rules] * len(seeds),
+                      record_pings=False)
+    return [result.metrics(b) for b in range(len(seeds))]
+
+
+def _unseen_canals() -> list[Scenario]:
+    shapes = [
+        (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]), 20.0),
+        (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0),
+        (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0),
+        (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61)),
+        (smooth_centre(900.0, [(200.0, 30.0, 300.0), (600.0, -45.0, 250.0)]), 40.0),
+    ]
+    cases = []
+    for centre, width in shapes:
+        for side in ("starboard", "port"):
+            current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
+            cases.append(canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05))
+    return cases
+
+
+def _unseen_tracks() -> list[Scenario]:
+    tracks = [
+        curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
+        curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
+        curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
+        curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
+        curving_track(0.6, 400.0, [(40.0, 3.0), (160.0, -3.0), (280.0, 2.0)]),
+    ]
+    return [target_scenario(times, positions, current_mps=(0.0, cross)) for times, positions in tracks
+            for cross in (0.0, 0.3)]
+
+
+def _paired(scenarios: list[Scenario], rules: FuzzyRules, seeds: tuple[int, ...]
+            ) -> tuple[list[dict], list[dict]]:
+    fixed, tuned = [], []
+    for scenario in scenarios:
+        fixed += _metrics(scenario, fixed_rules(), seeds)
+        tuned += _metrics(scenario, rules, seeds)
+    return fixed, tuned
+
+
+ERROR_KEY = {"wall_following": "wall_distance_rmse_m", "target_following": "target_distance_rmse_m"}
+
+
+def _better_on_example(kind: str, task: str) -> tuple[FuzzyRules, list[dict], list[dict]]:
+    """The bundled set beats the hand-written one on its example with seeds never trained on."""
+    rules = bundled_rules(kind, task)
+    assert rules is not None
+    example = compile_mission(load_mission(EXAMPLES / EXAMPLE_OF_TASK[task]))
+    fixed, tuned = _paired([example], rules, tuple(range(100, 110)))
+    key = ERROR_KEY[task]
+    assert np.median([m[key] for m in tuned]) < np.median([m[key] for m in fixed])
+    return rules, fixed, tuned
+
+
+def _better_on_unseen(rules: FuzzyRules, scenarios: list[Scenario], key: str) -> list[dict]:
+    unseen_fixed, unseen_tuned = _paired(scenarios, rules, (0, 1, 2))
+    before = np.array([m[key] for m in unseen_fixed])
+    after = np.array([m[key] for m in unseen_tuned])
+    assert np.mean(after < before) >= WIN_SHARE
+    assert np.median(after) < np.median(before)
+    return unseen_tuned
+
+
+def test_bundled_aco_pso_wall_rules_beat_the_hand_written_ones_on_canals_never_seen() -> None:
+    rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "wall_following")
+    unseen = _better_on_unseen(rules, _unseen_canals(), ERROR_KEY["wall_following"])
+    assert all(m["collisions"] == 0 and m["reached_goal"] for m in fixed + tuned + unseen)
+
+
+def test_bundled_aco_pso_target_rules_beat_the_hand_written_ones_on_tracks_never_seen() -> None:
+    rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "target_following")
+    band = "target_band_frac"
+    assert np.median([m[band] for m in tuned]) >= np.median([m[band] for m in fixed])
+    unseen = _better_on_unseen(rules, _unseen_tracks(), ERROR_KEY["target_following"])
+    assert all(m["collisions"] == 0 and m["track_losses"] == 0 for m in tuned + unseen)
+
+
+@pytest.mark.parametrize("task", BUNDLED_TASKS)
+def test_bundled_pso_rules_beat_the_hand_written_ones_on_their_example_with_unseen_seeds(task: str) -> None:
+    _, _, tuned = _better_on_example("pso_fuzzy", task)
+    assert all(m["collisions"] == 0 for m in tuned)
