@@ -56,9 +56,10 @@ class RuleEncoding:
         """``all``: the 78-D encoding; ``open_water``: only the consequents of the rules for open
         water (cruise, goal near, fast and clear ahead; 18-D), the obstacle rules and every
         membership as hand-written; ``cautious``: every consequent (48-D), none less cautious than
-        written (repulsion and its reach no lower, speed no higher), memberships as written. A mission without obstacles gives the obstacle rules nothing
-        to learn from but the followed wall (or the target), and tuning them to it trades away the
-        caution they were written for (docs/RESULTS.md)."""
+        written (repulsion and its reach no lower, speed no higher), memberships as written. A
+        mission without obstacles gives the obstacle rules nothing to learn from but the followed
+        wall (or the target); these scopes keep more of the caution they were written for
+        (docs/RESULTS.md measures them)."""
         if scope == "all":
             return cls.default()
         if scope == "open_water":

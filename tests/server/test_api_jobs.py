@@ -83,8 +83,9 @@ def test_a_scoped_trust_region_job_equals_the_same_optimisation_in_process(clien
     assert job["status"] == "succeeded", job["error"]
     mission = load_mission(doc)
     rules, reference = optimise_rules(
-        optimisation_scenario(mission, SMALL["train_time_s"]), method="aco_pso", population=SMALL["population"],
-        iterations=SMALL["iterations"], seeds=training_seeds(SMALL["seed"], SMALL["episodes"]),
+        optimisation_scenario(mission, SMALL["train_time_s"]), method="aco_pso",
+        population=SMALL["population"], iterations=SMALL["iterations"],
+        seeds=training_seeds(SMALL["seed"], SMALL["episodes"]),
         rng=np.random.default_rng(SMALL["seed"]), encoding=RuleEncoding.for_scope("open_water"), trust=0.2)
     assert job["result"]["best_fitness"] == reference.cost
     stored = client.get(f"/api/rules/{stored_id(job)}").json()
@@ -209,7 +210,8 @@ def test_bad_job_requests_name_the_field(client: TestClient) -> None:
         ({"kind": "sweep", "missions": [], "planners": ["los"], "seeds": 2}, "missions"),
         ({"kind": "sweep", "missions": [doc], "planners": ["los", "los"], "seeds": 2}, ""),
         (  # no bundled rule set for route tasks
-            {"kind": "sweep", "missions": [example("cluttered_transit")], "planners": ["pso_fuzzy"], "seeds": 2},
+            {"kind": "sweep", "missions": [example("cluttered_transit")], "planners": ["pso_fuzzy"],
+             "seeds": 2},
             "missions[0].planner.rules",
         ),
         ({"kind": "sweep", "missions": [doc], "planners": ["los"], "seeds": 0}, "seeds"),

@@ -107,8 +107,8 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     mission = _short_target(tmp_path)
     out = tmp_path / "rules.json"
     assert main(["optimize", str(mission), "--method", "pso", "--population", "4", "--iterations", "2",
-                 "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water", "--out", str(out),
-                 "--quiet"]) == 0
+                 "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water",
+                 "--out", str(out), "--quiet"]) == 0
     assert "best fitness" in capsys.readouterr().out
     rules, document = load_rules(out)
     provenance = document.provenance
