@@ -13,7 +13,7 @@ from planner.errors import PlannerError
 from planner.fuzzy import fixed_rules
 from planner.metrics import METRIC_KEYS
 from planner.scenario import PlannerConfig
-from planner.simulator import simulate
+from planner.simulator import SimWorkspace, simulate
 from tests.planner.canal_cases import canal_scenario, smooth_centre
 from tests.planner.target_cases import curving_track, target_scenario
 
@@ -136,3 +136,18 @@ def test_optimised_planner_without_rules_is_a_clear_error(short_canal):
 def test_batch_needs_one_rule_base_per_vehicle(short_canal):
     with pytest.raises(PlannerError, match="one rule base per Generator"):
         simulate(short_canal, rngs=[np.random.default_rng(0)] * 2, rules=[fixed_rules()])
+
+
+def test_a_reused_workspace_gives_the_runs_of_fresh_memory(short_canal):
+    """Batches of different sizes and missions through one workspace: each equals a fresh run."""
+    workspace = SimWorkspace()
+    times, positions = curving_track(1.0, 60.0, [(20.0, 2.0)])
+    target = target_scenario(times, positions)
+    for scenario, seeds in ((short_canal, (0, 1, 2)), (target, (4,)), (short_canal, (5, 6))):
+        fresh = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+        reused = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False,
+                          workspace=workspace)
+        np.testing.assert_array_equal(reused.n_rows, fresh.n_rows)
+        np.testing.assert_array_equal(reused.history, fresh.history)
+        np.testing.assert_array_equal(reused.grid_occupied, fresh.grid_occupied)
+        np.testing.assert_array_equal(reused.grid_empty, fresh.grid_empty)
