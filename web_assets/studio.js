@@ -94,7 +94,7 @@ async function loadLibrary() {
   }
   await loadSaved();
   const rules = await api("GET", "/api/rules?limit=200");
-  $("rules").innerHTML = '<option value="">(none)</option>' + rules.data.items.map(
+  $("rules").innerHTML = '<option value="">(mission or bundled)</option>' + rules.data.items.map(
     (r) => `<option value="${r.id}">${r.name} (${r.planner_kind})</option>`).join("");
 }
 
