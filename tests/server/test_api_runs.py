@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from fastapi.testclient import TestClient
 
+from missions.bundled_rules import bundled_rules
 from missions.compile import compile_mission
 from missions.schema import load_mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS, trajectory_table
@@ -61,6 +62,21 @@ def test_inline_missions_and_planner_override(client: TestClient) -> None:
     assert run["metrics"] == _headless(doc, 1, "los")[0]
     listed = client.get("/api/runs").json()["items"]
     assert [r["id"] for r in listed] == [run_id]
+
+
+def test_an_optimised_planner_without_rules_flies_the_bundled_set(client: TestClient) -> None:
+    doc = short_target()
+    body = {"mission": doc, "planner": "aco_pso_fuzzy", "seed": 2}
+    run_id = client.post("/api/runs", json=body).json()["id"]
+    run = wait_until_over(client, f"/api/runs/{run_id}")
+    assert run["status"] == "succeeded", run["error"]
+    assert run["planner"] == "aco_pso_fuzzy" and run["rules_id"] is None
+    bundled = bundled_rules("aco_pso_fuzzy", "target_following")
+    assert bundled is not None
+    scenario = compile_mission(load_mission(doc), seed=2)
+    headless = simulate(scenario, rngs=[np.random.default_rng(2)], rules=[bundled], record_pings=False)
+    assert run["metrics"] == headless.metrics(0)
+    assert run["metrics"] != _headless(doc, 2)[0]  # not the hand-written rules
 
 
 def test_bad_run_requests_name_the_field(client: TestClient) -> None:

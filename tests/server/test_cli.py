@@ -55,6 +55,20 @@ def test_same_seed_same_metrics_and_planner_override(tmp_path: Path,
     assert runs[2]["planner"] == "apf"
 
 
+def test_an_optimised_planner_without_rules_runs_the_bundled_set(tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(_short_target(tmp_path))
+    results = {}
+    for planner in ("fixed_fuzzy", "pso_fuzzy"):
+        assert main(["run", path, "--json", "--quiet", "--seed", "1", "--planner", planner]) == 0
+        results[planner] = json.loads(capsys.readouterr().out)
+    assert results["pso_fuzzy"]["planner"] == "pso_fuzzy"
+    assert results["pso_fuzzy"]["metrics"] != results["fixed_fuzzy"]["metrics"]
+    transit = Path(__file__).resolve().parents[2] / "missions" / "examples" / "cluttered_transit.json"
+    assert main(["run", str(transit), "--planner", "pso_fuzzy", "--quiet"]) == 2
+    assert "planner.rules" in capsys.readouterr().err
+
+
 def test_run_writes_the_trajectory_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "trajectory.csv"
     assert main(["run", str(_short_target(tmp_path)), "--quiet", "--out", str(out)]) == 0
