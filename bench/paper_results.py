@@ -46,9 +46,9 @@ def main() -> None:
     mission = load_mission(args.mission)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     runs = {"fixed_fuzzy": fly_seeds(mission, "fixed_fuzzy", seeds)}
-    document = mission.model_dump(mode="json")
-    document["planner"]["q_learning"]["enabled"] = True
-    learning = load_mission(document)  # the same mission with fuzzy Q-learning switched on
+    switched_on = mission.model_dump(mode="json")
+    switched_on["planner"]["q_learning"]["enabled"] = True
+    learning = load_mission(switched_on)  # the same mission with fuzzy Q-learning switched on
     if args.q_learning:
         runs["fixed_fuzzy + fql"] = fly_seeds(learning, "fixed_fuzzy", seeds)
     histories = {}

@@ -31,8 +31,8 @@ from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from planner.tasks import WallFollowingTask  # noqa: E402
-from tests.planner.canal_cases import canal_scenario, smooth_centre  # noqa: E402
-from tests.planner.target_cases import curving_track, target_scenario  # noqa: E402
+from tests.planner.canal_cases import unseen_canal_scenarios  # noqa: E402
+from tests.planner.target_cases import unseen_track_scenarios  # noqa: E402
 
 EXAMPLES = ROOT / "missions" / "examples"
 
@@ -48,46 +48,16 @@ def wall_cases(seeds: tuple[int, ...]) -> list[Case]:
     """The shipped canal (seeds 100-109) and canals it was never trained on."""
     example = compile_mission(load_mission(EXAMPLES / "canal_wall_following.json"),
                               planner_kind="fixed_fuzzy")
-    canals = {
-        "s_bends": (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]),
-                    20.0),
-        "corner_right": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0),
-        "corner_left": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0),
-        "narrowing": (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61)),
-        "wide_gentle": (smooth_centre(900.0, [(200.0, 30.0, 300.0), (600.0, -45.0, 250.0)]), 40.0),
-        "zigzag": (np.array([[0.0, 0.0], [150.0, 60.0], [300.0, 0.0], [450.0, 60.0], [600.0, 0.0]]), 26.0),
-    }
     cases = [Case("example canal", example, tuple(range(100, 110)))]
-    for name, (centre, width) in canals.items():
-        for side in ("starboard", "port"):
-            current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
-            cases.append(Case(f"{name} {side}", canal_scenario(centre, width, side, current_mps=current,
-                                                               gust_sigma_mps=0.05), seeds))
-    for side in ("starboard", "port"):  # a moored boat 4 m out from the followed bank hides it
-        sign = 1.0 if side == "starboard" else -1.0
-        boat = ((150.0, sign * 8.5), 2.5)
-        scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
-                                  current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
-        cases.append(Case(f"moored boat {side}", scenario, seeds))
+    cases += [Case(name, scenario, seeds) for name, scenario in unseen_canal_scenarios().items()]
     return cases
 
 
 def target_cases(seeds: tuple[int, ...]) -> list[Case]:
     """The shipped target mission (seeds 100-109) and tracks it was never trained on."""
     example = compile_mission(load_mission(EXAMPLES / "target_following.json"), planner_kind="fixed_fuzzy")
-    tracks = {
-        "s_curve_1.0": curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
-        "fast_1.5": curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
-        "turn_back_1.5": curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
-        "turn_back_left_1.0": curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
-        "slow_tight_0.6": curving_track(0.6, 400.0, [(40.0, 3.0), (160.0, -3.0), (280.0, 2.0)]),
-        "straight_1.2": curving_track(1.2, 300.0, []),
-    }
     cases = [Case("example target", example, tuple(range(100, 110)))]
-    for name, (times, positions) in tracks.items():
-        for cross in (0.0, 0.3):
-            scenario = target_scenario(times, positions, current_mps=(0.0, cross))
-            cases.append(Case(f"{name} cross {cross}", scenario, seeds))
+    cases += [Case(name, scenario, seeds) for name, scenario in unseen_track_scenarios().items()]
     return cases
 
 

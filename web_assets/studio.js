@@ -187,6 +187,13 @@ function numberCell(value, onchange, id) {
   return td;
 }
 
+function deleteCell(ondelete) {  // the row's delete button
+  const td = document.createElement("td");
+  td.innerHTML = '<button type="button" title="delete">&times;</button>';
+  td.firstChild.onclick = ondelete;
+  return td;
+}
+
 function renderWaypoints() {
   const body = $("waypoints").querySelector("tbody");
   body.innerHTML = "";
@@ -196,10 +203,7 @@ function renderWaypoints() {
     tr.innerHTML = `<td>${i}</td>`;
     tr.appendChild(numberCell(wp[0], (v) => { wps[i][0] = v; edited(); }, `wp-${i}-north`));
     tr.appendChild(numberCell(wp[1], (v) => { wps[i][1] = v; edited(); }, `wp-${i}-east`));
-    const del = document.createElement("td");
-    del.innerHTML = '<button type="button" title="delete">&times;</button>';
-    del.firstChild.onclick = () => { wps.splice(i, 1); edited(true); };
-    tr.appendChild(del);
+    tr.appendChild(deleteCell(() => { wps.splice(i, 1); edited(true); }));
     body.appendChild(tr);
   });
 }
@@ -218,10 +222,7 @@ function renderObstacles() {
     } else {
       tr.innerHTML += `<td colspan="3">polygon, ${o.points_m.length} points</td>`;
     }
-    const del = document.createElement("td");
-    del.innerHTML = '<button type="button" title="delete">&times;</button>';
-    del.firstChild.onclick = () => { obstacles.splice(i, 1); edited(true); };
-    tr.appendChild(del);
+    tr.appendChild(deleteCell(() => { obstacles.splice(i, 1); edited(true); }));
     body.appendChild(tr);
   });
 }

@@ -19,8 +19,8 @@ from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.scenario import Scenario
 from planner.simulator import rules_for, simulate
-from tests.planner.canal_cases import canal_scenario, smooth_centre
-from tests.planner.target_cases import curving_track, target_scenario
+from tests.planner.canal_cases import unseen_canal_scenarios
+from tests.planner.target_cases import unseen_track_scenarios
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
 EXAMPLE_OF_TASK = {"wall_following": "canal_wall_following.json", "target_following": "target_following.json"}
@@ -65,34 +65,6 @@ def _metrics(scenario: Scenario, rules: FuzzyRules, seeds: tuple[int, ...]) -> l
     return [result.metrics(b) for b in range(len(seeds))]
 
 
-def _unseen_canals() -> list[Scenario]:
-    shapes = [
-        (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]), 20.0),
-        (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0),
-        (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0),
-        (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61)),
-        (smooth_centre(900.0, [(200.0, 30.0, 300.0), (600.0, -45.0, 250.0)]), 40.0),
-    ]
-    cases = []
-    for centre, width in shapes:
-        for side in ("starboard", "port"):
-            current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
-            cases.append(canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05))
-    return cases
-
-
-def _unseen_tracks() -> list[Scenario]:
-    tracks = [
-        curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
-        curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
-        curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
-        curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
-        curving_track(0.6, 400.0, [(40.0, 3.0), (160.0, -3.0), (280.0, 2.0)]),
-    ]
-    return [target_scenario(times, positions, current_mps=(0.0, cross)) for times, positions in tracks
-            for cross in (0.0, 0.3)]
-
-
 def _paired(scenarios: list[Scenario], rules: FuzzyRules, seeds: tuple[int, ...]
             ) -> tuple[list[dict], list[dict]]:
     fixed, tuned = [], []
@@ -127,7 +99,8 @@ def _better_on_unseen(rules: FuzzyRules, scenarios: list[Scenario], key: str) ->
 
 def test_bundled_aco_pso_wall_rules_beat_the_hand_written_ones_on_canals_never_seen() -> None:
     rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "wall_following")
-    unseen = _better_on_unseen(rules, _unseen_canals(), ERROR_KEY["wall_following"])
+    canals = list(unseen_canal_scenarios(with_moored_boat=False).values())
+    unseen = _better_on_unseen(rules, canals, ERROR_KEY["wall_following"])
     assert all(m["collisions"] == 0 and m["reached_goal"] for m in fixed + tuned + unseen)
 
 
@@ -135,7 +108,7 @@ def test_bundled_aco_pso_target_rules_beat_the_hand_written_ones_on_tracks_never
     rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "target_following")
     band = "target_band_frac"
     assert np.median([m[band] for m in tuned]) >= np.median([m[band] for m in fixed])
-    unseen = _better_on_unseen(rules, _unseen_tracks(), ERROR_KEY["target_following"])
+    unseen = _better_on_unseen(rules, list(unseen_track_scenarios().values()), ERROR_KEY["target_following"])
     assert all(m["collisions"] == 0 and m["track_losses"] == 0 for m in tuned + unseen)
 
 

@@ -81,3 +81,33 @@ def canal_scenario(centre: NDArray[np.float64], width_m: float | NDArray[np.floa
         sim=SimParams(0.2, max_time_s or 2.0 * length / 1.5 + 200.0, seed),
         name="canal",
     )
+
+
+# canals of other shapes than the shipped example: (centre line, width), for generalisation checks
+UNSEEN_CANALS = {
+    "s_bends": (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]),
+                20.0),
+    "corner_right": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0),
+    "corner_left": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0),
+    "narrowing": (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61)),
+    "wide_gentle": (smooth_centre(900.0, [(200.0, 30.0, 300.0), (600.0, -45.0, 250.0)]), 40.0),
+    "zigzag": (np.array([[0.0, 0.0], [150.0, 60.0], [300.0, 0.0], [450.0, 60.0], [600.0, 0.0]]), 26.0),
+}
+
+
+def unseen_canal_scenarios(with_moored_boat: bool = True) -> dict[str, Scenario]:
+    """Each unseen canal with either wall followed (a cross current each way), and optionally a
+    boat moored 4 m out from the followed bank, which hides the bank behind it."""
+    cases = {}
+    for name, (centre, width) in UNSEEN_CANALS.items():
+        for side in ("starboard", "port"):
+            current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
+            cases[f"{name} {side}"] = canal_scenario(centre, width, side, current_mps=current,
+                                                     gust_sigma_mps=0.05)
+    if with_moored_boat:
+        for side in ("starboard", "port"):
+            sign = 1.0 if side == "starboard" else -1.0
+            cases[f"moored boat {side}"] = canal_scenario(
+                smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side, current_mps=(0.0, 0.3 * sign),
+                gust_sigma_mps=0.05, obstacles=[((150.0, sign * 8.5), 2.5)])
+    return cases

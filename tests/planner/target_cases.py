@@ -51,3 +51,20 @@ def target_scenario(times: NDArray[np.float64], positions: NDArray[np.float64], 
         sim=SimParams(0.2, float(times[-1]), seed),
         name="target",
     )
+
+
+# target tracks of other shapes than the shipped example, for generalisation checks
+UNSEEN_TRACKS = {
+    "s_curve_1.0": curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
+    "fast_1.5": curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
+    "turn_back_1.5": curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
+    "turn_back_left_1.0": curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
+    "slow_tight_0.6": curving_track(0.6, 400.0, [(40.0, 3.0), (160.0, -3.0), (280.0, 2.0)]),
+    "straight_1.2": curving_track(1.2, 300.0, []),
+}
+
+
+def unseen_track_scenarios() -> dict[str, Scenario]:
+    """Each unseen track without and with a 0.3 m/s cross current."""
+    return {f"{name} cross {cross}": target_scenario(times, positions, current_mps=(0.0, cross))
+            for name, (times, positions) in UNSEEN_TRACKS.items() for cross in (0.0, 0.3)}

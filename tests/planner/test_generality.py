@@ -11,16 +11,11 @@ import numpy as np
 import pytest
 
 from planner.simulator import simulate
-from tests.planner.canal_cases import canal_scenario, smooth_centre
-from tests.planner.target_cases import curving_track, target_scenario
+from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, smooth_centre
+from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario
 
-CANALS = {
-    "s_bends": (smooth_centre(800.0, [(100.0, 40.0, 80.0), (300.0, -80.0, 120.0), (550.0, 50.0, 80.0)]), 20.0,
-                1.0),
-    "corner_right": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, 300.0]]), 24.0, 4.0),
-    "corner_left": (np.array([[0.0, 0.0], [300.0, 0.0], [300.0, -300.0]]), 24.0, 4.0),
-    "narrowing": (smooth_centre(600.0, [(200.0, 20.0, 100.0)]), np.linspace(30.0, 12.0, 61), 2.0),
-}
+RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
+CANALS = {name: (*UNSEEN_CANALS[name], limit) for name, limit in RMSE_LIMIT_M.items()}
 
 
 @pytest.mark.parametrize("kind", ["fixed_fuzzy", "los", "apf"])
@@ -56,12 +51,8 @@ def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
         assert metrics["wall_distance_rmse_m"] <= 2.0
 
 
-TRACKS = {
-    "s_curve_1.0": curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),
-    "fast_1.5": curving_track(1.5, 300.0, [(50.0, 2.0), (120.0, -2.0)]),
-    "turn_back_1.5": curving_track(1.5, 300.0, [(80.0, 6.0), (110.0, 0.0)]),
-    "turn_back_left_1.0": curving_track(1.0, 300.0, [(60.0, -4.0), (105.0, 0.0), (180.0, 3.0)]),
-}
+TRACKS = {name: UNSEEN_TRACKS[name] for name in ("s_curve_1.0", "fast_1.5", "turn_back_1.5",
+                                                  "turn_back_left_1.0")}
 
 
 @pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
