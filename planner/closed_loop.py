@@ -227,9 +227,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     n_rays = int(cfg[L.C_RAYS])
     prev = np.empty(5)
     valid = np.zeros(points.shape[1], dtype=np.bool_)
-    fit_member = np.zeros(points.shape[1], dtype=np.bool_)
+    fit_member = np.zeros(points.shape[1], dtype=np.int64)
     grid_ok = np.ones(points.shape[1], dtype=np.bool_)
     wall = np.zeros(N_WALL)
+    ahead_line = np.zeros(N_WALL)
     sect_dist = np.empty(N_SECTORS)
     sect_n = np.zeros(N_SECTORS)
     sect_e = np.zeros(N_SECTORS)
@@ -291,7 +292,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                           cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
                           ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                           penalty, occ, emp, cfg[L.C_GRID_N0],
-                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member)
+                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member, ahead_line)
             if wall[W_FOUND] > 0.5:
                 if has_prev and (wall[W_ROUNDING] > 0.5 or ax[A_WALL_ROUNDING] > 0.5):
                     limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near
 
@@ -82,7 +80,8 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     so far ends there (a corner turning away): the end point becomes the wall, with the normal
     pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
     ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
-    ``member (K,)`` is scratch space (which points the fit uses).
+    ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
+    passes visit only those, a tenth of the buffer, in the buffer's order: the sums are unchanged).
     """
     anchor_n = points[anchor, 0]
     anchor_e = points[anchor, 1]
@@ -91,16 +90,15 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     sum_e = 0.0
     count_fit = 0
     for k in range(count):
-        member[k] = False
         if valid[k]:
             d_n = points[k, 0] - anchor_n
             d_e = points[k, 1] - anchor_e
             lateral = side_sign * (-dir_e * (points[k, 0] - pos_n) + dir_n * (points[k, 1] - pos_e))
-            member[k] = d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m
-            if member[k]:
+            if d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m:
+                member[count_fit] = k
+                count_fit += 1
                 sum_n += points[k, 0]
                 sum_e += points[k, 1]
-                count_fit += 1
     if count_fit == 0:
         return
     mean_n = sum_n / count_fit
@@ -108,13 +106,13 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     s_nn = 0.0
     s_ne = 0.0
     s_ee = 0.0
-    for k in range(count):
-        if member[k]:
-            a = points[k, 0] - mean_n
-            b = points[k, 1] - mean_e
-            s_nn += a * a
-            s_ne += a * b
-            s_ee += b * b
+    for m in range(count_fit):
+        k = member[m]
+        a = points[k, 0] - mean_n
+        b = points[k, 1] - mean_e
+        s_nn += a * a
+        s_ne += a * b
+        s_ee += b * b
     to_n = pos_n - mean_n
     to_e = pos_e - mean_e
     if count_fit >= 3 and s_nn + s_ee > 1e-6:
@@ -144,18 +142,21 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     # past the end of the wall seen so far (a corner turning away): the end point is the wall
     end = -1
     end_along = -math.inf
-    for k in range(count):
-        if member[k]:
-            along = (points[k, 0] - mean_n) * tangent_n + (points[k, 1] - mean_e) * tangent_e
-            if along > end_along:
-                end_along = along
-                end = k
+    for m in range(count_fit):
+        k = member[m]
+        along = (points[k, 0] - mean_n) * tangent_n + (points[k, 1] - mean_e) * tangent_e
+        if along > end_along:
+            end_along = along
+            end = k
     vehicle_along = to_n * tangent_n + to_e * tangent_e
     if end >= 0 and vehicle_along > end_along + 0.5:
         # an end only if no wall point continues the line beyond it (points just outside the fit
         # window, seen at grazing incidence, say the wall goes on)
+        m = 0
         for k in range(count):
-            if valid[k] and not member[k]:
+            if m < count_fit and member[m] == k:
+                m += 1  # a point of the fit
+            elif valid[k]:
                 rel_n = points[k, 0] - mean_n
                 rel_e = points[k, 1] - mean_e
                 along = rel_n * tangent_n + rel_e * tangent_e
@@ -236,9 +237,9 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
 def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, side_sign, wall_distance_m,
                   anticipation_m,
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
-                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member):
+                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line):
     """Fit the followed wall; fills ``out (N_WALL,)``. ``valid (K,)`` marks usable points;
-    ``member (K,)`` is scratch space for the line fits.
+    ``member (K,)`` int and ``ahead_line (N_WALL,)`` are scratch space for the line fits.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
@@ -295,7 +296,7 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
         if front_d < wall_distance_m + 0.25 * anticipation_m:
             _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
         return
-    ahead_line = np.zeros(N_WALL)
+    ahead_line[:] = 0.0
     _fit_line_within(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
                      course_e, front_half_width, ahead_line, member)
     t1_n = out[W_TN]

@@ -53,6 +53,7 @@ from planner.current import gust_decay
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
+from planner.jit import jit_parallel, prange
 from planner.occupancy_grid import GridLayout, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
@@ -131,8 +132,18 @@ class SimWorkspace:
             buffer = np.empty(size)
             self._buffers[name] = buffer
         view = buffer[:size].reshape(shape)
-        view.fill(fill)
+        _fill_rows(buffer[:size].reshape(shape[0], -1), fill)
         return view
+
+
+@jit_parallel
+def _fill_rows(rows, value):
+    """Set ``rows (B, M)`` to ``value``, a row per vehicle over numba's threads (a serial fill of 60
+    grids was a tenth of an optimisation iteration, with the second core idle)."""
+    for b in prange(rows.shape[0]):
+        row = rows[b]
+        for k in range(row.shape[0]):
+            row[k] = value
 
 
 def _draw_block(rngs: Sequence[np.random.Generator], steps: int, slots: int, n_explore: int,
