@@ -257,7 +257,9 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
     best = -1
     best_score = math.inf
     front = -1
-    front_d = math.inf
+    # a wall ahead no nearer than this is left alone (below): the nearest point ahead is sought
+    # only among nearer ones, which finds the same point whenever it matters
+    front_d = wall_distance_m + anticipation_m
     front_half_width = max(2.0, 0.5 * wall_distance_m)
     # a corner turning away stays the anchor while the vehicle swings round it
     behind_m = wall_distance_m + 0.5 * (anticipation_m - wall_distance_m)
@@ -266,7 +268,14 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
             continue
         rel_n = points[k, 0] - pos_n
         rel_e = points[k, 1] - pos_e
-        dist = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        d2 = rel_n * rel_n + rel_e * rel_e
+        # a point farther than both the best score (a score is at least the distance) and the
+        # nearest point ahead cannot change either: skip it before the square root (the margin
+        # keeps the test exact under rounding)
+        bound = min(reach_m, max(best_score, front_d))
+        if d2 > bound * bound * (1.0 + 1e-9):
+            continue
+        dist = math.sqrt(d2)
         if dist > reach_m:
             continue
         ahead = c_yaw * rel_n + s_yaw * rel_e
@@ -286,7 +295,7 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
                 best = k
     if best >= 0:
         _fit_line(points, valid, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
-    if front < 0 or front_d >= wall_distance_m + anticipation_m or front == best:
+    if front < 0 or front == best:
         return
     if out[W_ROUNDING] > 0.5:
         return
