@@ -13,9 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.geometry import SegmentIndex, build_segment_index, candidate_range, point_segment_distance
-from planner.jit import jit
+from planner.jit import jit, jit_parallel, prange
 
-__all__ = ["METRIC_KEYS", "clearance_series", "polyline_distance_series", "collision_entries",
+__all__ = ["METRIC_KEYS", "clearance_series", "polyline_distance_series", "batch_series", "collision_entries",
            "grid_iou", "true_occupancy"]
 
 METRIC_KEYS = (
@@ -64,19 +64,37 @@ def _nearest_segment_distance(p_n, p_e, segments, meta, starts, items, reach_m):
 
 
 @jit
+def _clearance_at(t_s, p_n, p_e, segments, circles, meta, starts, items, reach_m):
+    """Distance from a point at time ``t_s`` to the nearest wall or (moving) circle."""
+    best = _nearest_segment_distance(p_n, p_e, segments, meta, starts, items, reach_m)
+    for c in range(circles.shape[0]):
+        c_n = circles[c, 0] + circles[c, 3] * t_s
+        c_e = circles[c, 1] + circles[c, 4] * t_s
+        d = math.hypot(p_n - c_n, p_e - c_e) - circles[c, 2]
+        if d < best:
+            best = d
+    return best
+
+
+@jit
 def _clearance_kernel(times, north, east, segments, circles, meta, starts, items, reach_m):
     n_rows = times.shape[0]
     out = np.full(n_rows, math.inf)
     for k in range(n_rows):
-        best = _nearest_segment_distance(north[k], east[k], segments, meta, starts, items, reach_m)
-        for c in range(circles.shape[0]):
-            c_n = circles[c, 0] + circles[c, 3] * times[k]
-            c_e = circles[c, 1] + circles[c, 4] * times[k]
-            d = math.hypot(north[k] - c_n, east[k] - c_e) - circles[c, 2]
-            if d < best:
-                best = d
-        out[k] = best
+        out[k] = _clearance_at(times[k], north[k], east[k], segments, circles, meta, starts, items, reach_m)
     return out
+
+
+@jit_parallel
+def _batch_series_kernel(times, north, east, n_rows, segments, circles, meta, starts, items, wall_segments,
+                         wall_meta, wall_starts, wall_items, reach_m, clearance, wall_distance):
+    for b in prange(times.shape[0]):
+        for k in range(n_rows[b]):
+            clearance[b, k] = _clearance_at(times[b, k], north[b, k], east[b, k], segments, circles, meta,
+                                            starts, items, reach_m)
+            if wall_distance.shape[0] > 0:
+                wall_distance[b, k] = _nearest_segment_distance(north[b, k], east[b, k], wall_segments,
+                                                                wall_meta, wall_starts, wall_items, reach_m)
 
 
 @jit
@@ -102,6 +120,31 @@ def polyline_distance_series(north: NDArray[np.float64], east: NDArray[np.float6
     index = _segment_index(segments)
     return _polyline_kernel(north, east, np.ascontiguousarray(segments, dtype=np.float64), index.meta,
                             index.starts, index.items, NEAREST_SEARCH_REACH_M)
+
+
+def batch_series(times: NDArray[np.float64], north: NDArray[np.float64], east: NDArray[np.float64],
+                 n_rows: NDArray[np.int64], segments: NDArray[np.float64], circles: NDArray[np.float64],
+                 wall_segments: NDArray[np.float64] | None,
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """``clearance_series`` and, given ``wall_segments``, ``polyline_distance_series`` of a batch at
+    once, the vehicles over numba's threads: ``times, north, east (B, T)`` valid for the first
+    ``n_rows[b]`` rows; returns ``(B, T)`` arrays (inf past a vehicle's rows), equal to the
+    per-vehicle series."""
+    index = _segment_index(segments)
+    clearance = np.full(times.shape, math.inf)
+    if wall_segments is None:
+        wall_distance = np.empty((0, 0))
+        wall_index = index
+        walls = np.zeros((0, 4))
+    else:
+        walls = np.ascontiguousarray(wall_segments, dtype=np.float64)
+        wall_index = _segment_index(walls)
+        wall_distance = np.full(times.shape, math.inf)
+    _batch_series_kernel(times, north, east, np.asarray(n_rows, dtype=np.int64),
+                         np.ascontiguousarray(segments, dtype=np.float64), circles, index.meta, index.starts,
+                         index.items, walls, wall_index.meta, wall_index.starts, wall_index.items,
+                         NEAREST_SEARCH_REACH_M, clearance, wall_distance)
+    return clearance, (wall_distance if wall_segments is not None else None)
 
 
 def collision_entries(clearance_m: NDArray[np.float64], safety_radius_m: float) -> int:

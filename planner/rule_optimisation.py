@@ -19,7 +19,7 @@ from planner.fitness import episode_fitness
 from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseProgress, OptimiseResult, OptimiseState, minimise
 from planner.rule_encoding import RuleEncoding
-from planner.run_metrics import compute_metrics
+from planner.run_metrics import compute_batch_metrics
 from planner.scenario import Scenario
 from planner.simulator import SimWorkspace, simulate
 
@@ -44,8 +44,8 @@ def rule_cost(scenario: Scenario, encoding: RuleEncoding,
         rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
         result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False, workspace=workspace)
         cruise = fuzzy.vehicle.cruise_speed_mps
-        scores = np.array([episode_fitness(fuzzy.task, compute_metrics(result, b, with_grid=False), cruise)
-                           for b in range(len(batch_rules))])
+        scores = np.array([episode_fitness(fuzzy.task, metrics, cruise)
+                           for metrics in compute_batch_metrics(result, with_grid=False)])
         return scores.reshape(len(rules), n_seeds).mean(axis=1)
 
     return cost

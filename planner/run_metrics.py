@@ -6,11 +6,13 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from planner import target_tracker as T
 from planner.closed_loop import H_E, H_N, H_RATE, H_T, H_TRACK
 from planner.evidence import evidence_layers
 from planner.metrics import (
+    batch_series,
     clearance_series,
     collision_entries,
     finite_or_none,
@@ -24,7 +26,8 @@ from planner.tasks import TargetFollowingTask, WallFollowingTask
 if TYPE_CHECKING:
     from planner.simulator import SimResult
 
-__all__ = ["compute_metrics", "WALL_BAND_M", "TARGET_BAND_BELOW_M", "TARGET_BAND_ABOVE_M"]
+__all__ = ["compute_metrics", "compute_batch_metrics", "WALL_BAND_M", "TARGET_BAND_BELOW_M",
+           "TARGET_BAND_ABOVE_M"]
 
 WALL_BAND_M = 1.0
 TARGET_BAND_BELOW_M = 1.0
@@ -36,17 +39,54 @@ def compute_metrics(result: SimResult, b: int = 0, *, with_grid: bool = True) ->
 
     ``with_grid=False`` skips ``grid_iou`` (None), the one metric that scans the whole grid.
     """
-    from planner.simulator import followed_wall_index
-
-    scenario = result.scenario
-    world = scenario.world
     rows = result.trajectory(b)
     times = np.ascontiguousarray(rows[:, H_T])
     north = np.ascontiguousarray(rows[:, H_N])
     east = np.ascontiguousarray(rows[:, H_E])
+    world = result.scenario.world
+    clearance = clearance_series(times, north, east, world.segments, world.circles)
+    walls = _scored_wall_segments(result)
+    wall_distance = None if walls is None else polyline_distance_series(north, east, walls)
+    return _metrics_of(result, b, clearance, wall_distance, with_grid)
+
+
+def compute_batch_metrics(result: SimResult, *, with_grid: bool = False) -> list[dict[str, Any]]:
+    """``compute_metrics`` of every vehicle of a batch (equal values), the distance series of all of
+    them computed at once over numba's threads: what the rule optimiser scores 60 episodes with."""
+    history = result.history
+    world = result.scenario.world
+    clearance, wall_distance = batch_series(history[:, :, H_T], history[:, :, H_N], history[:, :, H_E],
+                                            result.n_rows, world.segments, world.circles,
+                                            _scored_wall_segments(result))
+    return [_metrics_of(result, b, clearance[b, : result.n_rows[b]],
+                        None if wall_distance is None else wall_distance[b, : result.n_rows[b]], with_grid)
+            for b in range(result.batch_size)]
+
+
+def _scored_wall_segments(result: SimResult) -> NDArray[np.float64] | None:
+    """Segments ``(k, 4)`` of the wall a wall-following run is scored against (None otherwise)."""
+    from planner.simulator import followed_wall_index
+
+    scenario = result.scenario
+    task = scenario.task
+    if not isinstance(task, WallFollowingTask):
+        return None
+    wall = followed_wall_index(scenario.world, task, np.asarray(scenario.start.position_m, dtype=np.float64),
+                               scenario.start.yaw_rad)
+    return np.ascontiguousarray(scenario.world.wall_segments(wall))
+
+
+def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
+                wall_distance: NDArray[np.float64] | None, with_grid: bool) -> dict[str, Any]:
+    """The metrics of vehicle ``b`` given its clearance and followed-wall distance series ``(T,)``."""
+    scenario = result.scenario
+    world = scenario.world
+    rows = result.trajectory(b)
+    times = rows[:, H_T]
+    north = rows[:, H_N]
+    east = rows[:, H_E]
     values: dict[str, Any] = {}
     values["reached_goal"] = bool(result.reached_goal[b])
-    clearance = clearance_series(times, north, east, world.segments, world.circles)
     values["collisions"] = collision_entries(clearance, scenario.vehicle.safety_radius_m)
     values["min_clearance_m"] = finite_or_none(float(clearance.min())) if clearance.size else None
     values["duration_s"] = float(times[-1])
@@ -56,12 +96,9 @@ def compute_metrics(result: SimResult, b: int = 0, *, with_grid: bool = True) ->
     values["track_losses"] = None
 
     task = scenario.task
-    if isinstance(task, WallFollowingTask):
-        wall = followed_wall_index(world, task, np.asarray(scenario.start.position_m, dtype=np.float64),
-                                   scenario.start.yaw_rad)
-        dist = polyline_distance_series(north, east, np.ascontiguousarray(world.wall_segments(wall)))
-        in_range = dist <= scenario.sonar.range_m
-        err = dist[in_range] - task.wall_distance_m
+    if isinstance(task, WallFollowingTask) and wall_distance is not None:
+        in_range = wall_distance <= scenario.sonar.range_m
+        err = wall_distance[in_range] - task.wall_distance_m
         if err.size:
             values["wall_distance_rmse_m"] = float(np.sqrt(np.mean(err**2)))
             values["wall_distance_mae_m"] = float(np.mean(np.abs(err)))

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.geometry import point_segment_distances
 from planner.metrics import clearance_series, polyline_distance_series
+from planner.run_metrics import compute_batch_metrics, compute_metrics
+from planner.simulator import simulate
+from tests.planner.canal_cases import unseen_canal_scenarios
+from tests.planner.target_cases import unseen_track_scenarios
 
 
 def _brute_force(north: np.ndarray, east: np.ndarray, segments: np.ndarray) -> np.ndarray:
@@ -35,3 +42,21 @@ def test_nearest_distances_match_a_full_scan(seed: int, n_segments: int, spread_
     with_circle = clearance_series(times, north, east, segments, circle)
     np.testing.assert_allclose(with_circle, np.minimum(expected, np.hypot(north, east) - 2.0), rtol=1e-12,
                                atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["moored boat starboard", "s_bends port", "track"])
+def test_batch_metrics_equal_the_per_vehicle_metrics(case: str) -> None:
+    """The optimiser's batched scoring (all distance series at once, over threads) gives exactly the
+    metrics of ``compute_metrics`` vehicle by vehicle: runs of different lengths, an obstacle, either
+    wall, a target."""
+    if case == "track":
+        scenario = next(iter(unseen_track_scenarios().values()))
+    else:
+        scenario = unseen_canal_scenarios()[case]
+    scenario = replace(scenario, sim=replace(scenario.sim, max_time_s=min(scenario.sim.max_time_s, 150.0)))
+    result = simulate(scenario, rngs=[np.random.default_rng(seed) for seed in (0, 1, 2)], record_pings=False)
+    batched = compute_batch_metrics(result, with_grid=False)
+    assert batched == [compute_metrics(result, b, with_grid=False) for b in range(3)]
+    assert len({m["path_length_m"] for m in batched}) == 3  # three different runs were scored
+    key = "target_distance_rmse_m" if case == "track" else "wall_distance_rmse_m"
+    assert all(m[key] is not None for m in batched)
