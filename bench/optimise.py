@@ -58,10 +58,12 @@ def main() -> None:
         return values
 
     timings: list[float] = []
+    cpu_before = _cpu_jiffies()
     started = time.perf_counter()
     result = minimise(cost, box, method="aco_pso", params=AcoPsoParams(population=POPULATION),
                       iterations=iterations, rng=np.random.default_rng(1))
     batched_s = time.perf_counter() - started
+    host = _host_share(cpu_before, _cpu_jiffies())
     per_iteration_batched = batched_s / iterations
 
     unbatched = []
@@ -91,6 +93,28 @@ def main() -> None:
           f"{max(timings):.2f} s, fastest {min(timings):.2f} s); iterations {sorted(populations)} flown "
           f"again one candidate at a time ({sum(unbatched):.1f} s vs {sum(same_batched):.1f} s batched: "
           f"the ratio); unbatched total = ratio x batched total")
+    median_s = float(np.median(timings))
+    print(f"host: the median iteration took {median_s:.2f} s ({median_s * PAPER_ITERATIONS:.0f} s at that "
+          f"pace); {host}")
+
+
+def _cpu_jiffies() -> list[int] | None:
+    """The machine's cumulative CPU time by state (``/proc/stat``: user nice system idle iowait irq
+    softirq steal ...), or None where there is no such file."""
+    try:
+        with open("/proc/stat") as stat:
+            return [int(v) for v in stat.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def _host_share(before: list[int] | None, after: list[int] | None) -> str:
+    """What the hypervisor took during the run (the steal column): the run's figures depend on it."""
+    if before is None or after is None or len(before) < 8:
+        return "steal time unknown"
+    delta = [a - b for a, b in zip(after, before, strict=True)]
+    total = sum(delta[:8])
+    return f"steal {100.0 * delta[7] / max(total, 1):.1f} % of CPU time during the batched run"
 
 
 if __name__ == "__main__":
