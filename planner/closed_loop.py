@@ -114,11 +114,11 @@ def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts
 
 
 @jit
-def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, pts, pm,
+def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm,
           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
           ray_offsets, noise, uniform, pings, record_pings, grid_ok):
     """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
-    vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, pts, pm`` are that vehicle's rows of the batch
+    vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
     arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws: views are made once per call, since
     every view of a batch array bumps a reference count that both threads share."""
     s_n = prev[0] + frac * (vs[0] - prev[0])
@@ -159,7 +159,7 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, pts
         update_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
                     cfg[L.C_CELL], s_n, s_e, axis, measured if has_return else sonar_range, has_return,
                     not best_target, sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE],
-                    cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
+                    cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT], dty)
         if has_return:
             hit_n = s_n + measured * math.cos(axis)
             hit_e = s_e + measured * math.sin(axis)
@@ -214,10 +214,10 @@ def _record(hist, row, t_s, vs, ax, course, speed_cmd, heading_cmd, wall_sensed,
 
 
 @jit
-def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
-                     waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
-                     tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
-                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
+def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
+                     pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
+                     has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east,
+                     centres, widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
                      qstate, explore, scales):
     """Advance vehicle ``b`` by ``n_steps`` steps from global step ``step0`` (see ``advance``)."""
     dt = cfg[L.C_DT]
@@ -240,7 +240,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     ray_offsets = np.empty(n_rays)
     # this vehicle's rows, made once (every view of a batch array bumps a shared reference count)
     vs, ax, trk, pts, pm, hist = vstate[b], aux[b], track[b], points[b], pmeta[b], history[b]
-    occ, emp, stmp = grid_occ[b], grid_emp[b], stamp[b]
+    occ, emp, stmp, dty = grid_occ[b], grid_emp[b], stamp[b], dirty[b]
     cen, wid, con, qs, ex = centres[b], widths[b], consequents[b], qstate[b], explore[b]
     nz, un = noise[b], uniform[b]
     for k in range(n_rays):
@@ -367,7 +367,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
             tp = ax[A_NEXT_PING]
             frac = (tp - t) / dt
-            _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, pts, pm, segments,
+            _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
                   seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
                   nz, un, pings, record_pings, grid_ok)
             ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
@@ -409,14 +409,14 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
 
 
 @jit
-def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
                    waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                    tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
                    consequents, noise, uniform, gust_noise, history, pings, record_pings,
                      qstate, explore, scales):
     """``advance`` one vehicle after the other (no thread pool: compiles faster for a single run)."""
     for b in range(vstate.shape[0]):
-        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
                          pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                          has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
                          cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
@@ -424,14 +424,14 @@ def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, 
 
 
 @jit_parallel
-def advance_parallel(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+def advance_parallel(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
                      waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                      tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
                      widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
                      qstate, explore, scales):
     """``advance`` with the vehicles spread over numba's threads (they are independent)."""
     for b in prange(vstate.shape[0]):
-        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points,
+        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
                          pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                          has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
                          cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
@@ -443,7 +443,8 @@ def advance(*args) -> None:
 
     Arguments as ``advance_serial``. ``noise``/``uniform`` are ``(B, n_steps, P)`` per ping slot,
     ``gust_noise`` ``(B, n_steps, 2)``; ``history`` rows ``step0 + 1 ... step0 + n_steps`` are
-    written (row 0 is the initial state). A batch of one runs serially, larger ones in parallel;
+    written (row 0 is the initial state); ``dirty (B, TI, TJ)`` marks the grid tiles written
+    (``planner.occupancy_grid.update_ping``). A batch of one runs serially, larger ones in parallel;
     the results are the same (vehicles are independent).
     """
     vstate = args[3]

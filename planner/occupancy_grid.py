@@ -26,9 +26,16 @@ from planner.errors import PlannerError
 from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
-__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "cell_of", "believed_occupied", "occupied_near"]
+__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "cell_of", "believed_occupied", "occupied_near",
+           "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
+TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cells
+
+
+def dirty_map_shape(grid_shape: tuple[int, int]) -> tuple[int, int]:
+    """Shape of the dirty-tile map ``(TI, TJ)`` of a ``(H, W)`` grid (see ``update_ping``)."""
+    return (-(-grid_shape[0] // TILE_CELLS), -(-grid_shape[1] // TILE_CELLS))
 
 
 @dataclass(frozen=True)
@@ -113,11 +120,13 @@ def _fuse_cell(grid_occ, grid_emp, i, j, ev_occ, ev_emp, keep):
 @jit
 def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
                 sensor_n, sensor_e, axis_rad, measured_m, has_return, occupied_evidence,
-                sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount):
+                sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount, dirty):
     """Fuse one ping into the grid ``(H, W)`` arrays in place; returns the number of cells updated.
 
     ``measured_m`` is the reported range (used when ``has_return``); without a return the beam is
     free to ``sonar_range_m`` (region II only). ``occupied_evidence`` False suppresses region I.
+    ``dirty (TI, TJ)`` (``dirty_map_shape``) gets a 1 for the tile of every cell written, so a grid
+    reused for the next episode is reset tile by tile, not whole (``clear_dirty_tiles``).
     """
     n_i, n_j = grid_occ.shape
     reach = (measured_m + tolerance_m) if has_return else sonar_range_m
@@ -172,10 +181,12 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
                     if occupied_evidence:
                         _fuse_cell(grid_occ, grid_emp, i, j, weight * max_occupied, 0.0, keep)
                         stamp[i, j] = ping_id
+                        dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
                         updated += 1
                 elif (not has_return) or r <= measured_m - tolerance_m:
                     _fuse_cell(grid_occ, grid_emp, i, j, 0.0, weight, keep)
                     stamp[i, j] = ping_id
+                    dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
                     updated += 1
             if t_max_i < t_max_j:
                 t_cell = t_max_i
@@ -186,3 +197,19 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
                 t_max_j += t_delta_j
                 j += step_j
     return updated
+
+
+@jit
+def clear_dirty_tiles(grid, dirty):
+    """Zero the cells ``grid (H, W, C)`` of every tile ``dirty (TI, TJ)`` marks, and the marks: the
+    cells ``update_ping`` never wrote are zero already."""
+    n_i, n_j = grid.shape[0], grid.shape[1]
+    for ti in range(dirty.shape[0]):
+        for tj in range(dirty.shape[1]):
+            if dirty[ti, tj] == 0:
+                continue
+            dirty[ti, tj] = 0
+            for i in range(ti * TILE_CELLS, min((ti + 1) * TILE_CELLS, n_i)):
+                for j in range(tj * TILE_CELLS, min((tj + 1) * TILE_CELLS, n_j)):
+                    for c in range(grid.shape[2]):
+                        grid[i, j, c] = 0.0

@@ -54,7 +54,7 @@ from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
 from planner.jit import jit_parallel, prange
-from planner.occupancy_grid import GridLayout, layout_for_bounds
+from planner.occupancy_grid import GridLayout, clear_dirty_tiles, dirty_map_shape, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
 from planner.tasks import TargetFollowingTask, WallFollowingTask
@@ -123,6 +123,21 @@ class SimWorkspace:
 
     def __init__(self) -> None:
         self._buffers: dict[str, NDArray[np.float64]] = {}
+        self._grid: tuple[NDArray[np.float64], NDArray[np.uint8]] | None = None
+
+    def take_grid(self, shape: tuple[int, int, int, int]) -> tuple[NDArray[np.float64], NDArray[np.uint8]]:
+        """Zeroed grids ``shape (B, H, W, 3)`` and their dirty-tile maps ``(B, TI, TJ)``, all zero. The
+        last call's grids of the same shape are reset only where its episodes wrote (the tiles their
+        maps mark: a fifth of a canal's grid), which saves most of the memory traffic of a refill."""
+        if self._grid is not None and self._grid[0].shape == shape:
+            grid, dirty = self._grid
+            _clear_batch_tiles(grid, dirty)
+            return grid, dirty
+        self._grid = None  # free the old ones first
+        grid = self.take("grid", shape, 0.0)
+        dirty = np.zeros((shape[0], *dirty_map_shape((shape[1], shape[2]))), dtype=np.uint8)
+        self._grid = (grid, dirty)
+        return grid, dirty
 
     def take(self, name: str, shape: tuple[int, ...], fill: float) -> NDArray[np.float64]:
         """A C-contiguous ``shape`` array set to ``fill``, reusing the last one of that name and size."""
@@ -134,6 +149,13 @@ class SimWorkspace:
         view = buffer[:size].reshape(shape)
         _fill_rows(buffer[:size].reshape(shape[0], -1), fill)
         return view
+
+
+@jit_parallel
+def _clear_batch_tiles(grid, dirty):
+    """``clear_dirty_tiles`` of every vehicle's grid ``(B, H, W, 3)``, over numba's threads."""
+    for b in prange(grid.shape[0]):
+        clear_dirty_tiles(grid[b], dirty[b])
 
 
 @jit_parallel
@@ -364,7 +386,11 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     # m(O), m(E) and the last ping that touched a cell, side by side: one cache line per cell visit
     # (zeros: untouched pages stay unallocated; ping ids start at 1)
     grid_shape = (n_vehicles, *layout.shape, 3)
-    grid = workspace.take("grid", grid_shape, 0.0) if workspace is not None else np.zeros(grid_shape)
+    if workspace is not None:
+        grid, dirty = workspace.take_grid(grid_shape)
+    else:
+        grid = np.zeros(grid_shape)
+        dirty = np.zeros((n_vehicles, *dirty_map_shape(layout.shape)), dtype=np.uint8)
     grid_occ = grid[..., 0]
     grid_emp = grid[..., 1]
     stamp = grid[..., 2]
@@ -409,7 +435,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
             noise, uniform, gust_noise, explore = _draw_block(rngs, block_len, slots, 2 * n_rules, learning)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
-        advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, points, pmeta,
+        advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
                 scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
                 index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
                 cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents,

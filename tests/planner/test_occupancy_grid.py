@@ -12,7 +12,14 @@ from hypothesis import strategies as st
 
 from planner.errors import PlannerError
 from planner.evidence import combine
-from planner.occupancy_grid import cell_of, layout_for_bounds, occupied_near, update_ping
+from planner.occupancy_grid import (
+    TILE_CELLS,
+    cell_of,
+    dirty_map_shape,
+    layout_for_bounds,
+    occupied_near,
+    update_ping,
+)
 
 SONAR_RANGE_M = 60.0
 HALF_BEAM = math.radians(1.5)
@@ -30,9 +37,14 @@ def _ping(grid: tuple[np.ndarray, np.ndarray, np.ndarray], ping_id: int, *,
           has_return: bool = True, occupied: bool = True, sonar_range_m: float = SONAR_RANGE_M,
           half_beam_rad: float = HALF_BEAM, discount: float = 0.0, cell_m: float = 1.0) -> int:
     occ, emp, stamp = grid
-    return int(update_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis_rad,
-                           measured_m, has_return, occupied, sonar_range_m, half_beam_rad, TOLERANCE_M,
-                           MAX_OCC, discount))
+    dirty = np.zeros(dirty_map_shape(occ.shape), dtype=np.uint8)
+    stamped_before = stamp == ping_id
+    updated = int(update_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis_rad,
+                              measured_m, has_return, occupied, sonar_range_m, half_beam_rad, TOLERANCE_M,
+                              MAX_OCC, discount, dirty))
+    written = np.nonzero((stamp == ping_id) & ~stamped_before)
+    assert np.all(dirty[written[0] // TILE_CELLS, written[1] // TILE_CELLS] == 1)  # every write marked
+    return updated
 
 
 def _murphy(r_m: float, alpha_rad: float = 0.0) -> float:

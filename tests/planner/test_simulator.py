@@ -139,11 +139,13 @@ def test_batch_needs_one_rule_base_per_vehicle(short_canal):
 
 
 def test_a_reused_workspace_gives_the_runs_of_fresh_memory(short_canal):
-    """Batches of different sizes and missions through one workspace: each equals a fresh run."""
+    """Batches of different sizes and missions through one workspace: each equals a fresh run (the
+    second batch of the same shape reuses the grids reset tile by tile, the others a full refill)."""
     workspace = SimWorkspace()
     times, positions = curving_track(1.0, 60.0, [(20.0, 2.0)])
     target = target_scenario(times, positions)
-    for scenario, seeds in ((short_canal, (0, 1, 2)), (target, (4,)), (short_canal, (5, 6))):
+    for scenario, seeds in ((short_canal, (0, 1, 2)), (short_canal, (7, 8, 9)), (target, (4,)),
+                            (short_canal, (5, 6))):
         fresh = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
         reused = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False,
                           workspace=workspace)
