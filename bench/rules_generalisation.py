@@ -2,8 +2,9 @@
 
 Every rule set flies every case on the same seeds as ``fixed_fuzzy`` (paired): canals of other
 shapes (S-bends, 90-degree corners either way, narrowing, a wide gentle bend, a zigzag, a moored
-boat hiding the bank; either wall; cross currents) and target tracks (S-curve, fast, turning back
-either way, slow and tight, straight; with and without a cross current), plus the two shipped
+boat hiding the bank, smaller moored boats under a current onto the bank; either wall; cross
+currents) and target tracks (S-curve, fast, turning back either way, slow and tight, straight;
+with and without a cross current), plus the two shipped
 examples on seeds 100-109. Prints per case the
 median wall RMSE (or target range RMSE and band fraction), collisions and goals, and over all
 pairs the wins and a Wilcoxon signed-rank test.
@@ -31,7 +32,7 @@ from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from planner.tasks import WallFollowingTask  # noqa: E402
-from tests.planner.canal_cases import unseen_canal_scenarios  # noqa: E402
+from tests.planner.canal_cases import moored_boats_scenario, unseen_canal_scenarios  # noqa: E402
 from tests.planner.target_cases import unseen_track_scenarios  # noqa: E402
 
 EXAMPLES = ROOT / "missions" / "examples"
@@ -50,6 +51,8 @@ def wall_cases(seeds: tuple[int, ...]) -> list[Case]:
                               planner_kind="fixed_fuzzy")
     cases = [Case("example canal", example, tuple(range(100, 110)))]
     cases += [Case(name, scenario, seeds) for name, scenario in unseen_canal_scenarios().items()]
+    cases += [Case(f"moored boats {side}", moored_boats_scenario(side), seeds)
+              for side in ("starboard", "port")]
     return cases
 
 

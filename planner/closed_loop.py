@@ -64,7 +64,7 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 # the last wall line found: point (n, e), normal (n, e), time
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
-WALL_TURN_RATE_FRACTION = 1.0  # round an end no faster than the vehicle can turn (share of r_max)
+WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
@@ -294,7 +294,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                           penalty, occ, emp, cfg[L.C_GRID_N0],
                           cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member, ahead_line)
             if wall[W_FOUND] > 0.5:
-                if has_prev and (wall[W_ROUNDING] > 0.5 or ax[A_WALL_ROUNDING] > 0.5):
+                if has_prev:
+                    # the reference turns towards the wall side no faster than the vehicle can, also
+                    # when the anchor jumps to another line (a line fitted through the aft arc of a
+                    # boat moored along the wall runs across the canal into the bank behind it)
                     limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,
                                     WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
                 ax[A_WALL_N] = wall[W_N]

@@ -355,9 +355,10 @@ def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, o
 @jit
 def limit_wall_turn(wall, prev_nn, prev_ne, side_sign, max_turn_rad, pos_n, pos_e):
     """Turn the wall's normal towards the followed side by at most ``max_turn_rad`` from the last
-    one, in place: the reference the vehicle follows may bend round a corner turning away no faster
-    than the vehicle can turn, so it swings wide enough for the sonar to see what lies beyond (a bank
-    hidden behind a moored boat). Turns away from the wall side (corners ahead) are not limited."""
+    one, in place: the reference the vehicle follows may bend round a corner turning away, or jump
+    to another line, no faster than the vehicle can turn, so it swings wide enough for the sonar to
+    see what lies beyond (a bank hidden behind a moored boat). Turns away from the wall side
+    (corners ahead) are not limited."""
     tn_prev = -prev_ne * side_sign
     te_prev = prev_nn * side_sign
     turn = math.atan2(tn_prev * wall[W_TE] - te_prev * wall[W_TN],

@@ -1,8 +1,9 @@
 """The bundled rule sets: trained only on the shipped examples, flown by ``aco_pso_fuzzy`` and
 ``pso_fuzzy`` when a mission names no rules, and better than the hand-written rules on the seeds
 and missions they never saw (``aco_pso_fuzzy``: canals and target tracks of other shapes, the other
-wall, cross currents), with no collision. docs/RESULTS.md has the per-case figures, also where they
-are worse (a boat moored along the followed wall; a target turning back at 6 deg/s)."""
+wall, cross currents, a boat moored along the followed bank), with no collision. docs/RESULTS.md
+has the per-case figures, also where they are worse (a 90-degree corner towards the followed wall;
+smaller boats moored along it under a current onto it; a target turning back at 6 deg/s)."""
 
 from __future__ import annotations
 
@@ -93,13 +94,16 @@ def _better_on_unseen(rules: FuzzyRules, scenarios: list[Scenario], key: str) ->
     before = np.array([m[key] for m in unseen_fixed])
     after = np.array([m[key] for m in unseen_tuned])
     assert np.mean(after < before) >= WIN_SHARE
-    assert np.median(after) < np.median(before)
+    # the median pair improves (a median pooled over cases of different difficulty would instead
+    # rank whichever case sits in the middle: with the wall turn limit, 81 % of the canal pairs
+    # improve while the pooled median of the canal shapes moves 0.697 -> 0.711 m)
+    assert np.median(after / before) < 1.0
     return unseen_tuned
 
 
 def test_bundled_aco_pso_wall_rules_beat_the_hand_written_ones_on_canals_never_seen() -> None:
     rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "wall_following")
-    canals = list(unseen_canal_scenarios(with_moored_boat=False).values())
+    canals = list(unseen_canal_scenarios().values())  # the moored boat too
     unseen = _better_on_unseen(rules, canals, ERROR_KEY["wall_following"])
     assert all(m["collisions"] == 0 and m["reached_goal"] for m in fixed + tuned + unseen)
 

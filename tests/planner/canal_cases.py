@@ -111,3 +111,26 @@ def unseen_canal_scenarios(with_moored_boat: bool = True) -> dict[str, Scenario]
                 smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side, current_mps=(0.0, 0.3 * sign),
                 gust_sigma_mps=0.05, obstacles=[((150.0, sign * 8.5), 2.5)])
     return cases
+
+
+def point_along(centre: NDArray[np.float64], along_m: float, right_m: float) -> tuple[float, float]:
+    """The point ``along_m`` along a centre line ``(k, 2)`` and ``right_m`` to the right of it."""
+    seg = np.diff(centre, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    k = min(int(np.searchsorted(np.cumsum(length), along_m)), len(length) - 1)
+    direction = seg[k] / length[k]
+    base = centre[k] + (along_m - float(np.sum(length[:k]))) * direction
+    return float(base[0] - right_m * direction[1]), float(base[1] + right_m * direction[0])
+
+
+def moored_boats_scenario(side: str = "starboard") -> Scenario:
+    """A 22 m canal with two bends, a launch (2 m radius) and a barge (3 m) moored along the followed
+    bank, their outer edges on or past the offset path, a boat on the far bank, and 0.2 m/s of
+    current setting onto the followed bank: boats smaller than the reach of a line fit hide the bank
+    behind them, and the line fitted through a boat's aft arc runs across the canal into that bank."""
+    sign = 1.0 if side == "starboard" else -1.0
+    centre = smooth_centre(600.0, [(220.0, -35.0 * sign, 120.0), (430.0, 20.0 * sign, 80.0)])
+    boats = [(point_along(centre, 130.0, 9.0 * sign), 2.0), (point_along(centre, 380.0, 8.0 * sign), 3.0),
+             (point_along(centre, 300.0, -8.5 * sign), 2.5)]
+    return canal_scenario(centre, 22.0, side, current_mps=(0.05, 0.2 * sign), gust_sigma_mps=0.05,
+                          obstacles=boats)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from planner.simulator import simulate
-from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, smooth_centre
+from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
 from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
@@ -49,6 +49,22 @@ def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= 2.0
+
+
+@pytest.mark.parametrize("side", ["starboard", "port"])
+def test_fixed_fuzzy_passes_boats_that_hide_the_bank(side: str) -> None:
+    """Smaller boats moored along the followed bank, under a current onto it: the wall reference
+    turns towards the bank no faster than the vehicle can, even when the anchor jumps to the line
+    through a boat's aft arc. (When only rounding was rate-limited, 3 of these 8 runs crossed the
+    bank behind the launch and followed its far face: wall RMSE 14-18 m.)"""
+    scenario = moored_boats_scenario(side)
+    seeds = (0, 1, 2, 3)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["reached_goal"]
+        assert metrics["collisions"] == 0
+        assert metrics["wall_distance_rmse_m"] <= 3.0  # the boats stand 4-6 m out from the bank
 
 
 TRACKS = {name: UNSEEN_TRACKS[name] for name in ("s_curve_1.0", "fast_1.5", "turn_back_1.5",
