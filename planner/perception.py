@@ -81,7 +81,7 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
     ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
     ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
-    passes visit only those, a tenth of the buffer, in the buffer's order: the sums are unchanged).
+    passes visit only those, usually a small part of the buffer, in its order: the sums are unchanged).
     """
     anchor_n = points[anchor, 0]
     anchor_e = points[anchor, 1]

@@ -128,13 +128,12 @@ class SimWorkspace:
     def take_grid(self, shape: tuple[int, int, int, int]) -> tuple[NDArray[np.float64], NDArray[np.uint8]]:
         """Zeroed grids ``shape (B, H, W, 3)`` and their dirty-tile maps ``(B, TI, TJ)``, all zero. The
         last call's grids of the same shape are reset only where its episodes wrote (the tiles their
-        maps mark: a fifth of a canal's grid), which saves most of the memory traffic of a refill."""
+        maps mark: 15 % of the canal example's tiles), which saves most of the memory traffic of a refill."""
         if self._grid is not None and self._grid[0].shape == shape:
             grid, dirty = self._grid
             _clear_batch_tiles(grid, dirty)
             return grid, dirty
-        self._grid = None  # free the old ones first
-        grid = self.take("grid", shape, 0.0)
+        grid = self.take("grid", shape, 0.0)  # another shape: refill the whole buffer
         dirty = np.zeros((shape[0], *dirty_map_shape((shape[1], shape[2]))), dtype=np.uint8)
         self._grid = (grid, dirty)
         return grid, dirty
@@ -161,7 +160,7 @@ def _clear_batch_tiles(grid, dirty):
 @jit_parallel
 def _fill_rows(rows, value):
     """Set ``rows (B, M)`` to ``value``, a row per vehicle over numba's threads (a serial fill of 60
-    grids was a tenth of an optimisation iteration, with the second core idle)."""
+    grids was 7 % of an optimisation iteration, with the second core idle)."""
     for b in prange(rows.shape[0]):
         row = rows[b]
         for k in range(row.shape[0]):
