@@ -10,12 +10,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planner.scenario import Scenario
 from planner.simulator import simulate
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
 from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
 CANALS = {name: (*UNSEEN_CANALS[name], limit) for name, limit in RMSE_LIMIT_M.items()}
+
+
+def _assert_clean_runs(scenario: Scenario, seeds: tuple[int, ...], rmse_limit_m: float) -> None:
+    """Every seed reaches the goal without a collision, within ``rmse_limit_m`` of the standoff."""
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["reached_goal"]
+        assert metrics["collisions"] == 0
+        assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
 
 
 @pytest.mark.parametrize("kind", ["fixed_fuzzy", "los", "apf"])
@@ -25,13 +36,7 @@ def test_wall_following_on_unseen_canals(canal: str, side: str, kind: str) -> No
     centre, width, rmse_limit_m = CANALS[canal]
     current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
     scenario = canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05, kind=kind)
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        metrics = result.metrics(b)
-        assert metrics["reached_goal"]
-        assert metrics["collisions"] == 0
-        assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
+    _assert_clean_runs(scenario, (0, 1, 2), rmse_limit_m)
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
@@ -42,13 +47,7 @@ def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
     boat = ((150.0, sign * 8.5), 2.5)  # 2.5 m radius, 4 m out from the followed bank
     scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
                               current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
-    seeds = (0, 1, 2, 3)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        metrics = result.metrics(b)
-        assert metrics["reached_goal"]
-        assert metrics["collisions"] == 0
-        assert metrics["wall_distance_rmse_m"] <= 2.0
+    _assert_clean_runs(scenario, (0, 1, 2, 3), 2.0)
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
@@ -58,13 +57,7 @@ def test_fixed_fuzzy_passes_boats_that_hide_the_bank(side: str) -> None:
     through a boat's aft arc. (When only rounding was rate-limited, 3 of these 8 runs crossed the
     bank behind the launch and followed its far face: wall RMSE 14-18 m.)"""
     scenario = moored_boats_scenario(side)
-    seeds = (0, 1, 2, 3)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        metrics = result.metrics(b)
-        assert metrics["reached_goal"]
-        assert metrics["collisions"] == 0
-        assert metrics["wall_distance_rmse_m"] <= 3.0  # the boats stand 4-6 m out from the bank
+    _assert_clean_runs(scenario, (0, 1, 2, 3), 3.0)  # the boats stand 4-6 m out from the bank
 
 
 TRACKS = {name: UNSEEN_TRACKS[name] for name in ("s_curve_1.0", "fast_1.5", "turn_back_1.5",
