@@ -22,9 +22,20 @@ from missions.schema import Mission
 from missions.types import FiniteFloat, MissionModel, Name
 from planner.fuzzy import FuzzyRules
 
-__all__ = ["RuleSetFile", "Provenance", "mission_sha256", "rules_document", "load_rules", "inline_rules"]
+__all__ = ["RuleSetFile", "Provenance", "TrainingMission", "MAX_TRAINING_MISSIONS", "mission_sha256",
+           "rules_document", "load_rules", "inline_rules"]
 
 MAX_HISTORY = 10_000
+
+
+MAX_TRAINING_MISSIONS = 8
+
+
+class TrainingMission(MissionModel):
+    """A further mission a rule set was trained on (the optimised fitness is the mean over all)."""
+
+    mission_name: Name
+    mission_sha256: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
 
 
 class Provenance(MissionModel):
@@ -48,6 +59,9 @@ class Provenance(MissionModel):
                                               "(None: the whole box)")] | None = None
     tune: Literal["all", "open_water", "cautious"] = Field("all",
                                                            description="which rule parameters were optimised")
+    also_trained_on: Annotated[list[TrainingMission], Field(max_length=MAX_TRAINING_MISSIONS - 1,
+                                                            description="the other missions of the training "
+                                                                        "(mission_* is the first)")] = []
 
 
 class RuleSetFile(MissionModel):

@@ -3,7 +3,8 @@
 ``rule_cost(scenario, encoding, seeds)`` is a vectorised cost ``(S, N) -> (S,)`` for
 ``planner.optimise.minimise``: candidate ``s`` decodes to a rule base and is flown on every seed in
 ``seeds`` (common random numbers), all ``S x len(seeds)`` episodes in one ``simulate`` call; its cost
-is the mean ``planner.fitness.episode_fitness``.
+is the mean ``planner.fitness.episode_fitness``. Given several scenarios (of one task kind), the cost
+is the mean over them: one rule set trained for canals with and without obstacles, say.
 """
 
 from __future__ import annotations
@@ -28,9 +29,28 @@ __all__ = ["rule_cost", "optimise_rules", "optimiser_params", "training_seeds", 
 PLANNER_OF_METHOD = {"aco_pso": "aco_pso_fuzzy", "pso": "pso_fuzzy", "aco": "aco_pso_fuzzy"}
 
 
-def rule_cost(scenario: Scenario, encoding: RuleEncoding,
+def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding,
               seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-    """The vectorised fitness of rule vectors on ``scenario`` (flown with a fuzzy planner)."""
+    """The vectorised fitness of rule vectors on one scenario, or the mean over several of one task
+    kind (rules that must serve them all; each is flown as its own batch, on every seed)."""
+    group = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
+    if not group:
+        raise PlannerError("rule optimisation needs at least one mission")
+    if len({type(s.task) for s in group}) > 1:
+        raise PlannerError("rules are optimised over missions of one task kind")
+    costs = [_scenario_cost(s, encoding, seeds) for s in group]
+    if len(costs) == 1:
+        return costs[0]
+
+    def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.mean([c(population) for c in costs], axis=0)
+
+    return cost
+
+
+def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
+                   seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """``rule_cost`` of one scenario (flown with a fuzzy planner)."""
     if not seeds:
         raise PlannerError("rule optimisation needs at least one seed per candidate")
     fuzzy = scenario if scenario.planner.is_fuzzy else replace(
@@ -70,13 +90,14 @@ def optimiser_params(method: str, population: int) -> object:
     raise PlannerError("method must be one of aco_pso, pso, aco")
 
 
-def optimise_rules(scenario: Scenario, *, method: str = "aco_pso", population: int = 60,
+def optimise_rules(scenario: Scenario | Sequence[Scenario], *, method: str = "aco_pso", population: int = 60,
                    iterations: int = 150, seeds: Sequence[int] = (0, 1), rng: np.random.Generator | None,
                    encoding: RuleEncoding | None = None,
                    callback: Callable[[OptimiseProgress], bool | None] | None = None,
                    state: OptimiseState | None = None,
                    trust: float | None = None) -> tuple[FuzzyRules, OptimiseResult]:
-    """Optimise the rule base of ``scenario``; returns the best rules and the optimiser's result.
+    """Optimise the rule base of ``scenario`` (or of several: their mean fitness, ``rule_cost``);
+    returns the best rules and the optimiser's result.
 
     ``state`` (from a result or a progress of an earlier call with the same arguments) resumes a
     stopped run exactly; ``rng`` may then be None. ``trust`` limits the search to a region around

@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from missions.planner_settings import PlannerKind
+from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
 from server.store import Status
 
@@ -198,11 +199,18 @@ class OptimizeJobRequest(MissionChoice):
         None, description="search only within this fraction of each parameter's range around the "
                           "hand-written rules (default: the whole box)"
     )
+    also_mission_ids: Annotated[list[Id], Field(max_length=MAX_TRAINING_MISSIONS - 1)] = Field(
+        default_factory=list,
+        description="stored missions of the same task kind to train the same rules on as well (the "
+                    "fitness is the mean over all missions)",
+    )
 
     @model_validator(mode="after")
     def _checks(self) -> OptimizeJobRequest:
-        if self.population * self.iterations * self.episodes > MAX_EPISODES_PER_JOB:
-            raise ValueError(f"population x iterations x episodes must be <= {MAX_EPISODES_PER_JOB}")
+        missions = 1 + len(self.also_mission_ids)
+        if self.population * self.iterations * self.episodes * missions > MAX_EPISODES_PER_JOB:
+            raise ValueError("population x iterations x episodes x missions must be <= "
+                             f"{MAX_EPISODES_PER_JOB}")
         return self
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from missions import MissionError, load_mission
 from missions.bundled_rules import bundled_rules
 from missions.compile import compile_mission
-from missions.rules_file import load_rules, rules_document
+from missions.rules_file import MAX_TRAINING_MISSIONS, load_rules, rules_document
 from missions.trajectory_export import trajectory_csv
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules
@@ -50,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rules", type=Path, help="fly this auv-rules/1 rule set (from optimize)")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     opt = sub.add_parser("optimize", help="optimise the fuzzy rules for a mission (ACO-PSO, PSO or ACO_R)")
-    opt.add_argument("mission", help="mission JSON file")
+    opt.add_argument("mission", nargs="+",
+                     help=f"mission JSON file; up to {MAX_TRAINING_MISSIONS} of one task kind train one "
+                          "rule set on all of them (the mean fitness)")
     opt.add_argument("--method", choices=("aco_pso", "pso", "aco"), default="aco_pso")
     opt.add_argument("--population", type=_bounded(4, 1000, "population"), default=60)
     opt.add_argument("--iterations", type=_bounded(1, 10_000, "iterations"), default=150)
@@ -199,13 +201,19 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    mission = load_mission(Path(args.mission))
-    max_time_s = compile_mission(mission).sim.max_time_s
+    if len(args.mission) > MAX_TRAINING_MISSIONS:
+        return _error(f"optimize takes at most {MAX_TRAINING_MISSIONS} missions")
+    missions = [load_mission(Path(path)) for path in args.mission]
+    mission, also = missions[0], missions[1:]
+    if len({m.task.kind for m in missions}) > 1:
+        kinds = ", ".join(f"{path} ({m.task.kind})" for path, m in zip(args.mission, missions, strict=True))
+        return _error(f"the missions of one optimisation must share a task kind: {kinds}")
+    max_time_s = min(compile_mission(m).sim.max_time_s for m in missions)
     if args.train_time is not None and not 1.0 <= args.train_time <= max_time_s:
         return _error(f"--train-time must be in 1 .. {max_time_s:g} s")
     if args.trust is not None and not 0.0 < args.trust <= 1.0:
         return _error("--trust must be in (0, 1]")
-    scenario = optimisation_scenario(mission, args.train_time)
+    scenarios = [optimisation_scenario(m, args.train_time) for m in missions]
     seeds = training_seeds(args.seed, args.episodes)
     started = time.perf_counter()
     budget = args.population * args.iterations
@@ -219,7 +227,7 @@ def _optimize(args: argparse.Namespace) -> int:
             sys.stderr.flush()
         return True
 
-    rules, result = optimise_rules(scenario, method=args.method, population=args.population,
+    rules, result = optimise_rules(scenarios, method=args.method, population=args.population,
                                    iterations=args.iterations, seeds=seeds,
                                    rng=np.random.default_rng(args.seed), callback=progress, trust=args.trust,
                                    encoding=RuleEncoding.for_scope(args.tune))
@@ -228,7 +236,7 @@ def _optimize(args: argparse.Namespace) -> int:
     provenance = optimisation_provenance(mission, method=args.method, seed=args.seed, seeds=seeds,
                                          population=args.population, iterations=args.iterations,
                                          result=result, training_time_s=time.perf_counter() - started,
-                                         trust=args.trust, tune=args.tune)
+                                         trust=args.trust, tune=args.tune, also=also)
     text = json.dumps(rules_document(rules, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
@@ -237,7 +245,8 @@ def _optimize(args: argparse.Namespace) -> int:
         args.out.write_text(text)
     except OSError as exc:
         return _error(f"--out: cannot write {args.out}: {exc.strerror}")
-    sys.stdout.write(f"{args.out}: {args.method} rules for {mission.name}, best fitness {result.cost:.4f} "
+    names = ", ".join(m.name for m in missions)
+    sys.stdout.write(f"{args.out}: {args.method} rules for {names}, best fitness {result.cost:.4f} "
                      f"after {result.evaluations} evaluations\n")
     return EXIT_OK
 

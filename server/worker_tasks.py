@@ -17,6 +17,7 @@ import json
 import os
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -183,8 +184,10 @@ def optimisation_provenance(
     training_time_s: float,
     trust: float | None = None,
     tune: str = "all",
+    also: Sequence[Mission] = (),
 ) -> dict[str, Any]:
-    """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation."""
+    """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation (on ``mission``
+    and the missions ``also``)."""
     return {
         "mission_name": mission.name,
         "mission_sha256": mission_sha256(mission),
@@ -200,6 +203,7 @@ def optimisation_provenance(
         "training_time_s": round(training_time_s, 3),
         "trust": trust,
         "tune": tune,
+        "also_trained_on": [{"mission_name": m.name, "mission_sha256": mission_sha256(m)} for m in also],
     }
 
 
@@ -213,14 +217,16 @@ def optimise_chunk(
 ) -> dict[str, Any]:
     """Go on with an optimisation for about ``budget_s`` seconds (at least one iteration).
 
-    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s, trust, tune``. Returns
+    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s, trust, tune``
+    and ``also_missions`` (the JSON of further missions trained on at once). Returns
     ``{"checkpoint", "progress", "done"}`` and, when done, ``"rules_document"`` (``auv-rules/1``)
     and ``"result"``.
     """
     mission = _mission(mission_json)
+    also = [_mission(text) for text in request.get("also_missions", [])]
     method, population, iterations = request["method"], request["population"], request["iterations"]
     seeds = training_seeds(request["seed"], request["episodes"])
-    scenario = optimisation_scenario(mission, request.get("train_time_s"))
+    scenarios = [optimisation_scenario(m, request.get("train_time_s")) for m in [mission, *also]]
     state, spent_s = (None, 0.0) if checkpoint is None else decode_state(checkpoint)
     started = time.perf_counter()
 
@@ -228,7 +234,7 @@ def optimise_chunk(
         return time.perf_counter() - started < budget_s
 
     rules, result = optimise_rules(
-        scenario,
+        scenarios,
         method=method,
         population=population,
         iterations=iterations,
@@ -266,6 +272,7 @@ def optimise_chunk(
             training_time_s=spent_s,
             trust=request.get("trust"),
             tune=request.get("tune", "all"),
+            also=also,
         )
         out["rules_document"] = rules_document(rules, provenance)
         out["result"] = {

@@ -63,6 +63,14 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         studio.store, body.mission_id, body.mission, "mission_id" if body.mission_id else "mission"
     )
     check_compiles(ref, "fixed_fuzzy")  # every candidate flies the mission with a fuzzy planner
+    also = []
+    for k, mission_id in enumerate(body.also_mission_ids):
+        other = resolve_mission(studio.store, mission_id, None, f"also_mission_ids[{k}]")
+        check_compiles(other, "fixed_fuzzy")
+        if other.mission.task.kind != ref.mission.task.kind:
+            raise problem("body", other.path, f"a {other.mission.task.kind} mission cannot share rules with "
+                                              f"the {ref.mission.task.kind} mission being optimised")
+        also.append(other)
     request = {
         "kind": "optimize",
         "mission": ref.text,
@@ -76,6 +84,8 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         "train_time_s": body.train_time_s,
         "trust": body.trust,
         "tune": body.tune,
+        "also_missions": [other.text for other in also],
+        "also_mission_ids": [other.mission_id for other in also],
     }
     progress: dict[str, Any] = {
         "evaluations_done": 0,

@@ -49,3 +49,24 @@ def test_optimise_rules_spends_the_budget_and_returns_its_best(short_canal) -> N
     again = rule_cost(short_canal, encoding, seeds=(0,))(encoding.encode(rules)[None, :])[0]
     assert again == pytest.approx(result.cost)
     assert rules.name == "pso-optimised"
+
+
+def test_cost_over_several_missions_is_the_mean_of_their_costs(short_canal) -> None:
+    """One rule set trained for several missions scores the mean of their costs; a lone mission in a
+    list scores as itself; missions of different task kinds are refused."""
+    from planner.errors import PlannerError
+    from tests.planner.target_cases import curving_track, target_scenario
+
+    bent = canal_scenario(np.array([[0.0, 0.0], [100.0, 0.0], [160.0, 60.0]]), 24.0, "port")
+    bent = replace(bent, sim=replace(bent.sim, max_time_s=60.0))
+    encoding = RuleEncoding.default()
+    box = encoding.bounds()
+    population = np.stack([encoding.encode(encoding.template), box.mean(axis=1)])
+    each = [rule_cost(s, encoding, seeds=(1, 2))(population) for s in (short_canal, bent)]
+    assert not np.allclose(each[0], each[1])  # the two missions score differently
+    both = rule_cost([short_canal, bent], encoding, seeds=(1, 2))(population)
+    np.testing.assert_array_equal(both, (each[0] + each[1]) / 2.0)
+    np.testing.assert_array_equal(rule_cost([bent], encoding, seeds=(1, 2))(population), each[1])
+    times, positions = curving_track(1.0, 30.0, [(10.0, 2.0)])
+    with pytest.raises(PlannerError, match="one task kind"):
+        rule_cost([short_canal, target_scenario(times, positions)], encoding, seeds=(1,))

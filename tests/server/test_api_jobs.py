@@ -96,6 +96,32 @@ def test_a_scoped_trust_region_job_equals_the_same_optimisation_in_process(clien
     assert {e["path"] for e in bad.json()["detail"]} >= {"trust", "tune"}
 
 
+def test_a_job_trains_one_rule_set_on_several_stored_missions(client: TestClient) -> None:
+    """``also_mission_ids``: the fitness is the mean over the missions, as in process; the provenance
+    names them all; a mission of another task kind, or an unknown id, is refused at its index."""
+    doc = short_target()
+    other = {**short_target(), "name": "target-in-a-cross-current"}
+    cross_current = {"kind": "uniform", "velocity_mps": [0.0, 0.3]}
+    other["environment"] = {**other["environment"], "current": cross_current}
+    other_id = client.post("/api/missions", json=other).json()["id"]
+    job_id = _optimize(client, doc, method="pso", also_mission_ids=[other_id], **SMALL)
+    job = wait_until_over(client, f"/api/jobs/{job_id}")
+    assert job["status"] == "succeeded", job["error"]
+    scenarios = [optimisation_scenario(load_mission(d), SMALL["train_time_s"]) for d in (doc, other)]
+    _, reference = optimise_rules(scenarios, method="pso", population=SMALL["population"],
+                                  iterations=SMALL["iterations"],
+                                  seeds=training_seeds(SMALL["seed"], SMALL["episodes"]),
+                                  rng=np.random.default_rng(SMALL["seed"]))
+    assert job["result"]["best_fitness"] == reference.cost
+    provenance = client.get(f"/api/rules/{stored_id(job)}").json()["provenance"]
+    assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["target-in-a-cross-current"]
+    canal_id = client.post("/api/missions", json=example("canal_wall_following")).json()["id"]
+    for ids, path in (([other_id, canal_id], "also_mission_ids[1]"), (["m_nope"], "also_mission_ids[0]")):
+        bad = client.post("/api/jobs", json={"kind": "optimize", "mission": doc, "also_mission_ids": ids})
+        assert bad.status_code == 422, bad.text
+        assert path in [e["path"] for e in bad.json()["detail"]]
+
+
 def stored_id(job: dict[str, Any]) -> str:
     return str(job["result"]["rules_id"])
 

@@ -137,6 +137,33 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     assert json.loads(capsys.readouterr().out)["planner"] == "pso_fuzzy"
 
 
+def test_optimize_trains_one_rule_set_on_several_missions(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from missions import load_mission
+    from missions.rules_file import load_rules, mission_sha256
+
+    first = _short_target(tmp_path)
+    second = tmp_path / "other.json"
+    doc = json.loads(first.read_text())
+    doc["name"] = "target-in-a-cross-current"
+    doc["environment"]["current"] = {"kind": "uniform", "velocity_mps": [0.0, 0.3]}
+    second.write_text(json.dumps(doc))
+    out = tmp_path / "rules.json"
+    assert main(["optimize", str(first), str(second), "--method", "pso", "--population", "4",
+                 "--iterations", "1", "--episodes", "1", "--out", str(out), "--quiet"]) == 0
+    assert "target-in-a-cross-current" in capsys.readouterr().out
+    provenance = load_rules(out)[1].provenance
+    assert provenance.mission_sha256 == mission_sha256(load_mission(first))
+    assert [(m.mission_name, m.mission_sha256) for m in provenance.also_trained_on] == [
+        ("target-in-a-cross-current", mission_sha256(load_mission(second)))]
+    # missions of different task kinds cannot share a rule set: a clear error, nothing written
+    out.unlink()
+    canal = EXAMPLES / "canal_wall_following.json"
+    assert main(["optimize", str(first), str(canal), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "share a task kind" in err and "wall_following" in err and not out.exists()
+
+
 def test_bad_rules_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "rules.json"
     bad.write_text(json.dumps({"format": "auv-rules/1", "name": "x"}))
