@@ -32,7 +32,7 @@ from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from planner.tasks import WallFollowingTask  # noqa: E402
-from tests.planner.canal_cases import moored_boats_scenario, unseen_canal_scenarios  # noqa: E402
+from tests.planner.canal_cases import MOORED_BOAT_LAYOUTS, moored_boats_scenario, unseen_canal_scenarios  # noqa: E402
 from tests.planner.target_cases import unseen_track_scenarios  # noqa: E402
 
 EXAMPLES = ROOT / "missions" / "examples"
@@ -51,8 +51,8 @@ def wall_cases(seeds: tuple[int, ...]) -> list[Case]:
                               planner_kind="fixed_fuzzy")
     cases = [Case("example canal", example, tuple(range(100, 110)))]
     cases += [Case(name, scenario, seeds) for name, scenario in unseen_canal_scenarios().items()]
-    cases += [Case(f"moored boats {side}", moored_boats_scenario(side), seeds)
-              for side in ("starboard", "port")]
+    cases += [Case(f"moored boats ({layout}) {side}", moored_boats_scenario(side, layout), seeds)
+              for layout in MOORED_BOAT_LAYOUTS for side in ("starboard", "port")]
     return cases
 
 

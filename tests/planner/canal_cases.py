@@ -123,14 +123,25 @@ def point_along(centre: NDArray[np.float64], along_m: float, right_m: float) -> 
     return float(base[0] - right_m * direction[1]), float(base[1] + right_m * direction[0])
 
 
-def moored_boats_scenario(side: str = "starboard") -> Scenario:
-    """A 22 m canal with two bends, a launch (2 m radius) and a barge (3 m) moored along the followed
-    bank, their outer edges on or past the offset path, a boat on the far bank, and 0.2 m/s of
-    current setting onto the followed bank: boats smaller than the reach of a line fit hide the bank
-    behind them, and the line fitted through a boat's aft arc runs across the canal into that bank."""
+# (centre-line bends, then boats: (metres along, metres out from the centre towards the followed
+# bank, radius)); the last boat lies on the far bank
+MOORED_BOAT_LAYOUTS = {
+    "bend away first": ([(220.0, -35.0, 120.0), (430.0, 20.0, 80.0)], 600.0,
+                        [(130.0, 9.0, 2.0), (380.0, 8.0, 3.0), (300.0, -8.5, 2.5)]),
+    "bend towards first": ([(150.0, 30.0, 100.0), (330.0, -25.0, 90.0)], 500.0,
+                           [(110.0, 8.8, 2.2), (300.0, 8.2, 2.8), (240.0, -8.5, 2.5)]),
+}
+
+
+def moored_boats_scenario(side: str = "starboard", layout: str = "bend away first") -> Scenario:
+    """A 22 m canal with two bends, a launch and a barge moored along the followed bank, their outer
+    edges on or past the offset path, a boat on the far bank, and 0.2 m/s of current setting onto the
+    followed bank: boats smaller than the reach of a line fit hide the bank behind them, and the line
+    fitted through a boat's aft arc runs across the canal into that bank. ``layout`` is a key of
+    ``MOORED_BOAT_LAYOUTS`` (bends are to the followed side for "towards")."""
     sign = 1.0 if side == "starboard" else -1.0
-    centre = smooth_centre(600.0, [(220.0, -35.0 * sign, 120.0), (430.0, 20.0 * sign, 80.0)])
-    boats = [(point_along(centre, 130.0, 9.0 * sign), 2.0), (point_along(centre, 380.0, 8.0 * sign), 3.0),
-             (point_along(centre, 300.0, -8.5 * sign), 2.5)]
+    bends, length_m, boats_at = MOORED_BOAT_LAYOUTS[layout]
+    centre = smooth_centre(length_m, [(at, sign * turn, over) for at, turn, over in bends])
+    boats = [(point_along(centre, along, sign * out), radius) for along, out, radius in boats_at]
     return canal_scenario(centre, 22.0, side, current_mps=(0.05, 0.2 * sign), gust_sigma_mps=0.05,
                           obstacles=boats)
