@@ -203,7 +203,12 @@ def _run(args: argparse.Namespace) -> int:
 def _optimize(args: argparse.Namespace) -> int:
     if len(args.mission) > MAX_TRAINING_MISSIONS:
         return _error(f"optimize takes at most {MAX_TRAINING_MISSIONS} missions")
-    missions = [load_mission(Path(path)) for path in args.mission]
+    missions = []
+    for path in args.mission:
+        try:
+            missions.append(load_mission(Path(path)))
+        except MissionError as exc:  # several files: say which one
+            return _error(f"{path}: {exc}")
     mission, also = missions[0], missions[1:]
     if len({m.task.kind for m in missions}) > 1:
         kinds = ", ".join(f"{path} ({m.task.kind})" for path, m in zip(args.mission, missions, strict=True))

@@ -162,6 +162,12 @@ def test_optimize_trains_one_rule_set_on_several_missions(tmp_path: Path,
     assert main(["optimize", str(first), str(canal), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "share a task kind" in err and "wall_following" in err and not out.exists()
+    # a bad file among several is named
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "auv-mission/1"}))
+    assert main(["optimize", str(first), str(bad), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "name" in err and not out.exists()
 
 
 def test_bad_rules_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
