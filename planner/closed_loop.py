@@ -17,7 +17,7 @@ from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.current import sample_current
 from planner.geometry import candidate_range, ray_circle, ray_segment
-from planner.jit import jit, jit_parallel, prange, run_dynamically
+from planner.jit import borrowed, jit, jit_parallel, prange, run_dynamically
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     decide,
@@ -28,7 +28,7 @@ from planner.local_planner import (
     step_reward,
     water_speed_for_ground_speed,
 )
-from planner.occupancy_grid import occupied_near, update_ping
+from planner.occupancy_grid import MAX_RAYS_PER_PING, PING_BLOCK_CELLS, fuse_ping, occupied_near, ray_starts
 from planner.perception import (
     N_SECTORS,
     N_WALL,
@@ -42,6 +42,7 @@ from planner.perception import (
     W_ROUNDING,
     estimate_wall,
     limit_wall_turn,
+    point_distances,
     point_is_valid,
     push_point,
     remember_wall,
@@ -116,16 +117,19 @@ def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts
 @jit
 def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm,
           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
-          ray_offsets, noise, uniform, pings, record_pings, grid_ok):
+          ray_offsets, noise, uniform, pings, record_pings, grid_ok, starts, cells, masses):
     """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
     vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
     arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws: views are made once per call, since
-    every view of a batch array bumps a reference count that both threads share."""
+    every view of a batch array bumps a reference count that both threads share. ``starts, cells,
+    masses``: ``fuse_ping``'s table and scratch space."""
     s_n = prev[0] + frac * (vs[0] - prev[0])
     s_e = prev[1] + frac * (vs[1] - prev[1])
     s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vs[2] - prev[2]))
     head = ax[A_HEAD]
     axis = s_yaw + head
+    axis_n = math.cos(axis)
+    axis_e = math.sin(axis)
     sonar_range = cfg[L.C_SONAR_RANGE]
     tgt_n = 0.0
     tgt_e = 0.0
@@ -134,10 +138,15 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
     best = math.inf
     best_target = False
     for k in range(ray_offsets.shape[0]):
-        ang = axis + ray_offsets[k]
-        r, is_t = _cast_ray(s_n, s_e, math.cos(ang), math.sin(ang), tp, sonar_range, segments, seg_meta,
-                            seg_starts, seg_items, circles, has_target, tgt_n, tgt_e,
-                            cfg[L.C_TARGET_RADIUS])
+        if ray_offsets[k] == 0.0:
+            d_n = axis_n
+            d_e = axis_e
+        else:
+            ang = axis + ray_offsets[k]
+            d_n = math.cos(ang)
+            d_e = math.sin(ang)
+        r, is_t = _cast_ray(s_n, s_e, d_n, d_e, tp, sonar_range, segments, seg_meta, seg_starts, seg_items,
+                            circles, has_target, tgt_n, tgt_e, cfg[L.C_TARGET_RADIUS])
         if r < best:
             best = r
             best_target = is_t
@@ -156,17 +165,17 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
                 flags = PING_TARGET
         else:
             flags = PING_NO_RETURN
-        update_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
-                    cfg[L.C_CELL], s_n, s_e, axis, measured if has_return else sonar_range, has_return,
-                    not best_target, sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE],
-                    cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT], dty)
+        fuse_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], s_n, s_e, axis,
+                  axis_n, axis_e, measured if has_return else sonar_range, has_return, not best_target,
+                  sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT],
+                  dty, starts, cells, masses)
         if has_return:
-            hit_n = s_n + measured * math.cos(axis)
-            hit_e = s_e + measured * math.sin(axis)
+            hit_n = s_n + measured * axis_n
+            hit_e = s_e + measured * axis_e
             if best_target:
                 # the echo comes from the near side of a target of known radius: track its centre
                 centre = measured + cfg[L.C_TARGET_RADIUS]
-                T.update_track(trk, tp, s_n + centre * math.cos(axis), s_e + centre * math.sin(axis),
+                T.update_track(trk, tp, s_n + centre * axis_n, s_e + centre * axis_e,
                                cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
             else:
                 if occupied_near(occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
@@ -214,6 +223,19 @@ def _record(hist, row, t_s, vs, ax, course, speed_cmd, heading_cmd, wall_sensed,
 
 
 @jit
+def _carve(buffer, offset, n):
+    """The next ``n`` elements of a 1-D ``buffer`` from ``offset``, and the offset after them."""
+    return buffer[offset:offset + n], offset + n
+
+
+@jit
+def _hold(*owned):
+    """Nothing: called last, it keeps the buffers it is given (and so their borrowed views) alive
+    until then."""
+    return len(owned)
+
+
+@jit
 def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
                      pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                      has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east,
@@ -225,24 +247,67 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     kind = int(cfg[L.C_KIND])
     side = cfg[L.C_SIDE]
     n_rays = int(cfg[L.C_RAYS])
-    prev = np.empty(5)
-    valid = np.zeros(points.shape[1], dtype=np.bool_)
-    fit_member = np.zeros(points.shape[1], dtype=np.int64)
-    grid_ok = np.ones(points.shape[1], dtype=np.bool_)
-    wall = np.zeros(N_WALL)
-    ahead_line = np.zeros(N_WALL)
-    sect_dist = np.empty(N_SECTORS)
-    sect_n = np.zeros(N_SECTORS)
-    sect_e = np.zeros(N_SECTORS)
-    fuzzy_x = np.zeros(9)
-    firing = np.zeros(centres.shape[1])
-    choice = np.zeros(centres.shape[1], dtype=np.int64)
-    ray_offsets = np.empty(n_rays)
-    # this vehicle's rows, made once (every view of a batch array bumps a shared reference count)
-    vs, ax, trk, pts, pm, hist = vstate[b], aux[b], track[b], points[b], pmeta[b], history[b]
-    occ, emp, stmp, dty = grid_occ[b], grid_emp[b], stamp[b], dirty[b]
-    cen, wid, con, qs, ex = centres[b], widths[b], consequents[b], qstate[b], explore[b]
-    nz, un = noise[b], uniform[b]
+    n_points = points.shape[1]
+    n_rules = centres.shape[1]
+    # Every array the step loop hands to a call is borrowed (``planner.jit.borrowed``): an owned one
+    # costs an atomic add and subtract on its allocation's reference count per call (a tenth of the
+    # loop's time), and the batch arrays' counts are shared by both threads. The loop's own arrays
+    # are views into two buffers owned here until the end of the call (``_hold``).
+    float_own = np.zeros(5 + 3 * n_points + 2 * N_WALL + 3 * N_SECTORS + 9 + n_rules + n_rays
+                         + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 6 * PING_BLOCK_CELLS + 5 + N_AUX
+                         + T.N_TRACK)
+    int_own = np.zeros(2 * n_points + n_rules + 2 * PING_BLOCK_CELLS + 2, dtype=np.int64)
+    fs = borrowed(float_own)
+    ints = borrowed(int_own)
+    prev, o = _carve(fs, 0, 5)
+    # the usable points of the step, in buffer order, north and east apart: the per-step loops of
+    # perception and the planner read them contiguously, without a validity test per point
+    use_n, o = _carve(fs, o, n_points)
+    use_e, o = _carve(fs, o, n_points)
+    use_d, o = _carve(fs, o, n_points)
+    wall, o = _carve(fs, o, N_WALL)
+    ahead_line, o = _carve(fs, o, N_WALL)
+    sect_dist, o = _carve(fs, o, N_SECTORS)
+    sect_n, o = _carve(fs, o, N_SECTORS)
+    sect_e, o = _carve(fs, o, N_SECTORS)
+    fuzzy_x, o = _carve(fs, o, 9)
+    firing, o = _carve(fs, o, n_rules)
+    ray_offsets, o = _carve(fs, o, n_rays)
+    starts_flat, o = _carve(fs, o, MAX_RAYS_PER_PING * MAX_RAYS_PER_PING)
+    starts = starts_flat.reshape((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
+    ray_starts(cfg[L.C_HALF_BEAM], cfg[L.C_CELL], starts)
+    masses_flat, o = _carve(fs, o, 6 * PING_BLOCK_CELLS)
+    masses = masses_flat.reshape((6, PING_BLOCK_CELLS))
+    # the small per-vehicle state, copied in and out: rows of neighbouring vehicles share cache lines,
+    # and the two threads fly neighbouring vehicles at the same time
+    vs, o = _carve(fs, o, 5)
+    ax, o = _carve(fs, o, N_AUX)
+    trk, o = _carve(fs, o, T.N_TRACK)
+    vs[:] = vstate[b]
+    ax[:] = aux[b]
+    trk[:] = track[b]
+    fit_member, o = _carve(ints, 0, n_points)
+    grid_ok, o = _carve(ints, o, n_points)  # 1: the grid still confirms the point
+    grid_ok[:] = 1
+    choice, o = _carve(ints, o, n_rules)
+    cells_flat, o = _carve(ints, o, 2 * PING_BLOCK_CELLS)
+    cells = cells_flat.reshape((2, PING_BLOCK_CELLS))
+    pm, o = _carve(ints, o, 2)
+    pm[:] = pmeta[b]
+    # this vehicle's rows and the shared inputs: the caller holds them for the whole call
+    pts = borrowed(points[b])
+    hist = borrowed(history[b])
+    occ, emp, stmp, dty = borrowed(grid_occ[b]), borrowed(grid_emp[b]), borrowed(stamp[b]), borrowed(dirty[b])
+    cen, wid, con = borrowed(centres[b]), borrowed(widths[b]), borrowed(consequents[b])
+    qs, ex = borrowed(qstate[b]), borrowed(explore[b])
+    nz, un, gn = borrowed(noise[b]), borrowed(uniform[b]), borrowed(gust_noise[b])
+    cfg, waypoints, start_pos = borrowed(cfg), borrowed(waypoints), borrowed(start_pos)
+    segments, seg_meta, seg_starts = borrowed(segments), borrowed(seg_meta), borrowed(seg_starts)
+    seg_items, circles, tgt_times, tgt_pos = borrowed(seg_items), borrowed(circles), borrowed(tgt_times), \
+        borrowed(tgt_pos)
+    cur_times, cur_origin = borrowed(cur_times), borrowed(cur_origin)
+    cur_north, cur_east, scales = borrowed(cur_north), borrowed(cur_east), borrowed(scales)
+    pings = borrowed(pings)
     for k in range(n_rays):
         ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
     for k in range(n_steps):
@@ -268,8 +333,13 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 grid_ok[q] = point_is_valid(pts, q, t, math.inf, occ, emp,
                                             cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                             cfg[L.C_OCC_BELIEF] * 0.75)
+        n_use = 0
         for q in range(count):
-            valid[q] = grid_ok[q] and t - pts[q, 2] <= cfg[L.C_MAX_AGE]
+            if grid_ok[q] and t - pts[q, 2] <= cfg[L.C_MAX_AGE]:
+                use_n[n_use] = pts[q, 0]
+                use_e[n_use] = pts[q, 1]
+                n_use += 1
+        point_distances(use_n, use_e, n_use, pos_n, pos_e, use_d)
         vg_n = ax[A_VG_N]
         vg_e = ax[A_VG_E]
         vg = math.hypot(vg_n, vg_e)
@@ -288,7 +358,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
             has_prev = t - ax[A_WALL_T] <= cfg[L.C_WALL_MEMORY]
             # no hysteresis while rounding an end point: a wall further on may take over
             penalty = 0.0 if ax[A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
-            estimate_wall(pts, valid, count, pos_n, pos_e, yaw, course_n, course_e, side,
+            estimate_wall(use_n, use_e, use_d, n_use, pos_n, pos_e, yaw, course_n, course_e, side,
                           cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
                           ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                           penalty, occ, emp, cfg[L.C_GRID_N0],
@@ -310,7 +380,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 # dead reckoning on the last line for a while
                 remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                               pos_n, pos_e, side, wall)
-        sector_obstacles(pts, valid, count, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
+        sector_obstacles(use_n, use_e, use_d, n_use, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
                          cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
         # --- goal geometry and decision ---
         sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
@@ -367,20 +437,20 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         # --- sonar pings during the step, each with its own pose ---
         slot = 0
         t_end = t + dt
-        while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[2]:
+        while ax[A_NEXT_PING] < t_end - 1e-12 and slot < nz.shape[1]:
             tp = ax[A_NEXT_PING]
             frac = (tp - t) / dt
             _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
                   seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
-                  nz, un, pings, record_pings, grid_ok)
+                  nz, un, pings, record_pings, grid_ok, starts, cells, masses)
             ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
             slot += 1
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
         # --- gust (Gauss-Markov) ---
-        ax[A_GUST_N] = cfg[L.C_GUST_A] * ax[A_GUST_N] + cfg[L.C_GUST_B] * gust_noise[b, k, 0]
-        ax[A_GUST_E] = cfg[L.C_GUST_A] * ax[A_GUST_E] + cfg[L.C_GUST_B] * gust_noise[b, k, 1]
+        ax[A_GUST_N] = cfg[L.C_GUST_A] * ax[A_GUST_N] + cfg[L.C_GUST_B] * gn[k, 0]
+        ax[A_GUST_E] = cfg[L.C_GUST_A] * ax[A_GUST_E] + cfg[L.C_GUST_B] * gn[k, 1]
         wall_sensed = wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
         _record(hist, step + 1, t_end, vs, ax, course, speed_cmd, heading_cmd, wall_sensed, trk, c_n, c_e,
                 cfg[L.C_TRK_REF_RADIUS])
@@ -409,6 +479,11 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 ax[A_DONE] = 1.0
         if ax[A_DONE] > 0.5:
             ax[A_DONE_STEP] = step + 1.0
+    vstate[b, :] = vs
+    aux[b, :] = ax
+    track[b, :] = trk
+    pmeta[b, :] = pm
+    _hold(float_own, int_own)
 
 
 @jit

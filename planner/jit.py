@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import Any, TypeVar, cast
 
 import numba
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_parallel", "prange", "run_dynamically"]
+__all__ = ["jit", "jit_parallel", "prange", "run_dynamically", "borrowed"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -73,3 +75,29 @@ def run_dynamically(kernel: Callable[..., Any], *args: Any) -> None:
     """
     with numba.parallel_chunksize(1):
         kernel(*args)
+
+
+@intrinsic
+def borrowed(_typingctx: Any, array: Any) -> Any:
+    """``borrowed(a)`` (in compiled code): ``a`` itself, minus its reference count.
+
+    numba counts references per allocation, with an atomic add and subtract on the allocation's
+    counter for every array handed to a call. A batch's vehicles are views of shared allocations
+    (and share the read-only inputs), so on two threads every call in the step loop made the two
+    cores fight over the same few cache lines. A borrowed array carries no owner (a null meminfo,
+    which numba's reference counting skips); it must not outlive the array it was made from, so
+    borrow only arrays a caller keeps alive for the whole call (the kernel's arguments).
+    """
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, _signature: Any, args: Any) -> Any:
+        source = context.make_array(array)(context, builder, value=args[0])
+        view = context.make_array(array)(context, builder)
+        for field in ("data", "shape", "strides", "itemsize", "nitems"):
+            setattr(view, field, getattr(source, field))
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        view.parent = cgutils.get_null_value(view.parent.type)
+        return view._getvalue()
+
+    return array(array), codegen

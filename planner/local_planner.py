@@ -56,7 +56,7 @@ CORNER_RADIUS_FACTOR = 2.0
 
 
 @jit
-def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
+def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
                      sect_dist, sect_n, sect_e):
     """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none).
 
@@ -70,14 +70,12 @@ def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, e
     c_yaw = math.cos(yaw)
     s_yaw = math.sin(yaw)
     for k in range(count):
-        if not valid[k]:
-            continue
-        rel_n = points[k, 0] - pos_n
-        rel_e = points[k, 1] - pos_e
-        d = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+        rel_n = pts_n[k] - pos_n
+        rel_e = pts_e[k] - pos_e
+        d = pts_d[k]
         if has_wall:
             lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)
-            protrusion = (points[k, 0] - wall[W_N]) * wall[W_NN] + (points[k, 1] - wall[W_E]) * wall[W_NE]
+            protrusion = (pts_n[k] - wall[W_N]) * wall[W_NN] + (pts_e[k] - wall[W_E]) * wall[W_NE]
             if lateral > -1.0 and protrusion < explained_m:
                 continue
             if lateral < -1.0 and d > standoff_m:
@@ -86,8 +84,8 @@ def sector_obstacles(points, valid, count, pos_n, pos_e, yaw, wall, side_sign, e
         sector = int(math.floor((bearing + 0.5 * SECTOR_WIDTH_RAD) / SECTOR_WIDTH_RAD)) % N_SECTORS
         if d < sect_dist[sector]:
             sect_dist[sector] = d
-            sect_n[sector] = points[k, 0]
-            sect_e[sector] = points[k, 1]
+            sect_n[sector] = pts_n[k]
+            sect_e[sector] = pts_e[k]
 
 
 @jit

@@ -26,10 +26,12 @@ from planner.errors import PlannerError
 from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
-__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "cell_of", "believed_occupied", "occupied_near",
+__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts", "MAX_RAYS_PER_PING",
+           "PING_BLOCK_CELLS", "cell_of", "believed_occupied", "occupied_near",
            "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
+PING_BLOCK_CELLS = 1024  # fuse_ping's scratch: cells collected before their evidence is computed
 TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cells
 
 
@@ -105,16 +107,14 @@ def occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, north_m, east_
 
 
 @jit
-def _fuse_cell(grid_occ, grid_emp, i, j, ev_occ, ev_emp, keep):
-    occ = grid_occ[i, j] * keep
-    emp = grid_emp[i, j] * keep
-    occ, emp, _ = combine(occ, emp, ev_occ, ev_emp)
-    total = occ + emp
-    if total > 1.0:
-        occ /= total
-        emp /= total
-    grid_occ[i, j] = occ
-    grid_emp[i, j] = emp
+def ray_starts(half_beam_rad, cell_m, out):
+    """Where each ray of a beam starts adding cells: ``out[n, k]`` for ray ``k`` of ``n`` (``out
+    (MAX_RAYS_PER_PING, MAX_RAYS_PER_PING)``). An off-axis ray only adds cells once it is half a cell
+    away from the axis; the table depends on the sonar and the grid only, so a run fills it once."""
+    for n_rays in range(1, out.shape[0]):
+        for k in range(n_rays):
+            offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
+            out[n_rays, k] = 0.0 if offset == 0.0 else 0.5 * cell_m / math.tan(abs(offset))
 
 
 @jit
@@ -127,24 +127,50 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
     free to ``sonar_range_m`` (region II only). ``occupied_evidence`` False suppresses region I.
     ``dirty (TI, TJ)`` (``dirty_map_shape``) gets a 1 for the tile of every cell written, so a grid
     reused for the next episode is reset tile by tile, not whole (``clear_dirty_tiles``).
+    ``fuse_ping`` is the same with its tables and scratch space given (the simulator's step loop).
+    """
+    starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
+    ray_starts(half_beam_rad, cell_m, starts)
+    cells = np.empty((2, PING_BLOCK_CELLS), dtype=np.int64)
+    masses = np.empty((6, PING_BLOCK_CELLS))
+    return fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, sensor_n, sensor_e,
+                     axis_rad, math.cos(axis_rad), math.sin(axis_rad), measured_m, has_return,
+                     occupied_evidence, sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount,
+                     dirty, starts, cells, masses)
+
+
+@jit
+def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, sensor_n, sensor_e, axis_rad,
+              axis_n, axis_e, measured_m, has_return, occupied_evidence, sonar_range_m, half_beam_rad,
+              tolerance_m, max_occupied, discount, dirty, starts, cells, masses):
+    """``update_ping`` given ``axis_n, axis_e`` (cos and sin of the axis), the ``ray_starts`` table
+    ``starts`` and scratch space ``cells (2, C)`` int, ``masses (6, C)``.
+
+    The rays are walked first, collecting the cells new to this ping (the stamp); their evidence is
+    then computed in one branch-free pass (vectorised: the square root and divisions of every cell
+    dominate) and written back. A cell's evidence depends on the cell alone, not on the ray that
+    found it, so this is the cell-by-cell fusion in another order: the same numbers. More than ``C``
+    cells are fused ``C`` at a time.
     """
     n_i, n_j = grid_occ.shape
     reach = (measured_m + tolerance_m) if has_return else sonar_range_m
     reach = min(reach, sonar_range_m)
-    keep = 1.0 - discount
-    axis_n = math.cos(axis_rad)
-    axis_e = math.sin(axis_rad)
     width_at_reach = 2.0 * reach * math.tan(half_beam_rad)
     # an odd count keeps a ray on the axis; neighbours at most a cell apart at the far end
     n_rays = min(MAX_RAYS_PER_PING - 1, 1 + 2 * int(math.ceil(0.5 * width_at_reach / cell_m)))
+    capacity = cells.shape[1]
+    n_new = 0
     updated = 0
     for k in range(n_rays):
         offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
-        angle = axis_rad + offset
-        d_n = math.cos(angle)
-        d_e = math.sin(angle)
-        # an off-axis ray only adds cells once it is half a cell away from the axis
-        start = 0.0 if offset == 0.0 else 0.5 * cell_m / math.tan(abs(offset))
+        if offset == 0.0:
+            d_n = axis_n
+            d_e = axis_e
+        else:
+            angle = axis_rad + offset
+            d_n = math.cos(angle)
+            d_e = math.sin(angle)
+        start = starts[n_rays, k]
         if start > reach:
             continue
         # walk the cells from there (distances along the ray still count from the sensor)
@@ -169,25 +195,19 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
         t_cell = start
         while t_cell <= reach:
             if 0 <= i < n_i and 0 <= j < n_j and stamp[i, j] != ping_id:
-                c_n = origin_n + (i + 0.5) * cell_m - sensor_n
-                c_e = origin_e + (j + 0.5) * cell_m - sensor_e
-                r = math.sqrt(c_n * c_n + c_e * c_e)
-                # angle off the axis of the cell's nearest part (cells are wider than the beam):
-                # (distance of the centre from the axis - half a cell) / range, small-angle form
-                off_axis = abs(c_e * axis_n - c_n * axis_e) - 0.5 * cell_m
-                alpha = min(max(off_axis, 0.0) / max(r, 1e-9), half_beam_rad)
-                weight = murphy_evidence(r, alpha, sonar_range_m, half_beam_rad)
-                if has_return and abs(r - measured_m) < tolerance_m:
-                    if occupied_evidence:
-                        _fuse_cell(grid_occ, grid_emp, i, j, weight * max_occupied, 0.0, keep)
-                        stamp[i, j] = ping_id
-                        dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
-                        updated += 1
-                elif (not has_return) or r <= measured_m - tolerance_m:
-                    _fuse_cell(grid_occ, grid_emp, i, j, 0.0, weight, keep)
-                    stamp[i, j] = ping_id
-                    dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
-                    updated += 1
+                cells[0, n_new] = i
+                cells[1, n_new] = j
+                masses[0, n_new] = grid_occ[i, j]
+                masses[1, n_new] = grid_emp[i, j]
+                masses[5, n_new] = stamp[i, j]
+                stamp[i, j] = ping_id  # collected (_fuse_cells puts the old stamp back if it writes nothing)
+                n_new += 1
+                if n_new == capacity:
+                    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses,
+                                           origin_n, origin_e, cell_m, sensor_n, sensor_e, axis_n, axis_e,
+                                           measured_m, has_return, occupied_evidence, sonar_range_m,
+                                           half_beam_rad, tolerance_m, max_occupied, discount)
+                    n_new = 0
             if t_max_i < t_max_j:
                 t_cell = t_max_i
                 t_max_i += t_delta_i
@@ -196,7 +216,64 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
                 t_cell = t_max_j
                 t_max_j += t_delta_j
                 j += step_j
+    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, origin_n, origin_e, cell_m,
+                           sensor_n, sensor_e, axis_n, axis_e, measured_m, has_return, occupied_evidence,
+                           sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount)
     return updated
+
+
+@jit
+def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, origin_n, origin_e, cell_m, sensor_n,
+                sensor_e, axis_n, axis_e, measured_m, has_return, occupied_evidence, sonar_range_m,
+                half_beam_rad, tolerance_m, max_occupied, discount):
+    """Fuse the ping's evidence into the ``n`` cells ``cells[:, :n]`` whose masses ``m(O), m(E)``
+    are ``masses[0:2, :n]`` and stamps before this ping ``masses[5, :n]`` (rows 2-4 are scratch);
+    returns how many were written. Cells past the return get nothing, nor do region-I cells without
+    ``occupied_evidence``: their stamps are put back, as if the ping had not seen them."""
+    keep = 1.0 - discount
+    ci = cells[0]
+    cj = cells[1]
+    occ_old = masses[0]
+    emp_old = masses[1]
+    occ_new = masses[2]
+    emp_new = masses[3]
+    write = masses[4]
+    for m in range(n):
+        c_n = origin_n + (ci[m] + 0.5) * cell_m - sensor_n
+        c_e = origin_e + (cj[m] + 0.5) * cell_m - sensor_e
+        r = math.sqrt(c_n * c_n + c_e * c_e)
+        # angle off the axis of the cell's nearest part (cells are wider than the beam):
+        # (distance of the centre from the axis - half a cell) / range, small-angle form
+        off_axis = abs(c_e * axis_n - c_n * axis_e) - 0.5 * cell_m
+        alpha = min(max(off_axis, 0.0) / max(r, 1e-9), half_beam_rad)
+        weight = murphy_evidence(r, alpha, sonar_range_m, half_beam_rad)
+        region_one = has_return and abs(r - measured_m) < tolerance_m
+        ev_occ = weight * max_occupied if region_one else 0.0
+        ev_emp = 0.0 if region_one else weight
+        occ, emp, _ = combine(occ_old[m] * keep, emp_old[m] * keep, ev_occ, ev_emp)
+        occ_new[m] = occ
+        emp_new[m] = emp
+        # region I (when it is to count), else region II; beyond the return nothing
+        region_two = (not has_return) or r <= measured_m - tolerance_m
+        write[m] = 1.0 if (occupied_evidence if region_one else region_two) else 0.0
+    written = 0
+    for m in range(n):
+        i = ci[m]
+        j = cj[m]
+        if write[m] == 0.0:
+            stamp[i, j] = masses[5, m]
+            continue
+        occ = occ_new[m]
+        emp = emp_new[m]
+        total = occ + emp
+        if total > 1.0:
+            occ /= total
+            emp /= total
+        grid_occ[i, j] = occ
+        grid_emp[i, j] = emp
+        dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
+        written += 1
+    return written
 
 
 @jit

@@ -21,8 +21,8 @@ import math
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near
 
-__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall", "limit_wall_turn", "N_SECTORS",
-           "SECTOR_WIDTH_RAD",
+__all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
+           "limit_wall_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
 
@@ -64,15 +64,26 @@ def point_is_valid(points, k, t_s, max_age_s, grid_occ, grid_emp, origin_n, orig
 
 
 @jit
-def _fit_line(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member):
-    _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
+def point_distances(pts_n, pts_e, count, pos_n, pos_e, out):
+    """Distances ``out (count,)`` of the points ``pts_n, pts_e`` from ``(pos_n, pos_e)``: one
+    branch-free (vectorised) pass per step, which the wall fit and the planner's sectors share."""
+    for k in range(count):
+        rel_n = pts_n[k] - pos_n
+        rel_e = pts_e[k] - pos_e
+        out[k] = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+
+
+@jit
+def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member):
+    _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
                      math.inf, out, member)
 
 
 @jit
-def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
+def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
                      dir_e, lateral_max_m, out, member):
-    """Least-squares line through the valid points within ``fit_window_m`` of point ``anchor``
+    """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
+    point ``anchor``
     (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
     ``dir``, so the followed wall's own points do not skew it).
 
@@ -83,22 +94,21 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
     passes visit only those, usually a small part of the buffer, in its order: the sums are unchanged).
     """
-    anchor_n = points[anchor, 0]
-    anchor_e = points[anchor, 1]
+    anchor_n = pts_n[anchor]
+    anchor_e = pts_e[anchor]
     w2 = fit_window_m * fit_window_m
     sum_n = 0.0
     sum_e = 0.0
     count_fit = 0
     for k in range(count):
-        if valid[k]:
-            d_n = points[k, 0] - anchor_n
-            d_e = points[k, 1] - anchor_e
-            lateral = side_sign * (-dir_e * (points[k, 0] - pos_n) + dir_n * (points[k, 1] - pos_e))
-            if d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m:
-                member[count_fit] = k
-                count_fit += 1
-                sum_n += points[k, 0]
-                sum_e += points[k, 1]
+        d_n = pts_n[k] - anchor_n
+        d_e = pts_e[k] - anchor_e
+        lateral = side_sign * (-dir_e * (pts_n[k] - pos_n) + dir_n * (pts_e[k] - pos_e))
+        if d_n * d_n + d_e * d_e <= w2 and lateral <= lateral_max_m:
+            member[count_fit] = k
+            count_fit += 1
+            sum_n += pts_n[k]
+            sum_e += pts_e[k]
     if count_fit == 0:
         return
     mean_n = sum_n / count_fit
@@ -108,8 +118,8 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     s_ee = 0.0
     for m in range(count_fit):
         k = member[m]
-        a = points[k, 0] - mean_n
-        b = points[k, 1] - mean_e
+        a = pts_n[k] - mean_n
+        b = pts_e[k] - mean_e
         s_nn += a * a
         s_ne += a * b
         s_ee += b * b
@@ -144,7 +154,7 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
     end_along = -math.inf
     for m in range(count_fit):
         k = member[m]
-        along = (points[k, 0] - mean_n) * tangent_n + (points[k, 1] - mean_e) * tangent_e
+        along = (pts_n[k] - mean_n) * tangent_n + (pts_e[k] - mean_e) * tangent_e
         if along > end_along:
             end_along = along
             end = k
@@ -156,23 +166,23 @@ def _fit_line_within(points, valid, count, anchor, pos_n, pos_e, yaw, side_sign,
         for k in range(count):
             if m < count_fit and member[m] == k:
                 m += 1  # a point of the fit
-            elif valid[k]:
-                rel_n = points[k, 0] - mean_n
-                rel_e = points[k, 1] - mean_e
+            else:
+                rel_n = pts_n[k] - mean_n
+                rel_e = pts_e[k] - mean_e
                 along = rel_n * tangent_n + rel_e * tangent_e
                 if end_along < along <= end_along + 2.0 * fit_window_m and \
                         abs(rel_n * normal_n + rel_e * normal_e) < 1.5:
                     end = -1
                     break
     if end >= 0 and vehicle_along > end_along + 0.5:
-        rel_n = pos_n - points[end, 0]
-        rel_e = pos_e - points[end, 1]
+        rel_n = pos_n - pts_n[end]
+        rel_e = pos_e - pts_e[end]
         norm = math.sqrt(rel_n * rel_n + rel_e * rel_e)
         if norm > 1e-6:
             fit_tn = tangent_n
             fit_te = tangent_e
-            mean_n = points[end, 0]
-            mean_e = points[end, 1]
+            mean_n = pts_n[end]
+            mean_e = pts_e[end]
             normal_n = rel_n / norm
             normal_e = rel_e / norm
             tangent_n = -normal_e * side_sign
@@ -234,11 +244,12 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
 
 
 @jit
-def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, side_sign, wall_distance_m,
-                  anticipation_m,
+def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, course_e, side_sign,
+                  wall_distance_m, anticipation_m,
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
                   grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line):
-    """Fit the followed wall; fills ``out (N_WALL,)``. ``valid (K,)`` marks usable points;
+    """Fit the followed wall to the usable obstacle points ``pts_n, pts_e (count,)`` (in buffer
+    order, ``pts_d`` their distances from the vehicle: ``point_distances``); fills ``out (N_WALL,)``;
     ``member (K,)`` int and ``ahead_line (N_WALL,)`` are scratch space for the line fits.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
@@ -264,20 +275,11 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
     # a corner turning away stays the anchor while the vehicle swings round it
     behind_m = wall_distance_m + 0.5 * (anticipation_m - wall_distance_m)
     for k in range(count):
-        if not valid[k]:
-            continue
-        rel_n = points[k, 0] - pos_n
-        rel_e = points[k, 1] - pos_e
-        d2 = rel_n * rel_n + rel_e * rel_e
-        # a point farther than both the best score (a score is at least the distance) and the
-        # nearest point ahead cannot change either: skip it before the square root (the margin
-        # keeps the test exact under rounding)
-        bound = min(reach_m, max(best_score, front_d))
-        if d2 > bound * bound * (1.0 + 1e-9):
-            continue
-        dist = math.sqrt(d2)
+        dist = pts_d[k]
         if dist > reach_m:
             continue
+        rel_n = pts_n[k] - pos_n
+        rel_e = pts_e[k] - pos_e
         ahead = c_yaw * rel_n + s_yaw * rel_e
         lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)  # > 0: on the followed side
         if ahead > 0.0 and abs(lateral) <= front_half_width and dist < front_d:
@@ -288,13 +290,13 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
         if lateral > max(0.5, SIDE_MIN_TAN * ahead) and ahead > -behind_m:
             score = dist
             if has_prev:
-                score += switch_penalty * abs((points[k, 0] - prev_n) * prev_nn
-                                              + (points[k, 1] - prev_e) * prev_ne)
+                score += switch_penalty * abs((pts_n[k] - prev_n) * prev_nn
+                                              + (pts_e[k] - prev_e) * prev_ne)
             if score < best_score:
                 best_score = score
                 best = k
     if best >= 0:
-        _fit_line(points, valid, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
+        _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
     if front < 0 or front == best:
         return
     if out[W_ROUNDING] > 0.5:
@@ -303,10 +305,10 @@ def estimate_wall(points, valid, count, pos_n, pos_e, yaw, course_n, course_e, s
         # no followed wall yet: a wall ahead is taken only when near (far ahead it may well be
         # the opposite bank, which the course points at while crabbing across a current)
         if front_d < wall_distance_m + 0.25 * anticipation_m:
-            _fit_line(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
+            _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
         return
     ahead_line[:] = 0.0
-    _fit_line_within(points, valid, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
+    _fit_line_within(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
                      course_e, front_half_width, ahead_line, member)
     t1_n = out[W_TN]
     t1_e = out[W_TE]

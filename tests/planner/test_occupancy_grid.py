@@ -13,11 +13,15 @@ from hypothesis import strategies as st
 from planner.errors import PlannerError
 from planner.evidence import combine
 from planner.occupancy_grid import (
+    MAX_RAYS_PER_PING,
+    PING_BLOCK_CELLS,
     TILE_CELLS,
     cell_of,
     dirty_map_shape,
+    fuse_ping,
     layout_for_bounds,
     occupied_near,
+    ray_starts,
     update_ping,
 )
 
@@ -245,3 +249,91 @@ def test_occupied_near_is_a_3x3_check(point: tuple[float, float], occ: float, em
     grid_occ[5, 5] = occ
     grid_emp[5, 5] = emp
     assert occupied_near(grid_occ, grid_emp, 0.0, 0.0, 1.0, point[0], point[1], threshold) is expected
+
+
+def _reference_update_ping(occ: np.ndarray, emp: np.ndarray, stamp: np.ndarray, dirty: np.ndarray,
+                           ping_id: int, cell_m: float, sensor_n: float, sensor_e: float, axis_rad: float,
+                           measured_m: float, has_return: bool, occupied_evidence: bool, half_beam_rad: float,
+                           discount: float) -> int:
+    """The grid update cell by cell as each ray's walk meets the cell (plain Python, grid at the
+    origin): the order ``fuse_ping`` changes (all rays first, then every new cell's evidence)."""
+    n_i, n_j = occ.shape
+    reach = min((measured_m + TOLERANCE_M) if has_return else SONAR_RANGE_M, SONAR_RANGE_M)
+    n_rays = min(MAX_RAYS_PER_PING - 1,
+                 1 + 2 * int(math.ceil(0.5 * 2.0 * reach * math.tan(half_beam_rad) / cell_m)))
+    updated = 0
+    for k in range(n_rays):
+        offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
+        d_n, d_e = math.cos(axis_rad + offset), math.sin(axis_rad + offset)
+        start = 0.0 if offset == 0.0 else 0.5 * cell_m / math.tan(abs(offset))
+        if start > reach:
+            continue
+        gx, gy = (sensor_n + start * d_n) / cell_m, (sensor_e + start * d_e) / cell_m
+        i, j = math.floor(gx), math.floor(gy)
+        step_i, step_j = (1 if d_n > 0.0 else -1), (1 if d_e > 0.0 else -1)
+        t_delta_i = abs(cell_m / d_n) if abs(d_n) > 1e-12 else math.inf
+        t_delta_j = abs(cell_m / d_e) if abs(d_e) > 1e-12 else math.inf
+        t_max_i, t_max_j = math.inf, math.inf
+        if abs(d_n) > 1e-12:
+            t_max_i = start + ((1.0 - (gx - i)) if d_n > 0.0 else gx - i) * t_delta_i
+        if abs(d_e) > 1e-12:
+            t_max_j = start + ((1.0 - (gy - j)) if d_e > 0.0 else gy - j) * t_delta_j
+        t_cell = start
+        while t_cell <= reach:
+            if 0 <= i < n_i and 0 <= j < n_j and stamp[i, j] != ping_id:
+                c_n = (i + 0.5) * cell_m - sensor_n
+                c_e = (j + 0.5) * cell_m - sensor_e
+                r = math.sqrt(c_n * c_n + c_e * c_e)
+                off_axis = abs(c_e * math.cos(axis_rad) - c_n * math.sin(axis_rad)) - 0.5 * cell_m
+                alpha = min(max(off_axis, 0.0) / max(r, 1e-9), half_beam_rad)
+                weight = 0.5 * (min(max((SONAR_RANGE_M - r) / SONAR_RANGE_M, 0.0), 1.0)
+                                + min(max((half_beam_rad - alpha) / half_beam_rad, 0.0), 1.0))
+                evidence = None
+                if has_return and abs(r - measured_m) < TOLERANCE_M:
+                    if occupied_evidence:
+                        evidence = (weight * MAX_OCC, 0.0)
+                elif (not has_return) or r <= measured_m - TOLERANCE_M:
+                    evidence = (0.0, weight)
+                if evidence is not None:
+                    o, e, _ = combine(occ[i, j] * (1.0 - discount), emp[i, j] * (1.0 - discount), *evidence)
+                    if o + e > 1.0:
+                        o, e = o / (o + e), e / (o + e)
+                    occ[i, j], emp[i, j], stamp[i, j] = o, e, ping_id
+                    dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
+                    updated += 1
+            if t_max_i < t_max_j:
+                t_cell, t_max_i, i = t_max_i, t_max_i + t_delta_i, i + step_i
+            else:
+                t_cell, t_max_j, j = t_max_j, t_max_j + t_delta_j, j + step_j
+    return updated
+
+
+@pytest.mark.parametrize("block_cells", [PING_BLOCK_CELLS, 7])
+def test_fuse_ping_matches_the_cell_by_cell_update(block_cells: int) -> None:
+    """Walking the rays first and computing the evidence of all new cells together gives the very
+    numbers (bit for bit) of fusing each cell as a ray meets it, also when the cells do not fit the
+    scratch space at once (7 cells: a ping is fused in blocks); stamps and dirty tiles too."""
+    rng = np.random.default_rng(3)
+    n, cell_m, half_beam = 80, 0.7, math.radians(2.5)
+    starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
+    ray_starts(half_beam, cell_m, starts)
+    cells = np.empty((2, block_cells), dtype=np.int64)
+    masses = np.empty((6, block_cells))
+    ours = [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((5, 5), dtype=np.uint8)]
+    theirs = [a.copy() for a in ours]
+    for ping_id in range(1, 121):
+        sensor = rng.uniform(10.0, n * cell_m - 10.0, 2)
+        axis = float(rng.uniform(-math.pi, math.pi))
+        measured = float(rng.uniform(0.5, 50.0))
+        has_return, occupied = bool(rng.random() < 0.8), bool(rng.random() < 0.8)
+        discount = 0.05 if ping_id % 2 else 0.0
+        occ, emp, stamp, dirty = ours
+        got = fuse_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis,
+                        math.cos(axis), math.sin(axis), measured, has_return, occupied, SONAR_RANGE_M,
+                        half_beam, TOLERANCE_M, MAX_OCC, discount, dirty, starts, cells, masses)
+        want = _reference_update_ping(*theirs, ping_id, cell_m, sensor[0], sensor[1], axis, measured,
+                                      has_return, occupied, half_beam, discount)
+        assert got == want
+        for a, b in zip(ours, theirs, strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert np.count_nonzero(ours[1]) > 500  # the pings did fuse evidence
