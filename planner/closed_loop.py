@@ -16,7 +16,7 @@ from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.current import sample_current
-from planner.geometry import candidate_range, ray_circle, ray_segment
+from planner.geometry import candidate_range, ray_circle, ray_segment_hit
 from planner.jit import borrowed, jit, jit_parallel, prange, run_dynamically
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
@@ -87,42 +87,66 @@ def target_position(times, positions, t_s):
 
 
 @jit
-def _cast_ray(o_n, o_e, d_n, d_e, t_s, max_range, segments, seg_meta, seg_starts, seg_items, circles,
-              has_target, tgt_n, tgt_e, tgt_radius):
-    """First hit along a ray: ``(range, is_target)``; range ``inf`` if nothing within reach."""
-    best = math.inf
-    is_target = False
+def _cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range, segments, seg_meta, seg_starts, seg_items, circles,
+               has_target, tgt_n, tgt_e, tgt_radius, hits):
+    """First hit of the beam's rays ``dirs (R, 2)`` (unit north, east; ``n_rays`` of them), the
+    nearest over the rays (the first ray of equal ones): ``(range, is_target)``; range ``inf`` if
+    nothing within reach. ``hits (R,)`` scratch. A ray's hit is ``ray_segment``'s, with the terms
+    that do not depend on the ray (the segment relative to the sensor) computed once per segment."""
+    for k in range(n_rays):
+        hits[k] = math.inf
     first, last, use_items = candidate_range(seg_meta, seg_starts, segments.shape[0], o_n, o_e)
     for q in range(first, last):
         s = seg_items[q] if use_items else q
-        t = ray_segment(o_n, o_e, d_n, d_e, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3])
-        if t < best:
-            best = t
-    for c in range(circles.shape[0]):
-        c_n = circles[c, 0] + circles[c, 3] * t_s
-        c_e = circles[c, 1] + circles[c, 4] * t_s
-        t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, circles[c, 2])
-        if t < best:
-            best = t
-    if has_target:
-        t = ray_circle(o_n, o_e, d_n, d_e, tgt_n, tgt_e, tgt_radius)
-        if t < best:
-            best = t
-            is_target = True
-    if best > max_range:
-        return math.inf, False
-    return best, is_target
+        n0 = segments[s, 0]
+        e0 = segments[s, 1]
+        seg_n = segments[s, 2] - n0
+        seg_e = segments[s, 3] - e0
+        rel_n = n0 - o_n
+        rel_e = e0 - o_e
+        num_t = rel_n * seg_e - rel_e * seg_n
+        for k in range(n_rays):
+            t = ray_segment_hit(dirs[k, 0], dirs[k, 1], seg_n, seg_e, rel_n, rel_e, num_t)
+            if t < hits[k]:
+                hits[k] = t
+    best = math.inf
+    best_target = False
+    for k in range(n_rays):
+        d_n = dirs[k, 0]
+        d_e = dirs[k, 1]
+        ray_best = hits[k]
+        for c in range(circles.shape[0]):
+            c_n = circles[c, 0] + circles[c, 3] * t_s
+            c_e = circles[c, 1] + circles[c, 4] * t_s
+            t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, circles[c, 2])
+            if t < ray_best:
+                ray_best = t
+        is_target = False
+        if has_target:
+            t = ray_circle(o_n, o_e, d_n, d_e, tgt_n, tgt_e, tgt_radius)
+            if t < ray_best:
+                ray_best = t
+                is_target = True
+        if ray_best > max_range:
+            ray_best = math.inf
+            is_target = False
+        if ray_best < best:
+            best = ray_best
+            best_target = is_target
+    return best, best_target
 
 
 @jit
 def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm,
           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
-          ray_offsets, noise, uniform, pings, record_pings, grid_ok, starts, cells, masses):
+          ray_offsets, noise, uniform, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs,
+          ray_hits):
     """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
     vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
     arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws: views are made once per call, since
     every view of a batch array bumps a reference count that both threads share. ``starts, cells,
-    masses``: ``fuse_ping``'s table and scratch space."""
+    masses``: ``fuse_ping``'s table and scratch space; ``ray_dirs (R, 2)``, ``ray_hits (R,)``:
+    ``_cast_beam``'s."""
     s_n = prev[0] + frac * (vs[0] - prev[0])
     s_e = prev[1] + frac * (vs[1] - prev[1])
     s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vs[2] - prev[2]))
@@ -135,21 +159,18 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
     tgt_e = 0.0
     if has_target:
         tgt_n, tgt_e = target_position(tgt_times, tgt_pos, tp)
-    best = math.inf
-    best_target = False
-    for k in range(ray_offsets.shape[0]):
+    n_rays = ray_offsets.shape[0]
+    for k in range(n_rays):
         if ray_offsets[k] == 0.0:
-            d_n = axis_n
-            d_e = axis_e
+            ray_dirs[k, 0] = axis_n
+            ray_dirs[k, 1] = axis_e
         else:
             ang = axis + ray_offsets[k]
-            d_n = math.cos(ang)
-            d_e = math.sin(ang)
-        r, is_t = _cast_ray(s_n, s_e, d_n, d_e, tp, sonar_range, segments, seg_meta, seg_starts, seg_items,
-                            circles, has_target, tgt_n, tgt_e, cfg[L.C_TARGET_RADIUS])
-        if r < best:
-            best = r
-            best_target = is_t
+            ray_dirs[k, 0] = math.cos(ang)
+            ray_dirs[k, 1] = math.sin(ang)
+    best, best_target = _cast_beam(s_n, s_e, ray_dirs, n_rays, tp, sonar_range, segments, seg_meta,
+                                   seg_starts, seg_items, circles, has_target, tgt_n, tgt_e,
+                                   cfg[L.C_TARGET_RADIUS], ray_hits)
     dropout = uniform[k_step, slot] < cfg[L.C_DROPOUT]
     measured = math.nan
     flags = 0.0
@@ -252,11 +273,13 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # Every array the step loop hands to a call is borrowed (``planner.jit.borrowed``): an owned one
     # costs an atomic add and subtract on its allocation's reference count per call (a tenth of the
     # loop's time), and the batch arrays' counts are shared by both threads. The loop's own arrays
-    # are views into two buffers owned here until the end of the call (``_hold``).
-    float_own = np.zeros(5 + 3 * n_points + 2 * N_WALL + 3 * N_SECTORS + 9 + n_rules + n_rays
-                         + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 6 * PING_BLOCK_CELLS + 5 + N_AUX
-                         + T.N_TRACK)
-    int_own = np.zeros(2 * n_points + n_rules + 2 * PING_BLOCK_CELLS + 2, dtype=np.int64)
+    # are views into buffers owned here until the end of the call (``_hold``).
+    float_own = np.zeros(5 + 5 * n_points + 2 * N_WALL + 3 * N_SECTORS + 9 + n_rules + 4 * n_rays
+                         + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK)
+    int_own = np.zeros(2 * n_points + n_rules + 2, dtype=np.int64)
+    # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
+    block_own = np.empty(6 * PING_BLOCK_CELLS)
+    cells_own = np.empty(2 * PING_BLOCK_CELLS, dtype=np.int64)
     fs = borrowed(float_own)
     ints = borrowed(int_own)
     prev, o = _carve(fs, 0, 5)
@@ -265,6 +288,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     use_n, o = _carve(fs, o, n_points)
     use_e, o = _carve(fs, o, n_points)
     use_d, o = _carve(fs, o, n_points)
+    front_dist, o = _carve(fs, o, n_points)
+    score, o = _carve(fs, o, n_points)
     wall, o = _carve(fs, o, N_WALL)
     ahead_line, o = _carve(fs, o, N_WALL)
     sect_dist, o = _carve(fs, o, N_SECTORS)
@@ -273,11 +298,14 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     fuzzy_x, o = _carve(fs, o, 9)
     firing, o = _carve(fs, o, n_rules)
     ray_offsets, o = _carve(fs, o, n_rays)
+    ray_hits, o = _carve(fs, o, n_rays)
+    ray_dirs_flat, o = _carve(fs, o, 2 * n_rays)
+    ray_dirs = ray_dirs_flat.reshape((n_rays, 2))
     starts_flat, o = _carve(fs, o, MAX_RAYS_PER_PING * MAX_RAYS_PER_PING)
     starts = starts_flat.reshape((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
     ray_starts(cfg[L.C_HALF_BEAM], cfg[L.C_CELL], starts)
-    masses_flat, o = _carve(fs, o, 6 * PING_BLOCK_CELLS)
-    masses = masses_flat.reshape((6, PING_BLOCK_CELLS))
+    masses = borrowed(block_own).reshape((6, PING_BLOCK_CELLS))
+    cells = borrowed(cells_own).reshape((2, PING_BLOCK_CELLS))
     # the small per-vehicle state, copied in and out: rows of neighbouring vehicles share cache lines,
     # and the two threads fly neighbouring vehicles at the same time
     vs, o = _carve(fs, o, 5)
@@ -290,8 +318,6 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     grid_ok, o = _carve(ints, o, n_points)  # 1: the grid still confirms the point
     grid_ok[:] = 1
     choice, o = _carve(ints, o, n_rules)
-    cells_flat, o = _carve(ints, o, 2 * PING_BLOCK_CELLS)
-    cells = cells_flat.reshape((2, PING_BLOCK_CELLS))
     pm, o = _carve(ints, o, 2)
     pm[:] = pmeta[b]
     # this vehicle's rows and the shared inputs: the caller holds them for the whole call
@@ -362,7 +388,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                           cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW], has_prev,
                           ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                           penalty, occ, emp, cfg[L.C_GRID_N0],
-                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member, ahead_line)
+                          cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member, ahead_line, front_dist, score)
             if wall[W_FOUND] > 0.5:
                 if has_prev:
                     # the reference turns towards the wall side no faster than the vehicle can, also
@@ -442,7 +468,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
             frac = (tp - t) / dt
             _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
                   seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
-                  nz, un, pings, record_pings, grid_ok, starts, cells, masses)
+                  nz, un, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs, ray_hits)
             ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
             slot += 1
         if task == L.TASK_TARGET:
@@ -483,7 +509,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     aux[b, :] = ax
     track[b, :] = trk
     pmeta[b, :] = pm
-    _hold(float_own, int_own)
+    _hold(float_own, int_own, block_own, cells_own)
 
 
 @jit

@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 
 from planner.jit import jit
 
-__all__ = ["SegmentIndex", "build_segment_index", "ray_segment", "ray_circle", "point_segment_distance",
-           "candidate_range", "point_segment_distances"]
+__all__ = ["SegmentIndex", "build_segment_index", "ray_segment", "ray_segment_hit", "ray_circle",
+           "point_segment_distance", "candidate_range", "point_segment_distances"]
 
 NO_HIT = math.inf
 
@@ -83,12 +83,18 @@ def ray_segment(origin_n, origin_e, dir_n, dir_e, n0, e0, n1, e1):
     """Distance along a unit ray to a segment, or ``inf`` if it misses."""
     seg_n = n1 - n0
     seg_e = e1 - e0
+    rel_n = n0 - origin_n
+    rel_e = e0 - origin_e
+    return ray_segment_hit(dir_n, dir_e, seg_n, seg_e, rel_n, rel_e, rel_n * seg_e - rel_e * seg_n)
+
+
+@jit
+def ray_segment_hit(dir_n, dir_e, seg_n, seg_e, rel_n, rel_e, num_t):
+    """``ray_segment`` from the segment's direction ``seg`` (end minus start), its start relative to
+    the ray's origin ``rel`` and ``num_t = rel x seg``, which all rays from one origin share."""
     denom = dir_n * seg_e - dir_e * seg_n
     if abs(denom) < 1e-12:
         return NO_HIT
-    rel_n = n0 - origin_n
-    rel_e = e0 - origin_e
-    num_t = rel_n * seg_e - rel_e * seg_n
     num_u = rel_n * dir_e - rel_e * dir_n
     # most segments are missed: decide that on the numerators, without dividing
     if denom > 0.0:

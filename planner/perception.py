@@ -247,10 +247,10 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
 def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, course_e, side_sign,
                   wall_distance_m, anticipation_m,
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
-                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line):
+                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line, front_dist, score):
     """Fit the followed wall to the usable obstacle points ``pts_n, pts_e (count,)`` (in buffer
     order, ``pts_d`` their distances from the vehicle: ``point_distances``); fills ``out (N_WALL,)``;
-    ``member (K,)`` int and ``ahead_line (N_WALL,)`` are scratch space for the line fits.
+    ``member (K,)`` int, ``ahead_line (N_WALL,)``, ``front_dist, score (K,)`` are scratch space.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
@@ -274,27 +274,30 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     front_half_width = max(2.0, 0.5 * wall_distance_m)
     # a corner turning away stays the anchor while the vehicle swings round it
     behind_m = wall_distance_m + 0.5 * (anticipation_m - wall_distance_m)
+    # two passes: every point's candidacy as the wall ahead and as the anchor, branch-free (so it
+    # vectorises), then the first nearest of each, in buffer order
+    penalty = switch_penalty if has_prev else 0.0
     for k in range(count):
         dist = pts_d[k]
-        if dist > reach_m:
-            continue
+        near = dist <= reach_m
         rel_n = pts_n[k] - pos_n
         rel_e = pts_e[k] - pos_e
         ahead = c_yaw * rel_n + s_yaw * rel_e
         lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)  # > 0: on the followed side
-        if ahead > 0.0 and abs(lateral) <= front_half_width and dist < front_d:
-            front_d = dist
-            front = k
+        in_front = near and ahead > 0.0 and abs(lateral) <= front_half_width
+        front_dist[k] = dist if in_front else math.inf
         # a side point lies at least 20 deg off the course: far ahead, the side of a point is
         # a matter of a degree or two of crab angle (the bank ahead is the corner logic's)
-        if lateral > max(0.5, SIDE_MIN_TAN * ahead) and ahead > -behind_m:
-            score = dist
-            if has_prev:
-                score += switch_penalty * abs((pts_n[k] - prev_n) * prev_nn
-                                              + (pts_e[k] - prev_e) * prev_ne)
-            if score < best_score:
-                best_score = score
-                best = k
+        beside = near and lateral > max(0.5, SIDE_MIN_TAN * ahead) and ahead > -behind_m
+        offset = penalty * abs((pts_n[k] - prev_n) * prev_nn + (pts_e[k] - prev_e) * prev_ne)
+        score[k] = (dist + offset if has_prev else dist) if beside else math.inf
+    for k in range(count):
+        if front_dist[k] < front_d:
+            front_d = front_dist[k]
+            front = k
+        if score[k] < best_score:
+            best_score = score[k]
+            best = k
     if best >= 0:
         _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
     if front < 0 or front == best:
