@@ -100,6 +100,8 @@ async function loadLibrary() {
 
 async function loadSaved() {
   const saved = await api("GET", "/api/missions?limit=200");
+  S.saved = saved.data.items;
+  fillAlsoTrainOn();
   $("missions").innerHTML = "";
   for (const m of saved.data.items) {
     const li = document.createElement("li");
@@ -108,6 +110,21 @@ async function loadSaved() {
     li.onclick = () => openMission(m.id);
     if (m.id === S.missionId) { li.classList.add("open"); }
     $("missions").appendChild(li);
+  }
+}
+
+// the saved missions a rule set can be trained on besides the open one: same task kind, not itself
+function fillAlsoTrainOn() {
+  const kind = S.doc && S.doc.task ? S.doc.task.kind : null;
+  const chosen = new Set([...$("opt-also").selectedOptions].map((o) => o.value));
+  $("opt-also").innerHTML = "";
+  for (const m of S.saved || []) {
+    if (m.id === S.missionId || m.task_kind !== kind) { continue; }
+    const option = document.createElement("option");
+    option.value = m.id;
+    option.textContent = m.name;
+    option.selected = chosen.has(m.id);
+    $("opt-also").appendChild(option);
   }
 }
 
@@ -137,6 +154,7 @@ async function openDocument(doc, missionId, revision) {
   await showIn3d();
   await loadRuns();
   for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise"]) { $(id).disabled = false; }
+  fillAlsoTrainOn();
   document.querySelectorAll("#missions li").forEach((li) => li.classList.toggle("open", li.dataset.missionId === missionId));
 }
 
@@ -411,6 +429,8 @@ async function optimise() {
   const body = { kind: "optimize", method: $("opt-method").value, population: Number($("opt-population").value),
                  iterations: Number($("opt-iterations").value), episodes: 1 };
   if (S.missionId && !S.dirty) { body.mission_id = S.missionId; } else { body.mission = S.doc; }
+  const also = [...$("opt-also").selectedOptions].map((o) => o.value);
+  if (also.length) { body.also_mission_ids = also; }
   const r = await api("POST", "/api/jobs", body);
   if (!r.ok) { $("opt-status").textContent = `refused: ${JSON.stringify(r.data.detail)}`; return; }
   const source = new EventSource(`/api/jobs/${r.data.id}/events`);

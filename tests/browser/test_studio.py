@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import Browser, Page, sync_playwright
 
-from tests.server.api_helpers import Service
+from tests.server.api_helpers import Service, example
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = [
@@ -110,4 +110,41 @@ def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> Non
     assert canvas.bounding_box() is not None
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "studio-finished-run.png"))
+    assert errors == []
+
+
+def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: Browser) -> None:
+    """The optimise panel offers the other saved missions of the open mission's task kind (not the
+    open one, not another kind); the job it starts trains on the chosen ones too, and the stored
+    rule set's provenance names them."""
+    http = service.http
+    ids = {}
+    for name, doc in (("canal-a", example("canal_wall_following", max_time_s=30.0)),
+                      ("canal-b", example("canal_wall_following", max_time_s=30.0)),
+                      ("target", example("target_following", max_time_s=30.0))):
+        ids[name] = http.post("/api/missions", json={**doc, "name": name}).json()["id"]
+    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"http://127.0.0.1:{service.port}/")
+    page.click(f"li[data-mission-id={ids['canal-a']}]")
+    page.wait_for_function("document.getElementById('field-name')?.value === 'canal-a'")
+    page.wait_for_function("!document.getElementById('optimise').disabled")  # the mission has opened
+    offered = page.eval_on_selector_all("#opt-also option", "os => os.map(o => [o.value, o.textContent])")
+    assert offered == [[ids["canal-b"], "canal-b"]]
+    page.select_option("#opt-also", [ids["canal-b"]])
+    _change(page, "#opt-population", "4")
+    _change(page, "#opt-iterations", "1")
+    page.click("#optimise")
+    page.wait_for_function(
+        "document.getElementById('opt-status').textContent.startsWith('succeeded')", timeout=180_000
+    )
+    jobs = [j for j in http.get("/api/jobs").json()["items"] if j["kind"] == "optimize"]
+    assert len(jobs) == 1
+    job = http.get(f"/api/jobs/{jobs[0]['id']}").json()
+    assert job["status"] == "succeeded"
+    assert job["result"]["evaluations"] == 4  # candidates, each scored on both missions
+    provenance = http.get(f"/api/rules/{job['result']['rules_id']}").json()["provenance"]
+    assert provenance["mission_name"] == "canal-a"
+    assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["canal-b"]
     assert errors == []
