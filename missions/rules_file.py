@@ -32,7 +32,8 @@ MAX_TRAINING_MISSIONS = 8
 
 
 class TrainingMission(MissionModel):
-    """A further mission a rule set was trained on (the optimised fitness is the mean over all)."""
+    """A further mission a rule set was trained on (the optimised fitness is the mean over all of
+    each one's fitness relative to the hand-written rules')."""
 
     mission_name: Name
     mission_sha256: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]

@@ -4,7 +4,8 @@
 ``planner.optimise.minimise``: candidate ``s`` decodes to a rule base and is flown on every seed in
 ``seeds`` (common random numbers), all ``S x len(seeds)`` episodes in one ``simulate`` call; its cost
 is the mean ``planner.fitness.episode_fitness``. Given several scenarios (of one task kind), the cost
-is the mean over them: one rule set trained for canals with and without obstacles, say.
+is the mean over them of each one's cost relative to the hand-written rules' there: one rule set
+trained for canals with and without obstacles, say.
 """
 
 from __future__ import annotations
@@ -31,8 +32,11 @@ PLANNER_OF_METHOD = {"aco_pso": "aco_pso_fuzzy", "pso": "pso_fuzzy", "aco": "aco
 
 def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding,
               seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-    """The vectorised fitness of rule vectors on one scenario, or the mean over several of one task
-    kind (rules that must serve them all; each is flown as its own batch, on every seed)."""
+    """The vectorised fitness of rule vectors on one scenario, or, over several of one task kind
+    (rules that must serve them all; each is flown as its own batch, on every seed), the mean of
+    each mission's fitness relative to the hand-written rules' (``encoding.template``) on it, on the
+    same seeds: 1 is as good as the hand-written rules everywhere. Missions differ in how hard they
+    are; a plain mean lets the hardest one's larger errors decide the training."""
     group = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
     if not group:
         raise PlannerError("rule optimisation needs at least one mission")
@@ -41,9 +45,15 @@ def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding,
     costs = [_scenario_cost(s, encoding, seeds) for s in group]
     if len(costs) == 1:
         return costs[0]
+    hand_written = encoding.encode(encoding.template)[None, :]
+    scales = [float(c(hand_written)[0]) for c in costs]
+    for scenario, scale in zip(group, scales, strict=True):
+        if not (np.isfinite(scale) and scale > 0.0):
+            raise PlannerError(f"mission '{scenario.name}': the hand-written rules' fitness there is "
+                               f"{scale}, which cannot scale the others'")
 
     def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.mean([c(population) for c in costs], axis=0)
+        return np.mean([c(population) / scale for c, scale in zip(costs, scales, strict=True)], axis=0)
 
     return cost
 

@@ -202,7 +202,8 @@ class OptimizeJobRequest(MissionChoice):
     also_mission_ids: Annotated[list[Id], Field(max_length=MAX_TRAINING_MISSIONS - 1)] = Field(
         default_factory=list,
         description="stored missions of the same task kind to train the same rules on as well (the "
-                    "fitness is the mean over all missions)",
+                    "fitness is the mean over all missions, each relative to the hand-written rules' "
+                    "fitness on it)",
     )
 
     @model_validator(mode="after")

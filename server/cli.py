@@ -52,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     opt = sub.add_parser("optimize", help="optimise the fuzzy rules for a mission (ACO-PSO, PSO or ACO_R)")
     opt.add_argument("mission", nargs="+",
                      help=f"mission JSON file; up to {MAX_TRAINING_MISSIONS} of one task kind train one "
-                          "rule set on all of them (the mean fitness)")
+                          "rule set on all of them (the mean fitness, each relative to the hand-written "
+                          "rules')")
     opt.add_argument("--method", choices=("aco_pso", "pso", "aco"), default="aco_pso")
     opt.add_argument("--population", type=_bounded(4, 1000, "population"), default=60)
     opt.add_argument("--iterations", type=_bounded(1, 10_000, "iterations"), default=150)

@@ -52,7 +52,8 @@ def test_optimise_rules_spends_the_budget_and_returns_its_best(short_canal) -> N
 
 
 def test_cost_over_several_missions_is_the_mean_of_their_costs(short_canal) -> None:
-    """One rule set trained for several missions scores the mean of their costs; a lone mission in a
+    """One rule set trained for several missions scores the mean of their costs, each relative to the
+    hand-written rules' cost on that mission (so those rules score exactly 1); a lone mission in a
     list scores as itself; missions of different task kinds are refused."""
     from planner.errors import PlannerError
     from tests.planner.target_cases import curving_track, target_scenario
@@ -65,7 +66,9 @@ def test_cost_over_several_missions_is_the_mean_of_their_costs(short_canal) -> N
     each = [rule_cost(s, encoding, seeds=(1, 2))(population) for s in (short_canal, bent)]
     assert not np.allclose(each[0], each[1])  # the two missions score differently
     both = rule_cost([short_canal, bent], encoding, seeds=(1, 2))(population)
-    np.testing.assert_array_equal(both, (each[0] + each[1]) / 2.0)
+    # row 0 of the population is the hand-written rules: each mission's scale is its own cost there
+    np.testing.assert_array_equal(both, (each[0] / each[0][0] + each[1] / each[1][0]) / 2.0)
+    assert both[0] == 1.0
     np.testing.assert_array_equal(rule_cost([bent], encoding, seeds=(1, 2))(population), each[1])
     times, positions = curving_track(1.0, 30.0, [(10.0, 2.0)])
     with pytest.raises(PlannerError, match="one task kind"):

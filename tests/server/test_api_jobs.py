@@ -97,8 +97,8 @@ def test_a_scoped_trust_region_job_equals_the_same_optimisation_in_process(clien
 
 
 def test_a_job_trains_one_rule_set_on_several_stored_missions(client: TestClient) -> None:
-    """``also_mission_ids``: the fitness is the mean over the missions, as in process; the provenance
-    names them all; a mission of another task kind, or an unknown id, is refused at its index."""
+    """``also_mission_ids``: the fitness is the (relative) mean over the missions, as in process; the
+    provenance names them all; a mission of another task kind, or an unknown id, is refused at its index."""
     doc = short_target()
     other = {**short_target(), "name": "target-in-a-cross-current"}
     cross_current = {"kind": "uniform", "velocity_mps": [0.0, 0.3]}
