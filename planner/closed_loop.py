@@ -143,8 +143,8 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
           ray_hits):
     """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
     vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
-    arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws: views are made once per call, since
-    every view of a batch array bumps a reference count that both threads share. ``starts, cells,
+    arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws, all borrowed (``_advance_vehicle``:
+    an owned array costs reference counting on every call). ``starts, cells,
     masses``: ``fuse_ping``'s table and scratch space; ``ray_dirs (R, 2)``, ``ray_hits (R,)``:
     ``_cast_beam``'s."""
     s_n = prev[0] + frac * (vs[0] - prev[0])
@@ -271,8 +271,9 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     n_points = points.shape[1]
     n_rules = centres.shape[1]
     # Every array the step loop hands to a call is borrowed (``planner.jit.borrowed``): an owned one
-    # costs an atomic add and subtract on its allocation's reference count per call (a tenth of the
-    # loop's time), and the batch arrays' counts are shared by both threads. The loop's own arrays
+    # costs an atomic add and subtract on its allocation's reference count per call (4.5 % of the
+    # loop's time, a tenth with the grid update's scratch), and the batch arrays' counts are shared
+    # by both threads. The loop's own arrays
     # are views into buffers owned here until the end of the call (``_hold``).
     float_own = np.zeros(5 + 5 * n_points + 2 * N_WALL + 3 * N_SECTORS + 9 + n_rules + 4 * n_rays
                          + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK)
@@ -310,7 +311,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # and the two threads fly neighbouring vehicles at the same time
     vs, o = _carve(fs, o, 5)
     ax, o = _carve(fs, o, N_AUX)
-    trk, o = _carve(fs, o, T.N_TRACK)
+    trk, o_float = _carve(fs, o, T.N_TRACK)
     vs[:] = vstate[b]
     ax[:] = aux[b]
     trk[:] = track[b]
@@ -320,6 +321,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     choice, o = _carve(ints, o, n_rules)
     pm, o = _carve(ints, o, 2)
     pm[:] = pmeta[b]
+    if o_float != float_own.shape[0] or o != int_own.shape[0]:  # no bounds checks in compiled code
+        raise ValueError("_advance_vehicle: scratch buffers of the wrong size")
     # this vehicle's rows and the shared inputs: the caller holds them for the whole call
     pts = borrowed(points[b])
     hist = borrowed(history[b])
