@@ -86,7 +86,8 @@ def borrowed(_typingctx: Any, array: Any) -> Any:
     (and share the read-only inputs), so on two threads every call in the step loop made the two
     cores fight over the same few cache lines. A borrowed array carries no owner (a null meminfo,
     which numba's reference counting skips); it must not outlive the array it was made from, so
-    borrow only arrays a caller keeps alive for the whole call (the kernel's arguments).
+    borrow only arrays that stay alive for the whole call: the kernel's arguments (the caller holds
+    them), or an array the function itself uses again at its end (``closed_loop._hold``).
     """
     if not isinstance(array, types.Array):
         return None

@@ -58,7 +58,8 @@ CORNER_RADIUS_FACTOR = 2.0
 @jit
 def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
                      sect_dist, sect_n, sect_e):
-    """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none).
+    """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none) among
+    the usable points ``pts_n, pts_e (count,)``, ``pts_d`` their distances from the vehicle.
 
     With a wall model, points of the followed wall (not protruding more than ``explained_m`` towards
     the vehicle) are left out: the carrot handles them; so are points on the other side further than
