@@ -41,6 +41,7 @@ from planner.perception import (
     W_NN,
     W_ROUNDING,
     estimate_wall,
+    hold_unseen_turn,
     limit_wall_turn,
     point_distances,
     point_is_valid,
@@ -399,6 +400,11 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                     # boat moored along the wall runs across the canal into the bank behind it)
                     limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,
                                     WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
+                    # and, once the sonar has swept its sector twice, only into water it has seen
+                    if t >= cfg[L.C_WALL_SEARCH_S]:
+                        hold_unseen_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side, pos_n, pos_e,
+                                         cfg[L.C_WALL_DISTANCE], cfg[L.C_LOOKAHEAD], occ, emp,
+                                         cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL])
                 ax[A_WALL_N] = wall[W_N]
                 ax[A_WALL_E] = wall[W_E]
                 ax[A_WALL_NN] = wall[W_NN]

@@ -27,12 +27,13 @@ from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
 __all__ = ["GridLayout", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts", "MAX_RAYS_PER_PING",
-           "PING_BLOCK_CELLS", "cell_of", "believed_occupied", "occupied_near",
-           "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
+           "PING_BLOCK_CELLS", "cell_of", "believed_occupied", "seen_empty", "SEEN_EMPTY_MASS",
+           "occupied_near", "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
 PING_BLOCK_CELLS = 1024  # fuse_ping's scratch: cells collected before their evidence is computed
 TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cells
+SEEN_EMPTY_MASS = 0.3  # m(E) from which a cell counts as water the sonar has seen (``seen_empty``)
 
 
 def dirty_map_shape(grid_shape: tuple[int, int]) -> tuple[int, int]:
@@ -84,6 +85,13 @@ def cell_of(origin_n, origin_e, cell_m, n_i, n_j, north_m, east_m):
 def believed_occupied(occ, emp, threshold):
     """A cell is believed occupied when ``m(O) >= threshold`` and ``m(O) > m(E)``."""
     return occ >= threshold and occ > emp
+
+
+@jit
+def seen_empty(occ, emp):
+    """A cell is seen empty when ``m(E) >= SEEN_EMPTY_MASS`` and ``m(E) > m(O)`` (water the sonar has
+    looked through; a cell no ping reached has ``m(E) = 0``)."""
+    return emp >= SEEN_EMPTY_MASS and emp > occ
 
 
 @jit

@@ -12,6 +12,11 @@ line through the points within ``fit_window_m`` of it. The line's normal points 
 travel direction follows from the side (wall on the right for starboard). Points not protruding
 more than ``explained_m`` from that line towards the vehicle are the followed wall itself: they set
 the carrot, not the repulsion. Everything else repels.
+
+From one step to the next the reference turns towards the followed side no faster than the vehicle
+can turn (``limit_wall_turn``), and only into water the grid has seen (``hold_unseen_turn``): the
+sonar sweeps the sector ahead, so the bank behind a boat moored along the wall may be unseen when
+the line through the boat's aft arc swings the reference across the canal towards it.
 """
 
 from __future__ import annotations
@@ -19,10 +24,10 @@ from __future__ import annotations
 import math
 
 from planner.jit import jit
-from planner.occupancy_grid import cell_of, occupied_near
+from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
 __all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
-           "limit_wall_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
+           "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
 
@@ -37,6 +42,11 @@ ROUNDING_MAX_RAD = math.radians(60.0)
 SIDE_MIN_TAN = math.tan(math.radians(20.0))
 W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
 N_WALL = 14
+# hold_unseen_turn: the water checked ends this far short of the wall (its face's cells hold the
+# return's evidence), and a run of unseen cells no longer than this is tolerated (noise, a sample
+# on a cell edge)
+SEEN_MARGIN_M = 1.0
+SEEN_GAP_M = 1.0
 
 
 @jit
@@ -231,7 +241,7 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
                            c_e - w * cell_m * line[W_NE])
             if i < 0:
                 continue
-            if not (grid_emp[i, j] >= 0.3 and grid_emp[i, j] > grid_occ[i, j]):
+            if not seen_empty(grid_occ[i, j], grid_emp[i, j]):
                 empty = False
                 break
         if empty:
@@ -379,3 +389,66 @@ def limit_wall_turn(wall, prev_nn, prev_ne, side_sign, max_turn_rad, pos_n, pos_
     wall[W_NN] = t_e * side_sign
     wall[W_NE] = -t_n * side_sign
     wall[W_DIST] = abs((pos_n - wall[W_N]) * wall[W_NN] + (pos_e - wall[W_E]) * wall[W_NE])
+
+
+@jit
+def _seen_water(grid_occ, grid_emp, origin_n, origin_e, cell_m, a_n, a_e, b_n, b_e, max_gap_m):
+    """True unless more than ``max_gap_m`` in a row of the segment from ``a`` to ``b`` (sampled
+    every cell) lies in cells the grid has not seen empty (``seen_empty``; off the grid counts as
+    not seen)."""
+    n_i, n_j = grid_occ.shape
+    length = math.hypot(b_n - a_n, b_e - a_e)
+    steps = int(length / cell_m) + 1
+    gap = 0.0
+    for k in range(steps + 1):
+        f = k / steps
+        i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, a_n + f * (b_n - a_n), a_e + f * (b_e - a_e))
+        if i >= 0 and seen_empty(grid_occ[i, j], grid_emp[i, j]):
+            gap = 0.0
+            continue
+        gap += length / steps
+        if gap > max_gap_m:
+            return False
+    return True
+
+
+@jit
+def _reference_seen(grid_occ, grid_emp, origin_n, origin_e, cell_m, pos_n, pos_e, dist_m, nn, ne, tn, te,
+                    wall_distance_m, lookahead_m):
+    """True if the grid has seen the water a wall reference (normal ``nn, ne``, tangent ``tn, te``,
+    the vehicle ``dist_m`` from the wall) leads into: the way from the vehicle to its carrot
+    (``lookahead_m`` along the offset line, as ``local_planner.goal_geometry`` puts it) and, from the
+    carrot, the water the reference claims lies between it and the wall (``wall_distance_m`` less
+    ``SEEN_MARGIN_M``, where the wall's own cells are)."""
+    shift = dist_m - wall_distance_m
+    carrot_n = pos_n - shift * nn + lookahead_m * tn
+    carrot_e = pos_e - shift * ne + lookahead_m * te
+    inner = max(wall_distance_m - SEEN_MARGIN_M, 0.0)
+    return (_seen_water(grid_occ, grid_emp, origin_n, origin_e, cell_m, pos_n, pos_e, carrot_n, carrot_e,
+                        SEEN_GAP_M)
+            and _seen_water(grid_occ, grid_emp, origin_n, origin_e, cell_m, carrot_n, carrot_e,
+                            carrot_n - inner * nn, carrot_e - inner * ne, SEEN_GAP_M))
+
+
+@jit
+def hold_unseen_turn(wall, prev_nn, prev_ne, side_sign, pos_n, pos_e, wall_distance_m, lookahead_m,
+                     grid_occ, grid_emp, origin_n, origin_e, cell_m):
+    """Undo, in place, a turn of the wall's normal towards the followed side (from the last normal
+    ``prev_nn, prev_ne``) unless the grid has seen the water the turned reference leads into
+    (``_reference_seen``). A line fitted through the aft arc of a boat moored along the wall runs
+    across the canal into the bank behind it, and the sonar, which sweeps only the sector ahead, may
+    not have looked there yet. Held, the reference runs on parallel to the last one, through the new
+    line's point, until the sonar has seen the water or the wall itself. Returns True if held."""
+    tn_prev = -prev_ne * side_sign
+    te_prev = prev_nn * side_sign
+    if side_sign * (tn_prev * wall[W_TE] - te_prev * wall[W_TN]) <= 0.0:
+        return False  # a turn away from the wall side (or none): nothing to confirm
+    if _reference_seen(grid_occ, grid_emp, origin_n, origin_e, cell_m, pos_n, pos_e, wall[W_DIST],
+                       wall[W_NN], wall[W_NE], wall[W_TN], wall[W_TE], wall_distance_m, lookahead_m):
+        return False
+    wall[W_NN] = prev_nn
+    wall[W_NE] = prev_ne
+    wall[W_TN] = tn_prev
+    wall[W_TE] = te_prev
+    wall[W_DIST] = abs((pos_n - wall[W_N]) * prev_nn + (pos_e - wall[W_E]) * prev_ne)
+    return True

@@ -1,9 +1,10 @@
 """The bundled rule sets: trained only on the shipped examples, flown by ``aco_pso_fuzzy`` and
 ``pso_fuzzy`` when a mission names no rules, and better than the hand-written rules on the seeds
 and missions they never saw (``aco_pso_fuzzy``: canals and target tracks of other shapes, the other
-wall, cross currents, a boat moored along the followed bank), with no collision. docs/RESULTS.md
-has the per-case figures, also where they are worse (a 90-degree corner towards the followed wall;
-smaller boats moored along it under a current onto it; a target turning back at 6 deg/s)."""
+wall, cross currents, a boat moored along the followed bank), with no collision, also past smaller
+boats moored along the followed bank under a current onto it. docs/RESULTS.md has the per-case
+figures, also where they are worse (a 90-degree corner towards the followed wall; the error past
+those smaller boats; a target turning back at 6 deg/s)."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.scenario import Scenario
 from planner.simulator import rules_for, simulate
-from tests.planner.canal_cases import unseen_canal_scenarios
+from tests.planner.canal_cases import MOORED_BOAT_LAYOUTS, moored_boats_scenario, unseen_canal_scenarios
 from tests.planner.target_cases import unseen_track_scenarios
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
@@ -114,6 +115,22 @@ def test_bundled_aco_pso_target_rules_beat_the_hand_written_ones_on_tracks_never
     assert np.median([m[band] for m in tuned]) >= np.median([m[band] for m in fixed])
     unseen = _better_on_unseen(rules, list(unseen_track_scenarios().values()), ERROR_KEY["target_following"])
     assert all(m["collisions"] == 0 and m["track_losses"] == 0 for m in tuned + unseen)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_bundled_wall_rules_pass_smaller_boats_that_hide_the_bank(kind: str) -> None:
+    """Boats smaller than a line fit's reach hide the bank behind them, and the line through a
+    boat's aft arc runs across the canal into that bank: the reference turns there only into water
+    the sonar has seen. (Before it had to, these rules touched a boat or the bank behind it on 42 and
+    37 of 180 runs of such canals; here 20 runs each.)"""
+    rules = bundled_rules(kind, "wall_following")
+    assert rules is not None
+    seeds = (0, 1, 2, 3, 4)
+    for layout in MOORED_BOAT_LAYOUTS:
+        for side in ("starboard", "port"):
+            for metrics in _metrics(moored_boats_scenario(side, layout), rules, seeds):
+                assert metrics["collisions"] == 0, (layout, side)
+                assert metrics["reached_goal"], (layout, side)
 
 
 @pytest.mark.parametrize("task", BUNDLED_TASKS)
