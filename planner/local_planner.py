@@ -11,8 +11,10 @@ target track) and one goal geometry, so a comparison measures the decision layer
 
 Goal geometry: for wall following the carrot is ``lookahead`` ahead on the line ``wall_distance``
 off the fitted wall (this is where LOS points too); for waypoints the carrot on the current leg;
-for a target the station point ``follow_distance`` behind the target's estimate (along its
-estimated velocity), the target itself weighted by ``Theta_Ur``. The executive turns the desired
+for a target the carrot is where the station point, ``follow_distance`` behind the target's
+estimate (along its estimated velocity), will be ``TARGET_LEAD_YAW_TAUS`` yaw time constants later
+(lead pursuit: aiming at the station point itself is singular once the vehicle keeps station), the
+target itself weighted by ``Theta_Ur``. The executive turns the desired
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
 DVL current (route and wall tasks fly at cruise speed through the water).
@@ -47,12 +49,15 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude
 
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course",
-           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "water_speed_for_ground_speed"]
+           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
 # corners are rounded on an arc this many turning radii wide (at cruise speed, full yaw rate)
 CORNER_RADIUS_FACTOR = 2.0
+# target following aims where the station point will be this many yaw time constants later (at
+# the target's estimated speed): about the time the heading loop takes to settle
+TARGET_LEAD_YAW_TAUS = 2.0
 
 
 @jit
@@ -189,7 +194,13 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
             u_n = (target_n - pos_n) / d
             u_e = (target_e - pos_e) / d
         follow = cfg[L.C_FOLLOW_DISTANCE]
-        return (target_n - follow * u_n, target_e - follow * u_e, target_n, target_e, target_weight,
+        # aim where the station point will be a lead time later (never past the target): the
+        # station point itself lies under the vehicle once it keeps station, where its bearing
+        # swings with every wobble of the velocity estimate (tuned rules weaved about it after a
+        # sharp turn, and lost the track)
+        lead = min(TARGET_LEAD_YAW_TAUS * cfg[L.C_YAW_TAU] * speed, follow)
+        behind = follow - lead
+        return (target_n - behind * u_n, target_e - behind * u_e, target_n, target_e, target_weight,
                 0.0, False)
     # waypoints: carrot on the current leg
     idx = int(aux_wp)

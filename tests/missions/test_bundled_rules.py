@@ -113,8 +113,17 @@ def test_bundled_aco_pso_target_rules_beat_the_hand_written_ones_on_tracks_never
     rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "target_following")
     band = "target_band_frac"
     assert np.median([m[band] for m in tuned]) >= np.median([m[band] for m in fixed])
-    unseen = _better_on_unseen(rules, list(unseen_track_scenarios().values()), ERROR_KEY["target_following"])
+    tracks = list(unseen_track_scenarios().values())
+    unseen = _better_on_unseen(rules, tracks, ERROR_KEY["target_following"])
     assert all(m["collisions"] == 0 and m["track_losses"] == 0 for m in tuned + unseen)
+    # and in band at least as long on every unseen track (the median of its seeds); before the
+    # carrot led the station point, these rules weaved after a sharp turn back (band 0.87-0.91
+    # against the hand-written rules' 0.93-0.96)
+    seeds = (0, 1, 2)
+    for k, scenario in enumerate(tracks):
+        fixed_band = np.median([m[band] for m in _metrics(scenario, fixed_rules(), seeds)])
+        tuned_band = np.median([m[band] for m in unseen[3 * k:3 * k + 3]])
+        assert tuned_band >= fixed_band, scenario.name
 
 
 @pytest.mark.parametrize("kind", KINDS)

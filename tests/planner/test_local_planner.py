@@ -1,16 +1,26 @@
 """Local planner geometry (planner.local_planner): the corner carrot on the line-arc-line path,
-the crab angle against a cross current, and the water speed for a requested ground speed."""
+the crab angle against a cross current, the water speed for a requested ground speed, and the
+target-following carrot that leads the station point."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planner.local_planner import corner_carrot, heading_for_course, water_speed_for_ground_speed
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.local_planner import (
+    TARGET_LEAD_YAW_TAUS,
+    corner_carrot,
+    goal_geometry,
+    heading_for_course,
+    water_speed_for_ground_speed,
+)
 from planner.perception import N_WALL, W_CORNER_E, W_CORNER_N, W_NEXT, W_NEXT_TE, W_NEXT_TN, W_TE, W_TN
 
 FAST = settings(max_examples=200, deadline=None)
@@ -190,3 +200,36 @@ def test_water_speed_worked_examples(course_deg: float, ground: float, current: 
                                      max_speed: float, expected: float) -> None:
     speed = water_speed_for_ground_speed(math.radians(course_deg), ground, *current, max_speed)
     assert speed == pytest.approx(expected, abs=1e-12)
+
+
+def _target_config() -> np.ndarray:
+    from missions import load_mission
+    from missions.compile import compile_mission
+    from planner.simulator import grid_layout_for, pack_config
+
+    examples = Path(__file__).resolve().parents[2] / "missions" / "examples"
+    scenario = compile_mission(load_mission(examples / "target_following.json"), planner_kind="fixed_fuzzy")
+    return pack_config(scenario, grid_layout_for(scenario))
+
+
+@pytest.mark.parametrize(("speed_mps", "expected_behind_m"), [
+    (1.2, 8.5 - TARGET_LEAD_YAW_TAUS * 1.5 * 1.2),  # the station point 2 x 1.5 s x 1.2 m/s on
+    (4.0, 0.0),  # a lead past the target is cut at the target
+])
+def test_target_carrot_leads_the_station_point(speed_mps: float, expected_behind_m: float) -> None:
+    """Target at (100, 50) m heading north-east; the carrot lies on the target's estimated track,
+    ``follow - lead`` behind it, whatever the vehicle's own position."""
+    cfg = _target_config()
+    assert cfg[L.C_FOLLOW_DISTANCE] == 8.5 and cfg[L.C_YAW_TAU] == 1.5  # the example's vehicle and task
+    track = np.zeros(T.N_TRACK)
+    track[T.T_STATUS] = T.STATUS_TRACKING
+    track[T.T_N], track[T.T_E] = 100.0, 50.0
+    u = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    track[T.T_VN], track[T.T_VE] = speed_mps * u
+    waypoints = np.array([[200.0, 50.0]])
+    for pos in ((90.0, 45.0), (104.0, 58.0)):
+        goal_n, goal_e, target_n, target_e, _, _, has_path = goal_geometry(
+            cfg, 10.0, pos[0], pos[1], 0.0, np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
+        assert (target_n, target_e) == (100.0, 50.0) and not has_path
+        np.testing.assert_allclose([goal_n, goal_e], np.array([100.0, 50.0]) - expected_behind_m * u,
+                                   atol=1e-12)
