@@ -67,6 +67,10 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
+# rounding the end of a wall, the speed is capped at r_max x standoff (the arc's speed), but not
+# below this share of the cruise speed: slower, a cross current sets the course over ground so far
+# off the heading that the wall model takes the far bank for the followed one
+ROUNDING_MIN_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
@@ -460,6 +464,11 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                                        choice, scales, v_ref)
         if task == L.TASK_TARGET and trk[T.T_STATUS] != T.STATUS_NONE:
             speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
+        if task == L.TASK_WALL and wall[W_FOUND] > 0.5 and wall[W_ROUNDING] > 0.5:
+            # round the end of a wall at the standoff: no faster than the vehicle can turn on that
+            # arc, but not so slow that a current sets it off its course
+            speed_cmd = min(speed_cmd, max(cfg[L.C_MAX_YAW_RATE] * cfg[L.C_WALL_DISTANCE],
+                                           ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE]))
         heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
         # --- vehicle ---
         for q in range(5):

@@ -17,7 +17,9 @@ estimate (along its estimated velocity), will be ``TARGET_LEAD_YAW_TAUS`` yaw ti
 target itself weighted by ``Theta_Ur``. The executive turns the desired
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
-DVL current (route and wall tasks fly at cruise speed through the water).
+DVL current (route and wall tasks fly at cruise speed through the water, times the fuzzy rules'
+speed factor; rounding the end of a wall, no faster than the vehicle can turn on the standoff's
+arc: ``closed_loop.ROUNDING_MIN_SPEED_FRACTION``).
 """
 
 from __future__ import annotations

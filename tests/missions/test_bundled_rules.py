@@ -3,8 +3,7 @@
 and missions they never saw (``aco_pso_fuzzy``: canals and target tracks of other shapes, the other
 wall, cross currents, a boat moored along the followed bank), with no collision, also past smaller
 boats moored along the followed bank under a current onto it. docs/RESULTS.md has the per-case
-figures, also where they are worse (a 90-degree corner towards the followed wall; the error past
-those smaller boats; a target turning back at 6 deg/s)."""
+figures, also where they are worse (a 90-degree corner towards the followed starboard wall)."""
 
 from __future__ import annotations
 

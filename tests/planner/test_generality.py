@@ -7,6 +7,8 @@ up to 1.5 m/s that turn back. Each case asserts the task-level outcome a user wo
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -42,12 +44,14 @@ def test_wall_following_on_unseen_canals(canal: str, side: str, kind: str) -> No
 @pytest.mark.parametrize("side", ["starboard", "port"])
 def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
     """The boat hides the bank behind it from a forward-looking sonar. (Without fuzzy caution the
-    baselines clip the hidden bank on some seeds: apf on the port side, los on starboard.)"""
+    baselines clip the hidden bank on some seeds: apf on the port side, los on starboard.) The
+    detour round the boat, at the standoff from its outer edge 4 m out, is most of the error:
+    1.4-2.0 m over these seeds, a little more since the vehicle slows to round the boat's end."""
     sign = 1.0 if side == "starboard" else -1.0
     boat = ((150.0, sign * 8.5), 2.5)  # 2.5 m radius, 4 m out from the followed bank
     scenario = canal_scenario(smooth_centre(500.0, [(200.0, 25.0, 100.0)]), 20.0, side,
                               current_mps=(0.0, 0.3 * sign), gust_sigma_mps=0.05, obstacles=[boat])
-    _assert_clean_runs(scenario, (0, 1, 2, 3), 2.0)
+    _assert_clean_runs(scenario, (0, 1, 2, 3), 2.5)
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
@@ -76,3 +80,23 @@ def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float)
         assert metrics["track_losses"] == 0
         assert metrics["target_band_frac"] >= 0.8
         assert metrics["reached_goal"]
+
+
+def test_the_vehicle_slows_to_round_the_end_of_a_wall() -> None:
+    """Rounding the end of the followed bank (a 90-degree corner turning towards it), the commanded
+    speed is at most the speed of the standoff's arc at full yaw rate, or half the cruise speed if
+    that is more; elsewhere the rules fly faster."""
+    from planner.closed_loop import H_SPEED_CMD, H_WALL_MODE, ROUNDING_MIN_SPEED_FRACTION
+
+    centre, width = UNSEEN_CANALS["corner_right"]
+    scenario = canal_scenario(centre, width, "starboard", current_mps=(0.2, -0.2), gust_sigma_mps=0.05)
+    result = simulate(scenario, rngs=[np.random.default_rng(0)], record_pings=False)
+    rows = result.history[0, 1: result.n_rows[0]]
+    vehicle = scenario.vehicle
+    cap_mps = max(vehicle.max_yaw_rate_rad_s * scenario.task.wall_distance_m,
+                  ROUNDING_MIN_SPEED_FRACTION * vehicle.cruise_speed_mps)
+    assert math.isclose(cap_mps, 0.75)  # 8 deg/s x 4 m = 0.56 m/s is below half of 1.5 m/s
+    rounding = rows[:, H_WALL_MODE] == 2.0
+    assert rounding.sum() >= 25  # 5 s or more
+    assert np.all(rows[rounding, H_SPEED_CMD] <= cap_mps)
+    assert np.max(rows[~rounding, H_SPEED_CMD]) > 1.2 * cap_mps
