@@ -68,8 +68,9 @@ A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 
 N_AUX = 19
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
 # rounding the end of a wall, the speed is capped at r_max x standoff (the arc's speed), but not
-# below this share of the cruise speed: slower, a cross current sets the course over ground so far
-# off the heading that the wall model takes the far bank for the followed one
+# below this share of the cruise speed (with a 0.5 m/s floor tuned rules came out of slow roundings
+# of moored boats heading across the canal, and the wall anchor took the far bank behind the
+# vehicle for the followed one: 4 contacts in 180 runs, docs/RESULTS.md section 3)
 ROUNDING_MIN_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
