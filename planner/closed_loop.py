@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from planner import config_layout as L
@@ -17,9 +18,10 @@ from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.current import sample_current
 from planner.geometry import candidate_range, ray_circle, ray_segment_hit
-from planner.jit import borrowed, jit, jit_parallel, prange, run_dynamically
+from planner.jit import borrowed, claim_next, jit, jit_parallel, prange
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
+    FIELD_ROWS,
     decide,
     fire,
     goal_geometry,
@@ -281,8 +283,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # loop's time, a tenth with the grid update's scratch), and the batch arrays' counts are shared
     # by both threads. The loop's own arrays
     # are views into buffers owned here until the end of the call (``_hold``).
-    float_own = np.zeros(5 + 5 * n_points + 2 * N_WALL + 3 * N_SECTORS + 9 + n_rules + 4 * n_rays
-                         + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK)
+    float_own = np.zeros(5 + 5 * n_points + 2 * N_WALL + (3 + FIELD_ROWS) * N_SECTORS + 9 + n_rules
+                         + 4 * n_rays + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK)
     int_own = np.zeros(2 * n_points + n_rules + 2, dtype=np.int64)
     # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
     block_own = np.empty(6 * PING_BLOCK_CELLS)
@@ -302,6 +304,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     sect_dist, o = _carve(fs, o, N_SECTORS)
     sect_n, o = _carve(fs, o, N_SECTORS)
     sect_e, o = _carve(fs, o, N_SECTORS)
+    field_flat, o = _carve(fs, o, FIELD_ROWS * N_SECTORS)
+    field = field_flat.reshape((FIELD_ROWS, N_SECTORS))
     fuzzy_x, o = _carve(fs, o, 9)
     firing, o = _carve(fs, o, n_rules)
     ray_offsets, o = _carve(fs, o, n_rays)
@@ -462,7 +466,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                     choose_candidates(qs, firing, cfg[L.C_QL_EPSILON], ex[k], choice)
             course, speed_cmd = decide(cfg, pos_n, pos_e, yaw, vs[3], goal_n, goal_e, tgt_n,
                                        tgt_e, tgt_w, sect_dist, sect_n, sect_e, firing, con,
-                                       choice, scales, v_ref)
+                                       choice, scales, v_ref, field)
         if task == L.TASK_TARGET and trk[T.T_STATUS] != T.STATUS_NONE:
             speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
         if task == L.TASK_WALL and wall[W_FOUND] > 0.5 and wall[W_ROUNDING] > 0.5:
@@ -547,18 +551,28 @@ def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, 
 
 
 @jit_parallel
-def advance_parallel(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
-                     waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
-                     tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres,
-                     widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
+def advance_parallel(n_workers, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty,
+                     points, pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
+                     has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east,
+                     centres, widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
                      qstate, explore, scales):
-    """``advance`` with the vehicles spread over numba's threads (they are independent)."""
-    for b in prange(vstate.shape[0]):
-        _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
-                         pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
-                         has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
-                         cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
-                         record_pings, qstate, explore, scales)
+    """``advance`` with the vehicles spread over ``n_workers`` threads (at most one per vehicle):
+    one loop iteration per thread, each taking the next vehicle nobody has taken until none is left
+    (``claim_next``), so a thread whose vehicles were quick (finished, flew fewer steps) or whose
+    core was slower flies more or fewer of them. Vehicles are independent: a result does not
+    depend on the thread that flew it."""
+    n_vehicles = vstate.shape[0]
+    next_vehicle = np.empty(1, dtype=np.int64)
+    next_vehicle[0] = 0
+    for _ in prange(n_workers):
+        b = claim_next(next_vehicle)
+        while b < n_vehicles:
+            _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty,
+                             points, pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items,
+                             circles, has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell,
+                             cur_north, cur_east, centres, widths, consequents, noise, uniform, gust_noise,
+                             history, pings, record_pings, qstate, explore, scales)
+            b = claim_next(next_vehicle)
 
 
 def advance(*args) -> None:
@@ -574,4 +588,4 @@ def advance(*args) -> None:
     if vstate.shape[0] == 1:
         advance_serial(*args)
     else:
-        run_dynamically(advance_parallel, *args)
+        advance_parallel(min(numba.get_num_threads(), vstate.shape[0]), *args)

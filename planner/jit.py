@@ -18,7 +18,7 @@ import numba
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_parallel", "prange", "run_dynamically", "borrowed"]
+__all__ = ["jit", "jit_parallel", "prange", "borrowed", "claim_next"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -67,16 +67,6 @@ def jit_parallel(func: _F) -> _F:
                                 error_model="numpy")(func))
 
 
-def run_dynamically(kernel: Callable[..., Any], *args: Any) -> None:
-    """Call a ``jit_parallel`` kernel handing its ``prange`` iterations to threads one at a time.
-
-    numba splits a ``prange`` into one block per thread up front; vehicles finish at different
-    steps, so a thread whose block ended early would wait at the barrier for the other's.
-    """
-    with numba.parallel_chunksize(1):
-        kernel(*args)
-
-
 @intrinsic
 def borrowed(_typingctx: Any, array: Any) -> Any:
     """``borrowed(a)`` (in compiled code): ``a`` itself, minus its reference count.
@@ -102,3 +92,25 @@ def borrowed(_typingctx: Any, array: Any) -> Any:
         return view._getvalue()
 
     return array(array), codegen
+
+
+@intrinsic
+def claim_next(_typingctx: Any, counter: Any) -> Any:
+    """``claim_next(counter)`` (in compiled code): atomically add 1 to ``counter[0]`` (an int64
+    array) and return the value before, so threads sharing ``counter`` each get a different number.
+
+    This is how a parallel kernel hands out work one item at a time: numba's OpenMP layer splits a
+    ``prange`` into equal blocks up front (``omp for`` with the static schedule, also with
+    ``parallel_chunksize``), so a thread whose block finished early waits at the end of the loop
+    for the other's. Monotonic ordering suffices: the counter only picks items, which are
+    independent and published by the loop's closing barrier.
+    """
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context: Any, builder: Any, _signature: Any, args: Any) -> Any:
+        array = context.make_array(counter)(context, builder, value=args[0])
+        one = context.get_constant(types.int64, 1)
+        return builder.atomic_rmw("add", array.data, one, "monotonic")
+
+    return types.int64(counter), codegen

@@ -50,7 +50,7 @@ from planner.perception import (
 from planner.potential_field import attraction_magnitude, repulsion_magnitude
 
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
-           "heading_for_course",
+           "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
@@ -231,47 +231,76 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
     return foot_n + ahead * t_n, foot_e + ahead * t_e, 0.0, 0.0, 0.0, error, True
 
 
-@jit
-def _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n, sect_e,
-           k_att, k_rep, d_max, xi, lam, gamma_goal, gamma_target, form, rel_speed, k_tangent, heading_n,
-           heading_e):
-    """Total APF force (eq 10) for one gain set: attraction eq 9, repulsion eq 5 / eq 12.
+# ``field_geometry``'s table ``(FIELD_ROWS, N_SECTORS)``: per sector the unit vector away from its
+# nearest point (n, e), the speed of approach, the tangential direction (n, e); then one row of the
+# attraction layers: distance, magnitude at unit gain and offset (n, e) of the goal, then the target's
+F_AWAY_N, F_AWAY_E, F_APPROACH, F_SIDE_N, F_SIDE_E, F_ATTRACTION = range(6)
+FIELD_ROWS = 6
 
-    Each repulsion also gets a tangential part ``k_tangent`` times as strong, turned towards the
+
+@jit
+def field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n, sect_e,
+                   gamma_goal, gamma_target, form, rel_speed, heading_n, heading_e, d_limit, field):
+    """The parts of the APF force (eq 10) that no gain changes, into ``field (FIELD_ROWS,
+    N_SECTORS)``: ``gain_force`` then costs a few products per gain set (the fuzzy decider weighs
+    one per rule). Sectors are filled where nearer than ``d_limit`` (the largest ``d_max`` to come).
+
+    Each repulsion also gets a tangential part (``gain_force``'s ``k_tangent``), turned towards the
     goal's side of the obstacle (a rotational field, Masoud 2007): without it an obstacle dead
     ahead of the goal only cancels the attraction (the classic APF local minimum).
     """
-    f_n = 0.0
-    f_e = 0.0
-    w_goal = lam if target_weight > 0.0 else 1.0
-    d_goal = math.hypot(goal_n - pos_n, goal_e - pos_e)
-    if d_goal > 1e-9:
-        mag = k_att * w_goal * attraction_magnitude(1.0, d_goal, gamma_goal, form)
-        f_n += mag * (goal_n - pos_n) / d_goal
-        f_e += mag * (goal_e - pos_e) / d_goal
+    att = field[F_ATTRACTION]
+    att[0] = math.hypot(goal_n - pos_n, goal_e - pos_e)
+    att[1] = attraction_magnitude(1.0, att[0], gamma_goal, form) if att[0] > 1e-9 else 0.0
+    att[2] = goal_n - pos_n
+    att[3] = goal_e - pos_e
     if target_weight > 0.0:
-        d_t = math.hypot(target_n - pos_n, target_e - pos_e)
-        if d_t > 1e-9:
-            mag = k_att * (1.0 - lam) * target_weight * attraction_magnitude(1.0, d_t, gamma_target, form)
-            f_n += mag * (target_n - pos_n) / d_t
-            f_e += mag * (target_e - pos_e) / d_t
+        att[4] = math.hypot(target_n - pos_n, target_e - pos_e)
+        att[5] = attraction_magnitude(1.0, att[4], gamma_target, form) if att[4] > 1e-9 else 0.0
+        att[6] = target_n - pos_n
+        att[7] = target_e - pos_e
     for s in range(N_SECTORS):
         d = sect_dist[s]
-        if d < d_max:
+        if d < d_limit:
             dd = max(d, 1e-6)
             away_n = (pos_n - sect_n[s]) / dd
             away_e = (pos_e - sect_e[s]) / dd
             # velocity-relative (Ge & Cui 2002): only the speed of approach scales the repulsion
-            approach = max(-(heading_n * away_n + heading_e * away_e), 0.0) * rel_speed
-            mag = repulsion_magnitude(k_rep, d, d_max, xi, approach)
+            field[F_APPROACH, s] = max(-(heading_n * away_n + heading_e * away_e), 0.0) * rel_speed
             # tangential part: slide round the obstacle on the goal's side
             side_n = -away_e
             side_e = away_n
             if side_n * (goal_n - pos_n) + side_e * (goal_e - pos_e) < 0.0:
                 side_n = -side_n
                 side_e = -side_e
-            f_n += mag * (away_n + k_tangent * side_n)
-            f_e += mag * (away_e + k_tangent * side_e)
+            field[F_AWAY_N, s] = away_n
+            field[F_AWAY_E, s] = away_e
+            field[F_SIDE_N, s] = side_n
+            field[F_SIDE_E, s] = side_e
+
+
+@jit
+def gain_force(k_att, k_rep, d_max, xi, lam, k_tangent, target_weight, sect_dist, field):
+    """Total APF force (eq 10) for one gain set, given ``field_geometry`` (filled for this
+    ``d_max`` or a larger one): attraction eq 9, repulsion eq 5 / eq 12."""
+    f_n = 0.0
+    f_e = 0.0
+    att = field[F_ATTRACTION]
+    w_goal = lam if target_weight > 0.0 else 1.0
+    if att[0] > 1e-9:
+        mag = k_att * w_goal * att[1]
+        f_n += mag * att[2] / att[0]
+        f_e += mag * att[3] / att[0]
+    if target_weight > 0.0 and att[4] > 1e-9:
+        mag = k_att * (1.0 - lam) * target_weight * att[5]
+        f_n += mag * att[6] / att[4]
+        f_e += mag * att[7] / att[4]
+    for s in range(N_SECTORS):
+        d = sect_dist[s]
+        if d < d_max:
+            mag = repulsion_magnitude(k_rep, d, d_max, xi, field[F_APPROACH, s])
+            f_n += mag * (field[F_AWAY_N, s] + k_tangent * field[F_SIDE_N, s])
+            f_e += mag * (field[F_AWAY_E, s] + k_tangent * field[F_SIDE_E, s])
     return f_n, f_e
 
 
@@ -292,12 +321,13 @@ def fire(cfg, water_speed, task_distance_m, sect_dist, fuzzy_x, firing, centres,
 
 @jit
 def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target_e, target_weight,
-           sect_dist, sect_n, sect_e, firing, consequents, choice, scales, v_ref):
+           sect_dist, sect_n, sect_e, firing, consequents, choice, scales, v_ref, field):
     """Desired course (rad) and speed (m/s) of the APF or fuzzy decider.
 
     Fuzzy: ``firing`` from :func:`fire`; rule ``p`` flies its consequent with ``k_att``, ``k_rep``
     and ``speed_factor`` scaled by row ``choice[p]`` of ``scales`` (row 0 is all ones: the rule as
-    written; fuzzy Q-learning picks other rows).
+    written; fuzzy Q-learning picks other rows). ``field (FIELD_ROWS, N_SECTORS)``: scratch space
+    (``field_geometry``, shared by the rules).
     """
     kind = int(cfg[L.C_KIND])
     gamma_goal = cfg[L.C_GAMMA_GOAL]
@@ -307,12 +337,20 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
     heading_n = math.cos(yaw)
     heading_e = math.sin(yaw)
     if kind == L.KIND_APF:
-        f_n, f_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
-                          sect_n, sect_e, cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI],
-                          cfg[L.C_LAMBDA], gamma_goal, gamma_target, form, water_speed, k_tangent, heading_n,
-                          heading_e)
+        field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n,
+                       sect_e, gamma_goal, gamma_target, form, water_speed, heading_n, heading_e,
+                       cfg[L.C_D_MAX], field)
+        f_n, f_e = gain_force(cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI], cfg[L.C_LAMBDA],
+                              k_tangent, target_weight, sect_dist, field)
         speed = v_ref
     else:
+        d_limit = 0.0
+        for p in range(firing.shape[0]):
+            if firing[p] >= 1e-9:
+                d_limit = max(d_limit, consequents[p, 2])
+        field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n,
+                       sect_e, gamma_goal, gamma_target, form, water_speed, heading_n, heading_e, d_limit,
+                       field)
         f_n = 0.0
         f_e = 0.0
         speed_factor = 0.0
@@ -323,10 +361,8 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
             c = choice[p]
             k_att = consequents[p, 0] * scales[c, 0]
             k_rep = consequents[p, 1] * scales[c, 1]
-            r_n, r_e = _force(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist,
-                              sect_n, sect_e, k_att, k_rep, consequents[p, 2], consequents[p, 3],
-                              consequents[p, 4], gamma_goal, gamma_target, form, water_speed, k_tangent,
-                              heading_n, heading_e)
+            r_n, r_e = gain_force(k_att, k_rep, consequents[p, 2], consequents[p, 3], consequents[p, 4],
+                                  k_tangent, target_weight, sect_dist, field)
             f_n += w * r_n
             f_e += w * r_e
             speed_factor += w * consequents[p, 5] * scales[c, 2]

@@ -1,10 +1,12 @@
-"""planner.jit: ``borrowed`` arrays are the arrays they come from, without an owner."""
+"""planner.jit: ``borrowed`` arrays are the arrays they come from, without an owner; ``claim_next``
+hands every item of a parallel loop to exactly one thread."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from planner.jit import borrowed, jit
+from planner.jit import borrowed, claim_next, jit, jit_parallel, prange
 
 
 @jit
@@ -29,3 +31,25 @@ def test_borrowed_is_a_view_of_the_same_memory() -> None:
     np.testing.assert_array_equal(view[0], before[0])  # and nowhere else
     np.testing.assert_array_equal(grid[..., 1], np.arange(1, 48, 2, dtype=np.float64).reshape(2, 3, 4))
     assert total == float(np.sum(2.0 * before[1]))
+
+
+@jit_parallel
+def _claim_items(n_workers, counter, taken_by, work):
+    for w in prange(n_workers):
+        item = claim_next(counter)
+        while item < taken_by.shape[0]:
+            taken_by[item] += 1 << w  # two workers' claims of one item would add two bits
+            total = 0.0
+            for k in range(work[item]):
+                total += np.sin(0.001 * k)
+            item = claim_next(counter)
+
+
+def test_claim_next_hands_every_item_to_one_worker_and_counts_the_claims() -> None:
+    n_items, n_workers = 200, max(2, numba.get_num_threads())
+    counter = np.zeros(1, dtype=np.int64)
+    taken_by = np.zeros(n_items, dtype=np.int64)
+    work = np.where(np.arange(n_items) % 7 == 0, 20000, 200).astype(np.int64)  # uneven items
+    _claim_items(n_workers, counter, taken_by, work)
+    assert set(taken_by.tolist()) <= {1 << w for w in range(n_workers)}  # each item once, by one worker
+    assert counter[0] == n_items + n_workers  # every worker's last claim found nothing left
