@@ -26,6 +26,7 @@ beam_rad (relative to the bow), range_m (nan: none), flags (1 target, 2 dropout,
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -167,22 +168,52 @@ def _fill_rows(rows, value):
             row[k] = value
 
 
-def _draw_block(rngs: Sequence[np.random.Generator], steps: int, slots: int, n_explore: int,
-                learning: bool) -> tuple[NDArray[np.float64], ...]:
+def stream_sources(rngs: Sequence[np.random.Generator]) -> NDArray[np.int64]:
+    """For each Generator, the first one in ``rngs`` in the same state (itself if none): those
+    would draw the same numbers, so only the first draws them (``_draw_block``). A rule optimiser
+    flies every candidate on the same seeds (common random numbers): 60 vehicles, one stream.
+    A Generator given twice draws for both of its vehicles in turn, so then no stream is shared."""
+    n = len(rngs)
+    sources = np.arange(n, dtype=np.int64)
+    if len({id(rng) for rng in rngs}) < n:
+        return sources
+    first: dict[tuple[type, bytes], int] = {}
+    for b, rng in enumerate(rngs):
+        key = (type(rng.bit_generator), pickle.dumps(rng.bit_generator.state))
+        sources[b] = first.setdefault(key, b)
+    return sources
+
+
+def _share_final_states(rngs: Sequence[np.random.Generator], sources: NDArray[np.int64]) -> None:
+    """Leave every Generator where it would be had it drawn its own numbers: where its source is."""
+    for b, source in enumerate(sources):
+        if source != b:
+            rngs[b].bit_generator.state = rngs[source].bit_generator.state
+
+
+def _draw_block(rngs: Sequence[np.random.Generator], sources: NDArray[np.int64], steps: int, slots: int,
+                n_explore: int, learning: bool) -> tuple[NDArray[np.float64], ...]:
     """One block of every vehicle's random numbers: sonar range noise and dropout draws
     ``(B, steps, slots)``, gust noise ``(B, steps, 2)`` and, when learning, exploration draws
-    ``(B, steps, n_explore)``, each vehicle's drawn from its own stream in that order."""
+    ``(B, steps, n_explore)``, each vehicle's drawn from its own stream in that order (a stream in
+    the same state as an earlier one's, ``stream_sources``, gets a copy of that one's)."""
     n = len(rngs)
     noise = np.empty((n, steps, slots))
     uniform = np.empty((n, steps, slots))
     gust_noise = np.empty((n, steps, 2))
     explore = np.zeros((n, steps if learning else 1, n_explore))
     for b, rng in enumerate(rngs):
+        if sources[b] != b:
+            continue
         noise[b] = rng.standard_normal((steps, slots))
         uniform[b] = rng.random((steps, slots))
         gust_noise[b] = rng.standard_normal((steps, 2))
         if learning:  # drawn only when learning: runs without it keep their random streams
             explore[b] = rng.random((steps, n_explore))
+    twins = np.flatnonzero(sources != np.arange(n))
+    if twins.size:
+        for block in (noise, uniform, gust_noise, explore) if learning else (noise, uniform, gust_noise):
+            block[twins] = block[sources[twins]]
     return noise, uniform, gust_noise, explore
 
 
@@ -412,8 +443,9 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         tgt_times, tgt_pos = np.zeros(1), np.zeros((1, 2))
     cur = scenario.current
     start_pos = np.asarray(start.position_m, dtype=np.float64)
+    sources = stream_sources(rngs)
     for b, rng in enumerate(rngs):  # stationary start of the gust
-        aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2)
+        aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2) if sources[b] == b else aux[sources[b], 0:2]
 
     learning = cfg[L.C_QL_ENABLED] > 0.5
     n_rules = centres.shape[1]
@@ -431,7 +463,8 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore = _draw_block(rngs, block_len, slots, 2 * n_rules, learning)
+            noise, uniform, gust_noise, explore = _draw_block(rngs, sources, block_len, slots, 2 * n_rules,
+                                                              learning)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
@@ -451,6 +484,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         if np.all(done):
             break
 
+    _share_final_states(rngs, sources)
     done = aux[:, A_DONE] > 0.5
     last_row = np.where(done, aux[:, A_DONE_STEP], float(step)).astype(np.int64)
     n_rows = last_row + 1

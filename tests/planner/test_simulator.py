@@ -70,6 +70,24 @@ def test_per_vehicle_rule_bases_match_single_runs(short_canal):
     assert not np.array_equal(batch.trajectory(0), batch.trajectory(1))
 
 
+def test_generators_in_one_state_share_their_draws_and_end_as_if_each_drew(short_canal):
+    """Common random numbers: twins (seed 0 twice, seed 4 once between them) draw once; each run is
+    the one its Generator flies alone, and each Generator ends where drawing alone leaves it. A
+    Generator given twice draws for its two vehicles in turn, as before."""
+    rules = fixed_rules()
+    bolder = replace(rules, consequents=rules.consequents * np.array([1.0, 0.5, 1.0, 1.0, 1.0, 1.2]))
+    rngs = [np.random.default_rng(0), np.random.default_rng(4), np.random.default_rng(0)]
+    batch = simulate(short_canal, rngs=rngs, rules=[rules, rules, bolder])
+    for b, (seed, rule_base) in enumerate(((0, rules), (4, rules), (0, bolder))):
+        alone_rng = np.random.default_rng(seed)
+        alone = simulate(short_canal, rngs=[alone_rng], rules=[rule_base])
+        np.testing.assert_array_equal(batch.trajectory(b), alone.trajectory(0))
+        assert rngs[b].random() == alone_rng.random()
+    shared = np.random.default_rng(6)
+    twice = simulate(short_canal, rngs=[shared, shared])
+    assert not np.array_equal(twice.trajectory(0), twice.trajectory(1))
+
+
 def test_metrics_have_every_key_and_are_json_safe(short_canal):
     metrics = simulate(short_canal).metrics()
     assert tuple(metrics) == METRIC_KEYS
