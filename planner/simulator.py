@@ -168,7 +168,7 @@ def _fill_rows(rows, value):
             row[k] = value
 
 
-def stream_sources(rngs: Sequence[np.random.Generator]) -> NDArray[np.int64]:
+def _stream_sources(rngs: Sequence[np.random.Generator]) -> NDArray[np.int64]:
     """For each Generator, the first one in ``rngs`` in the same state (itself if none): those
     would draw the same numbers, so only the first draws them (``_draw_block``). A rule optimiser
     flies every candidate on the same seeds (common random numbers): 60 vehicles, one stream.
@@ -196,7 +196,7 @@ def _draw_block(rngs: Sequence[np.random.Generator], sources: NDArray[np.int64],
     """One block of every vehicle's random numbers: sonar range noise and dropout draws
     ``(B, steps, slots)``, gust noise ``(B, steps, 2)`` and, when learning, exploration draws
     ``(B, steps, n_explore)``, each vehicle's drawn from its own stream in that order (a stream in
-    the same state as an earlier one's, ``stream_sources``, gets a copy of that one's)."""
+    the same state as an earlier one's, ``_stream_sources``, gets a copy of that one's)."""
     n = len(rngs)
     noise = np.empty((n, steps, slots))
     uniform = np.empty((n, steps, slots))
@@ -211,9 +211,8 @@ def _draw_block(rngs: Sequence[np.random.Generator], sources: NDArray[np.int64],
         if learning:  # drawn only when learning: runs without it keep their random streams
             explore[b] = rng.random((steps, n_explore))
     twins = np.flatnonzero(sources != np.arange(n))
-    if twins.size:
-        for block in (noise, uniform, gust_noise, explore) if learning else (noise, uniform, gust_noise):
-            block[twins] = block[sources[twins]]
+    for block in (noise, uniform, gust_noise, explore):
+        block[twins] = block[sources[twins]]
     return noise, uniform, gust_noise, explore
 
 
@@ -443,7 +442,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         tgt_times, tgt_pos = np.zeros(1), np.zeros((1, 2))
     cur = scenario.current
     start_pos = np.asarray(start.position_m, dtype=np.float64)
-    sources = stream_sources(rngs)
+    sources = _stream_sources(rngs)
     for b, rng in enumerate(rngs):  # stationary start of the gust
         aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2) if sources[b] == b else aux[sources[b], 0:2]
 
