@@ -49,6 +49,7 @@ from planner.perception import (
     point_is_valid,
     push_point,
     remember_wall,
+    wall_ends_within,
 )
 from planner.q_learning import choose_candidates, td_update
 from planner.sonar import advance_head
@@ -69,10 +70,10 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
-# rounding the end of a wall, the speed is capped at r_max x standoff (the arc's speed), but not
-# below this share of the cruise speed (with a 0.5 m/s floor tuned rules came out of slow roundings
-# of moored boats heading across the canal, and the wall anchor took the far bank behind the
-# vehicle for the followed one: 4 contacts in 180 runs, docs/RESULTS.md section 3)
+# rounding the end of a wall (and from the braking distance before it), the speed is capped at
+# r_max x standoff (the arc's speed), but not below this share of the cruise speed (docs/RESULTS.md
+# section 3: a lower floor rounds corners tighter still, but the tuned rules gain less from it than
+# the hand-written ones)
 ROUNDING_MIN_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
@@ -424,6 +425,21 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 # dead reckoning on the last line for a while
                 remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                               pos_n, pos_e, side, wall)
+        # the speed at which the end of a wall can be rounded: the standoff's arc at the full yaw
+        # rate, but not so slow that a current sets the vehicle off its course
+        rounding_speed = max(cfg[L.C_MAX_YAW_RATE] * cfg[L.C_WALL_DISTANCE],
+                             ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE])
+        slow_for_end = False
+        if task == L.TASK_WALL and wall[W_FOUND] > 0.5:
+            if wall[W_ROUNDING] > 0.5:
+                slow_for_end = True
+            elif wall[W_NEXT] < 0.5 and vs[3] > rounding_speed:
+                # an end of the wall ahead within the distance the speed lag needs to come down to
+                # the rounding speed (about two time constants)
+                brake_m = cfg[L.C_SPEED_TAU] * (vs[3] + rounding_speed)
+                slow_for_end = wall_ends_within(use_n, use_e, n_use, wall, pos_n, pos_e, brake_m, occ, emp,
+                                                cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                                cfg[L.C_OCC_BELIEF])
         sector_obstacles(use_n, use_e, use_d, n_use, pos_n, pos_e, yaw, wall, side, cfg[L.C_EXPLAINED],
                          cfg[L.C_WALL_DISTANCE], sect_dist, sect_n, sect_e)
         # --- goal geometry and decision ---
@@ -469,11 +485,9 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                                        choice, scales, v_ref, field)
         if task == L.TASK_TARGET and trk[T.T_STATUS] != T.STATUS_NONE:
             speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
-        if task == L.TASK_WALL and wall[W_FOUND] > 0.5 and wall[W_ROUNDING] > 0.5:
-            # round the end of a wall at the standoff: no faster than the vehicle can turn on that
-            # arc, but not so slow that a current sets it off its course
-            speed_cmd = min(speed_cmd, max(cfg[L.C_MAX_YAW_RATE] * cfg[L.C_WALL_DISTANCE],
-                                           ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE]))
+        if slow_for_end:
+            # round the end of a wall at the standoff: no faster than the vehicle can turn on that arc
+            speed_cmd = min(speed_cmd, rounding_speed)
         heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
         # --- vehicle ---
         for q in range(5):

@@ -27,7 +27,7 @@ from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
 __all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
-           "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
+           "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
 
@@ -47,6 +47,12 @@ N_WALL = 14
 # on a cell edge)
 SEEN_MARGIN_M = 1.0
 SEEN_GAP_M = 1.0
+# wall_ends_within: open water along the wall line for longer than this is an end of the wall; a
+# point this close to the line lies on it; the stretch where the wall must show to go on
+OPENING_GAP_M = 2.0
+ON_LINE_M = 1.5
+END_SEEN_BEFORE_M = 1.0
+END_SEEN_AFTER_M = 5.0
 
 
 @jit
@@ -254,6 +260,76 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
 
 
 @jit
+def _opening_ahead(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n, pos_e, within_m):
+    """True if the grid shows open water the sonar has seen for more than ``OPENING_GAP_M`` along
+    the followed wall ``line`` (a wall row), just behind its face (``_wall_continues``), within
+    ``within_m`` ahead of abeam of the vehicle. The end itself hides the water beyond it: seen from
+    the vehicle, ``D`` off the line, the cells ``h`` behind the face show only from ``h x / D`` past
+    the end of a wall ``x`` ahead, so the line is searched that much further (``h`` the deepest of
+    its samples, 1.5 cells)."""
+    shadow_m = 1.5 * cell_m * within_m / max(line[W_DIST], cell_m)
+    return not _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n, pos_e,
+                               within_m + shadow_m + OPENING_GAP_M, OPENING_GAP_M)
+
+
+@jit
+def _points_on_line(pts_n, pts_e, count, line, pos_n, pos_e, from_m, to_m):
+    """True if one of the usable obstacle points ``pts_n, pts_e (count,)`` lies on ``line`` (a wall
+    row; within ``ON_LINE_M`` of it) between ``from_m`` and ``to_m`` ahead of abeam of the vehicle
+    along the line (branch-free: it vectorises)."""
+    base = (pos_n - line[W_N]) * line[W_TN] + (pos_e - line[W_E]) * line[W_TE]
+    lo = base + from_m
+    hi = base + to_m
+    found = False
+    for k in range(count):
+        rel_n = pts_n[k] - line[W_N]
+        rel_e = pts_e[k] - line[W_E]
+        along = rel_n * line[W_TN] + rel_e * line[W_TE]
+        off = rel_n * line[W_NN] + rel_e * line[W_NE]
+        found |= (lo <= along) & (along <= hi) & (abs(off) < ON_LINE_M)
+    return found
+
+
+@jit
+def _occupied_on_line(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n, pos_e, from_m, to_m,
+                      threshold):
+    """True if the grid believes ``line`` (a wall row) occupied (``occupied_near``, sampled every
+    cell) somewhere between ``from_m`` and ``to_m`` ahead of abeam of the vehicle."""
+    base = (pos_n - line[W_N]) * line[W_TN] + (pos_e - line[W_E]) * line[W_TE]
+    steps = int((to_m - from_m) / cell_m) + 1
+    for k in range(steps + 1):
+        along = base + from_m + k * (to_m - from_m) / steps
+        if occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, line[W_N] + along * line[W_TN],
+                         line[W_E] + along * line[W_TE], threshold):
+            return True
+    return False
+
+
+@jit
+def wall_ends_within(pts_n, pts_e, count, line, pos_n, pos_e, within_m, grid_occ, grid_emp, origin_n,
+                     origin_e, cell_m, threshold):
+    """True if the followed wall ``line`` (a wall row) ends within ``within_m`` ahead of abeam of the
+    vehicle, so the vehicle must slow down now to round the end at the standoff: nothing shows the
+    wall going on from ``within_m - END_SEEN_BEFORE_M`` to ``within_m + END_SEEN_AFTER_M`` (no
+    usable point ``pts_n, pts_e (count,)`` on the line there and no cell of it believed occupied
+    with ``threshold``), or the grid shows open water along it sooner (``_opening_ahead``).
+
+    Either sign alone would be late or wrong: the water just past a corner turning away lies in
+    the shadow of the corner until the vehicle is nearly there, and at grazing incidence a few
+    metres of a wall that goes on may have neither a usable return nor an occupied cell (their
+    evidence of emptiness from the next ping along the wall), though rarely both over 6 m.
+    """
+    from_m = within_m - END_SEEN_BEFORE_M
+    to_m = within_m + END_SEEN_AFTER_M
+    # the grid first: its first sample usually answers, the points take a pass over the buffer
+    goes_on = (_occupied_on_line(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n, pos_e,
+                                 from_m, to_m, threshold)
+               or _points_on_line(pts_n, pts_e, count, line, pos_n, pos_e, from_m, to_m))
+    return not goes_on or _opening_ahead(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
+                                         pos_e, within_m)
+
+
+@jit
 def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, course_e, side_sign,
                   wall_distance_m, anticipation_m,
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
@@ -266,7 +342,8 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
     followed-side point nearest the vehicle
     (plus ``switch_penalty`` times its distance to the previous line, ``has_prev``: point
-    ``prev_n, prev_e``, normal ``prev_nn, prev_ne``, so the wall being followed is kept). A wall
+    ``prev_n, prev_e``, normal ``prev_nn, prev_ne``, so the wall being followed is kept; with a
+    previous line, only points that lie towards it from the vehicle count as beside). A wall
     ahead closer than ``wall_distance + anticipation`` that the followed wall runs on into without a
     gap is a corner turning towards the wall side: its line is fitted too and the corner of the
     offset path (both lines shifted by the standoff) is reported, so the carrot can round it in time.
@@ -299,6 +376,10 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
         # a side point lies at least 20 deg off the course: far ahead, the side of a point is
         # a matter of a degree or two of crab angle (the bank ahead is the corner logic's)
         beside = near and lateral > max(0.5, SIDE_MIN_TAN * ahead) and ahead > -behind_m
+        # and, with a wall followed, towards it from the vehicle (against its normal): heading
+        # across the canal, points of the far bank behind the vehicle lie on the followed side of
+        # the course
+        beside = beside and (not has_prev or rel_n * prev_nn + rel_e * prev_ne < 0.0)
         offset = penalty * abs((pts_n[k] - prev_n) * prev_nn + (pts_e[k] - prev_e) * prev_ne)
         score[k] = (dist + offset if has_prev else dist) if beside else math.inf
     for k in range(count):

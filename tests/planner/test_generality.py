@@ -100,3 +100,25 @@ def test_the_vehicle_slows_to_round_the_end_of_a_wall() -> None:
     assert rounding.sum() >= 25  # 5 s or more
     assert np.all(rows[rounding, H_SPEED_CMD] <= cap_mps)
     assert np.max(rows[~rounding, H_SPEED_CMD]) > 1.2 * cap_mps
+
+
+def test_the_vehicle_is_slow_by_the_time_it_rounds_the_end_of_a_wall() -> None:
+    """The end of the followed bank is seen coming (``perception.wall_ends_within``): the vehicle
+    slows from the braking distance before it (two speed time constants at the mean of the two
+    speeds), so when the rounding begins it has shed most of the difference between the cruise and
+    the rounding speed (with the first-order speed lag, e^-1 of it is left after one time constant);
+    slowing only from there it would enter the rounding at cruise speed."""
+    from planner.closed_loop import H_SPEED, H_WALL_MODE, ROUNDING_MIN_SPEED_FRACTION
+
+    centre, width = UNSEEN_CANALS["corner_right"]
+    scenario = canal_scenario(centre, width, "starboard", current_mps=(0.2, -0.2), gust_sigma_mps=0.05)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in range(3)], record_pings=False)
+    vehicle = scenario.vehicle
+    cruise = vehicle.cruise_speed_mps
+    cap_mps = max(vehicle.max_yaw_rate_rad_s * scenario.task.wall_distance_m,
+                  ROUNDING_MIN_SPEED_FRACTION * cruise)
+    for b in range(3):
+        rows = result.history[b, 1: result.n_rows[b]]
+        first = int(np.argmax(rows[:, H_WALL_MODE] == 2.0))
+        assert rows[first, H_WALL_MODE] == 2.0
+        assert rows[first, H_SPEED] < cap_mps + math.exp(-1.0) * (cruise - cap_mps)

@@ -1,0 +1,135 @@
+"""The end of the followed wall ahead, and the anchor of the wall line when heading across a canal.
+
+A vehicle heading north follows a starboard wall whose face runs north along east = 12 m, 4 m to
+its east (the line's normal points west, to the vehicle). ``wall_ends_within`` must say the wall
+ends within the braking distance when neither a usable point nor an occupied cell shows it going on
+there, or when the grid has seen open water along it sooner (a gap), and not while it goes on.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.perception import (
+    END_SEEN_AFTER_M,
+    END_SEEN_BEFORE_M,
+    N_WALL,
+    W_DIST,
+    W_E,
+    W_FOUND,
+    W_N,
+    W_NE,
+    W_NN,
+    W_TE,
+    W_TN,
+    estimate_wall,
+    wall_ends_within,
+)
+
+CELL_M = 1.0
+SHAPE = (120, 40)  # north 0-120 m, east 0-40 m
+FACE_E_M = 12.0
+VEHICLE_E_M = 8.0
+WITHIN_M = 9.0
+OCC_BELIEF = 0.5
+NO_POINTS = np.zeros(0)
+
+
+def _line(vehicle_n: float) -> np.ndarray:
+    wall = np.zeros(N_WALL)
+    wall[W_FOUND] = 1.0
+    wall[W_N], wall[W_E] = vehicle_n, FACE_E_M
+    wall[W_NN], wall[W_NE] = 0.0, -1.0
+    wall[W_TN], wall[W_TE] = 1.0, 0.0
+    wall[W_DIST] = FACE_E_M - VEHICLE_E_M
+    return wall
+
+
+def _grid(wall_rows: range | list[int],
+          seen_empty_rows: range | list[int] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The face's cells (column 12) believed occupied on ``wall_rows``; every cell of
+    ``seen_empty_rows`` seen empty; the rest unknown."""
+    occ = np.zeros(SHAPE)
+    emp = np.zeros(SHAPE)
+    for i in seen_empty_rows:
+        emp[i, :] = 0.9
+    for i in wall_rows:
+        occ[i, int(FACE_E_M / CELL_M)] = 0.9
+        emp[i, int(FACE_E_M / CELL_M)] = 0.0
+    return occ, emp
+
+
+def _ends(vehicle_n: float, occ: np.ndarray, emp: np.ndarray, points_n: np.ndarray = NO_POINTS) -> bool:
+    points_e = np.full(points_n.shape, FACE_E_M - 0.3)  # returns land just in front of the face
+    return bool(wall_ends_within(points_n, points_e, points_n.shape[0], _line(vehicle_n), vehicle_n,
+                                 VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF))
+
+
+def test_a_wall_that_goes_on_does_not_end() -> None:
+    occ, emp = _grid(range(SHAPE[0]))
+    assert not _ends(50.0, occ, emp)
+
+
+def test_an_end_counts_once_the_stretch_past_the_braking_distance_shows_no_wall() -> None:
+    """The wall's cells end at north 70 m. The stretch searched runs from WITHIN - 1 to WITHIN + 5 m
+    ahead, and a cell counts with its neighbours: from 50 m (stretch 58-64 m) the wall shows; from
+    64 m (stretch 72-78 m, the nearest neighbour row 71) it does not."""
+    assert (END_SEEN_BEFORE_M, END_SEEN_AFTER_M) == (1.0, 5.0)
+    occ, emp = _grid(range(70))
+    assert not _ends(50.0, occ, emp)
+    assert _ends(64.0, occ, emp)
+
+
+def test_usable_points_on_the_line_show_the_wall_going_on_where_the_grid_does_not() -> None:
+    occ, emp = _grid([])
+    assert _ends(50.0, occ, emp)
+    assert not _ends(50.0, occ, emp, np.arange(0.0, 120.0, 1.0))
+    assert _ends(64.0, occ, emp, np.arange(0.0, 70.0, 1.0))  # the points end at 70 m too
+    # points 3 m off the line (a boat moored along the wall, say) do not count
+    along = np.arange(0.0, 120.0, 1.0)
+    assert wall_ends_within(along, np.full(along.shape, FACE_E_M - 3.0), along.shape[0], _line(50.0), 50.0,
+                            VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF)
+
+
+def test_open_water_seen_along_the_line_is_an_end_even_where_the_wall_resumes() -> None:
+    """A 6 m gap (north 56-62 m) 6 m ahead; the wall resumes inside the stretch searched (58-64 m),
+    so only the grid's evidence of open water in the gap, behind the face, tells."""
+    gap = range(56, 62)
+    wall_rows = [i for i in range(SHAPE[0]) if i not in gap]
+    occ, emp = _grid(wall_rows, seen_empty_rows=gap)
+    assert _ends(50.0, occ, emp)
+    occ, emp = _grid(wall_rows)  # the same gap, never seen: nothing says the wall is open there
+    assert not _ends(50.0, occ, emp)
+
+
+def test_a_far_bank_point_behind_the_vehicle_does_not_anchor_the_followed_wall() -> None:
+    """Swung out 12 m from the followed (starboard, east) bank and heading 30 degrees across the
+    canal towards it, the vehicle has far-bank points (east = -6 m) 12-22 m behind it on the
+    starboard side of its course, and no followed-bank point beside it (the bank near it hidden).
+    With the last line (the followed bank, normal pointing west) those points lie away from it: they
+    must not anchor the wall. Without a last line they would."""
+    pos_n, pos_e = 50.0, 0.0
+    course = math.radians(30.0)
+    far_n = np.arange(28.0, 39.0, 1.0)
+    near_n = np.arange(70.0, 81.0, 1.0)  # the followed bank ahead, off to the side of the course
+    pts_n = np.concatenate([far_n, near_n])
+    pts_e = np.concatenate([np.full(far_n.shape, -6.0), np.full(near_n.shape, 12.0)])
+    pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+    wall_distance_m, anticipation_m = 4.0, 41.2
+    reach_m = wall_distance_m + anticipation_m + 2.0
+    occ, emp = np.zeros(SHAPE), np.zeros(SHAPE)
+
+    def estimate(has_prev: bool) -> np.ndarray:
+        k = pts_n.shape[0]
+        out = np.zeros(N_WALL)
+        estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, course, math.cos(course), math.sin(course), 1.0,
+                      wall_distance_m, anticipation_m, reach_m, 6.0, has_prev, 50.0, 12.0, 0.0, -1.0, 0.5,
+                      occ, emp, 0.0, 0.0, CELL_M, out, np.zeros(k, dtype=np.int64), np.zeros(N_WALL),
+                      np.zeros(k), np.zeros(k))
+        return out
+
+    without_prev = estimate(False)
+    assert without_prev[W_FOUND] == 1.0 and without_prev[W_E] == -6.0  # the far bank, taken
+    assert estimate(True)[W_FOUND] == 0.0
