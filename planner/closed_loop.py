@@ -61,7 +61,9 @@ __all__ = ["advance", "advance_serial", "advance_parallel", "target_position", "
 # history columns
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
 H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
-H_WALL_MODE = 18  # 0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead
+# 0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead, 4 the end of the wall ahead
+# (slowing to round it)
+H_WALL_MODE = 18
 N_HISTORY = 19
 # aux columns
 A_GUST_N, A_GUST_E, A_HEAD, A_HEAD_DIR, A_NEXT_PING, A_INTEGRAL, A_WAYPOINT, A_DONE, A_DONE_STEP = range(9)
@@ -518,7 +520,12 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         _record(hist, step + 1, t_end, vs, ax, course, speed_cmd, heading_cmd, wall_sensed, trk, c_n, c_e,
                 cfg[L.C_TRK_REF_RADIUS])
         if wall[W_FOUND] > 0.5:
-            mode = 3.0 if wall[W_NEXT] > 0.5 else (2.0 if wall[W_ROUNDING] > 0.5 else 1.0)
+            if wall[W_NEXT] > 0.5:
+                mode = 3.0
+            elif wall[W_ROUNDING] > 0.5:
+                mode = 2.0
+            else:
+                mode = 4.0 if slow_for_end else 1.0
         else:
             mode = 0.0
         hist[step + 1, H_WALL_MODE] = mode

@@ -122,3 +122,5 @@ def test_the_vehicle_is_slow_by_the_time_it_rounds_the_end_of_a_wall() -> None:
         first = int(np.argmax(rows[:, H_WALL_MODE] == 2.0))
         assert rows[first, H_WALL_MODE] == 2.0
         assert rows[first, H_SPEED] < cap_mps + math.exp(-1.0) * (cruise - cap_mps)
+        # the steps before say why it slowed: the end of the wall ahead (mode 4)
+        assert np.all(rows[first - 10: first, H_WALL_MODE] == 4.0)
