@@ -12,21 +12,7 @@ import math
 
 import numpy as np
 
-from planner.perception import (
-    END_SEEN_AFTER_M,
-    END_SEEN_BEFORE_M,
-    N_WALL,
-    W_DIST,
-    W_E,
-    W_FOUND,
-    W_N,
-    W_NE,
-    W_NN,
-    W_TE,
-    W_TN,
-    estimate_wall,
-    wall_ends_within,
-)
+from planner import perception as P
 
 CELL_M = 1.0
 SHAPE = (120, 40)  # north 0-120 m, east 0-40 m
@@ -38,12 +24,12 @@ NO_POINTS = np.zeros(0)
 
 
 def _line(vehicle_n: float) -> np.ndarray:
-    wall = np.zeros(N_WALL)
-    wall[W_FOUND] = 1.0
-    wall[W_N], wall[W_E] = vehicle_n, FACE_E_M
-    wall[W_NN], wall[W_NE] = 0.0, -1.0
-    wall[W_TN], wall[W_TE] = 1.0, 0.0
-    wall[W_DIST] = FACE_E_M - VEHICLE_E_M
+    wall = np.zeros(P.N_WALL)
+    wall[P.W_FOUND] = 1.0
+    wall[P.W_N], wall[P.W_E] = vehicle_n, FACE_E_M
+    wall[P.W_NN], wall[P.W_NE] = 0.0, -1.0
+    wall[P.W_TN], wall[P.W_TE] = 1.0, 0.0
+    wall[P.W_DIST] = FACE_E_M - VEHICLE_E_M
     return wall
 
 
@@ -63,8 +49,8 @@ def _grid(wall_rows: range | list[int],
 
 def _ends(vehicle_n: float, occ: np.ndarray, emp: np.ndarray, points_n: np.ndarray = NO_POINTS) -> bool:
     points_e = np.full(points_n.shape, FACE_E_M - 0.3)  # returns land just in front of the face
-    return bool(wall_ends_within(points_n, points_e, points_n.shape[0], _line(vehicle_n), vehicle_n,
-                                 VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF))
+    return bool(P.wall_ends_within(points_n, points_e, points_n.shape[0], _line(vehicle_n), vehicle_n,
+                                   VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF))
 
 
 def test_a_wall_that_goes_on_does_not_end() -> None:
@@ -76,7 +62,7 @@ def test_an_end_counts_once_the_stretch_past_the_braking_distance_shows_no_wall(
     """The wall's cells end at north 70 m. The stretch searched runs from WITHIN - 1 to WITHIN + 5 m
     ahead, and a cell counts with its neighbours: from 50 m (stretch 58-64 m) the wall shows; from
     64 m (stretch 72-78 m, the nearest neighbour row 71) it does not."""
-    assert (END_SEEN_BEFORE_M, END_SEEN_AFTER_M) == (1.0, 5.0)
+    assert (P.END_SEEN_BEFORE_M, P.END_SEEN_AFTER_M) == (1.0, 5.0)
     occ, emp = _grid(range(70))
     assert not _ends(50.0, occ, emp)
     assert _ends(64.0, occ, emp)
@@ -89,8 +75,8 @@ def test_usable_points_on_the_line_show_the_wall_going_on_where_the_grid_does_no
     assert _ends(64.0, occ, emp, np.arange(0.0, 70.0, 1.0))  # the points end at 70 m too
     # points 3 m off the line (a boat moored along the wall, say) do not count
     along = np.arange(0.0, 120.0, 1.0)
-    assert wall_ends_within(along, np.full(along.shape, FACE_E_M - 3.0), along.shape[0], _line(50.0), 50.0,
-                            VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF)
+    assert P.wall_ends_within(along, np.full(along.shape, FACE_E_M - 3.0), along.shape[0], _line(50.0), 50.0,
+                              VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF)
 
 
 def test_open_water_seen_along_the_line_is_an_end_even_where_the_wall_resumes() -> None:
@@ -123,13 +109,13 @@ def test_a_far_bank_point_behind_the_vehicle_does_not_anchor_the_followed_wall()
 
     def estimate(has_prev: bool) -> np.ndarray:
         k = pts_n.shape[0]
-        out = np.zeros(N_WALL)
-        estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, course, math.cos(course), math.sin(course), 1.0,
-                      wall_distance_m, anticipation_m, reach_m, 6.0, has_prev, 50.0, 12.0, 0.0, -1.0, 0.5,
-                      occ, emp, 0.0, 0.0, CELL_M, out, np.zeros(k, dtype=np.int64), np.zeros(N_WALL),
-                      np.zeros(k), np.zeros(k))
+        out = np.zeros(P.N_WALL)
+        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, course, math.cos(course), math.sin(course),
+                        1.0, wall_distance_m, anticipation_m, reach_m, 6.0, has_prev, 50.0, 12.0, 0.0, -1.0,
+                        0.5, occ, emp, 0.0, 0.0, CELL_M, out, np.zeros(k, dtype=np.int64),
+                        np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
         return out
 
     without_prev = estimate(False)
-    assert without_prev[W_FOUND] == 1.0 and without_prev[W_E] == -6.0  # the far bank, taken
-    assert estimate(True)[W_FOUND] == 0.0
+    assert without_prev[P.W_FOUND] == 1.0 and without_prev[P.W_E] == -6.0  # the far bank, taken
+    assert estimate(True)[P.W_FOUND] == 0.0
