@@ -62,7 +62,7 @@ __all__ = ["advance", "advance_serial", "advance_parallel", "target_position", "
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
 H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
 # 0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead, 4 the end of the wall ahead
-# (slowing to round it)
+# while the vehicle is faster than the rounding speed (it slows to round it)
 H_WALL_MODE = 18
 N_HISTORY = 19
 # aux columns

@@ -316,8 +316,9 @@ def wall_ends_within(pts_n, pts_e, count, line, pos_n, pos_e, within_m, grid_occ
 
     Either sign alone would be late or wrong: the water just past a corner turning away lies in
     the shadow of the corner until the vehicle is nearly there, and at grazing incidence a few
-    metres of a wall that goes on may have neither a usable return nor an occupied cell (their
-    evidence of emptiness from the next ping along the wall), though rarely both over 6 m.
+    metres of a wall that goes on may have no usable return, or no occupied cell (evidence of
+    emptiness from the next ping along the wall). Together they fire on the shipped canal only at
+    its sharper bends (docs/RESULTS.md section 3).
     """
     from_m = within_m - END_SEEN_BEFORE_M
     to_m = within_m + END_SEEN_AFTER_M

@@ -19,7 +19,7 @@ History columns (``SimResult.history (B, T+1, 19)``), one row per step, row 0 th
 heading_cmd_rad, wall_sensed_m, target_est_north_m, target_est_east_m, theta_ur, track_status,
 current_north_mps, current_east_mps, ground_velocity_north_mps, ground_velocity_east_mps,
 wall_mode`` (0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead, 4 the end of the
-wall ahead: slowing to round it).
+wall ahead while faster than the rounding speed: slowing to round it).
 Ping columns (``SimResult.pings[b] (P, 7)``): ``t_s, sensor_north_m, sensor_east_m, yaw_rad,
 beam_rad (relative to the bow), range_m (nan: none), flags (1 target, 2 dropout, 4 no return)``.
 """
