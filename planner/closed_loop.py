@@ -352,6 +352,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     pings = borrowed(pings)
     for k in range(n_rays):
         ray_offsets[k] = 0.0 if n_rays == 1 else cfg[L.C_BEAM_WIDTH] * (k / (n_rays - 1) - 0.5)
+    # the speed at which the end of a wall can be rounded: the standoff's arc at the full yaw rate,
+    # but not so slow that a current sets the vehicle off its course
+    rounding_speed = max(cfg[L.C_MAX_YAW_RATE] * cfg[L.C_WALL_DISTANCE],
+                         ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE])
     for k in range(n_steps):
         if ax[A_DONE] > 0.5:
             break
@@ -427,10 +431,6 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 # dead reckoning on the last line for a while
                 remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE],
                               pos_n, pos_e, side, wall)
-        # the speed at which the end of a wall can be rounded: the standoff's arc at the full yaw
-        # rate, but not so slow that a current sets the vehicle off its course
-        rounding_speed = max(cfg[L.C_MAX_YAW_RATE] * cfg[L.C_WALL_DISTANCE],
-                             ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE])
         slow_for_end = False
         if task == L.TASK_WALL and wall[W_FOUND] > 0.5:
             if wall[W_ROUNDING] > 0.5:
