@@ -161,6 +161,8 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
     cells are fused ``C`` at a time.
     """
     n_i, n_j = grid_occ.shape
+    u_n_i = np.uint64(n_i)
+    u_n_j = np.uint64(n_j)
     reach = (measured_m + tolerance_m) if has_return else sonar_range_m
     reach = min(reach, sonar_range_m)
     width_at_reach = 2.0 * reach * math.tan(half_beam_rad)
@@ -170,6 +172,9 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
     n_new = 0
     updated = 0
     for k in range(n_rays):
+        start = starts[n_rays, k]
+        if start > reach:  # an off-axis ray that would start past the reach: skip its cos and sin
+            continue
         offset = 0.0 if n_rays == 1 else half_beam_rad * (2.0 * k / (n_rays - 1) - 1.0)
         if offset == 0.0:
             d_n = axis_n
@@ -178,9 +183,6 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
             angle = axis_rad + offset
             d_n = math.cos(angle)
             d_e = math.sin(angle)
-        start = starts[n_rays, k]
-        if start > reach:
-            continue
         # walk the cells from there (distances along the ray still count from the sensor)
         gx = (sensor_n + start * d_n - origin_n) / cell_m
         gy = (sensor_e + start * d_e - origin_e) / cell_m
@@ -202,13 +204,18 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
             t_max_j = math.inf
         t_cell = start
         while t_cell <= reach:
-            if 0 <= i < n_i and 0 <= j < n_j and stamp[i, j] != ping_id:
-                cells[0, n_new] = i
-                cells[1, n_new] = j
-                masses[0, n_new] = grid_occ[i, j]
-                masses[1, n_new] = grid_emp[i, j]
-                masses[5, n_new] = stamp[i, j]
-                stamp[i, j] = ping_id  # collected (_fuse_cells puts the old stamp back if it writes nothing)
+            # one unsigned comparison per axis is the test 0 <= i < n_i (a negative i wraps round
+            # to a huge one), and unsigned indices spare numba's negative-index fix-up
+            ui = np.uint64(i)
+            uj = np.uint64(j)
+            if ui < u_n_i and uj < u_n_j and stamp[ui, uj] != ping_id:
+                slot = np.uint64(n_new)
+                cells[0, slot] = i
+                cells[1, slot] = j
+                masses[0, slot] = grid_occ[ui, uj]
+                masses[1, slot] = grid_emp[ui, uj]
+                masses[5, slot] = stamp[ui, uj]
+                stamp[ui, uj] = ping_id  # collected (_fuse_cells restores the old stamp if it writes nothing)
                 n_new += 1
                 if n_new == capacity:
                     updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses,
@@ -265,9 +272,11 @@ def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, origin_n, or
         region_two = (not has_return) or r <= measured_m - tolerance_m
         write[m] = 1.0 if (occupied_evidence if region_one else region_two) else 0.0
     written = 0
+    tile = np.uint64(TILE_CELLS)
     for m in range(n):
-        i = ci[m]
-        j = cj[m]
+        # the cells are inside the grid: unsigned indices spare the negative-index fix-ups
+        i = np.uint64(ci[m])
+        j = np.uint64(cj[m])
         if write[m] == 0.0:
             stamp[i, j] = masses[5, m]
             continue
@@ -279,7 +288,7 @@ def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, origin_n, or
             emp /= total
         grid_occ[i, j] = occ
         grid_emp[i, j] = emp
-        dirty[i // TILE_CELLS, j // TILE_CELLS] = 1
+        dirty[i // tile, j // tile] = 1
         written += 1
     return written
 
