@@ -108,7 +108,7 @@ def _cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range, segments, seg_meta, seg_s
         hits[k] = math.inf
     first, last, use_items = candidate_range(seg_meta, seg_starts, segments.shape[0], o_n, o_e)
     for q in range(first, last):
-        s = seg_items[q] if use_items else q
+        s = np.uint64(seg_items[q] if use_items else q)  # unsigned: no negative-index fix-up per read
         n0 = segments[s, 0]
         e0 = segments[s, 1]
         seg_n = segments[s, 2] - n0

@@ -105,11 +105,15 @@ def occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, north_m, east_
     i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, north_m, east_m)
     if i < 0:
         return False
-    if believed_occupied(grid_occ[i, j], grid_emp[i, j], threshold):
+    # inside the grid: unsigned indices spare numba's negative-index fix-ups
+    ui = np.uint64(i)
+    uj = np.uint64(j)
+    if believed_occupied(grid_occ[ui, uj], grid_emp[ui, uj], threshold):
         return True  # the point's own cell usually answers: one read instead of nine
     for a in range(max(i - 1, 0), min(i + 2, n_i)):
         for b in range(max(j - 1, 0), min(j + 2, n_j)):
-            if believed_occupied(grid_occ[a, b], grid_emp[a, b], threshold):
+            if believed_occupied(grid_occ[np.uint64(a), np.uint64(b)], grid_emp[np.uint64(a), np.uint64(b)],
+                                 threshold):
                 return True
     return False
 
