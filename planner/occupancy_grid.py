@@ -111,9 +111,10 @@ def occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, north_m, east_
     if believed_occupied(grid_occ[ui, uj], grid_emp[ui, uj], threshold):
         return True  # the point's own cell usually answers: one read instead of nine
     for a in range(max(i - 1, 0), min(i + 2, n_i)):
+        ua = np.uint64(a)
         for b in range(max(j - 1, 0), min(j + 2, n_j)):
-            if believed_occupied(grid_occ[np.uint64(a), np.uint64(b)], grid_emp[np.uint64(a), np.uint64(b)],
-                                 threshold):
+            ub = np.uint64(b)
+            if believed_occupied(grid_occ[ua, ub], grid_emp[ua, ub], threshold):
                 return True
     return False
 
