@@ -15,6 +15,7 @@ Bounds: centres in [0, 1] (inputs are scaled to [0, 1]); widths in [0.05, 1] (Ju
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -134,23 +135,54 @@ class RuleEncoding:
         v = np.asarray(vector, dtype=np.float64).reshape(-1)
         if v.shape[0] != self.size:
             raise PlannerError(f"rule vector has {v.shape[0]} values, the encoding needs {self.size}")
-        centres = self.template.centres.copy()
-        widths = self.template.widths.copy()
-        consequents = self.template.consequents.copy()
-        k = 0
-        for p in range(centres.shape[0]):
-            if self.antecedents:
-                for i in np.nonzero(self.used[p])[0]:
-                    centres[p, i] = v[k]
-                    widths[p, i] = max(v[k + 1], WIDTH_BOUNDS[0])
-                    k += 2
-            if self._tunes(p):
-                consequents[p] = v[k:k + N_CONSEQUENTS]
-                k += N_CONSEQUENTS
-        lo = np.array([b[0] for b in CONSEQUENT_BOUNDS])
-        hi = np.array([b[1] for b in CONSEQUENT_BOUNDS])
-        return FuzzyRules(centres, widths, np.clip(consequents, lo, hi), name=name)
+        return self._decode_rows(v[None, :], name)[0]
 
     def decode_population(self, population: ArrayLike) -> list[FuzzyRules]:
         """Rule bases of a population ``(S, N)``."""
-        return [self.decode(row) for row in np.atleast_2d(np.asarray(population, dtype=np.float64))]
+        rows = np.atleast_2d(np.asarray(population, dtype=np.float64))
+        if rows.ndim != 2 or rows.shape[1] != self.size:
+            raise PlannerError(f"rule vectors have {rows.shape[-1]} values, the encoding needs {self.size}")
+        return self._decode_rows(rows, "optimised")
+
+    def _decode_rows(self, rows: NDArray[np.float64], name: str) -> list[FuzzyRules]:
+        """Rule bases of ``rows (S, N)``: every row scattered into the template's arrays at once
+        (the optimiser decodes 60 candidates per iteration)."""
+        centre_at, width_at, consequent_at = self._slots
+        n = rows.shape[0]
+        centres = np.tile(self.template.centres.reshape(1, -1), (n, 1))
+        widths = np.tile(self.template.widths.reshape(1, -1), (n, 1))
+        consequents = np.tile(self.template.consequents.reshape(1, -1), (n, 1))
+        centres[:, centre_at[1]] = rows[:, centre_at[0]]
+        widths[:, width_at[1]] = np.maximum(rows[:, width_at[0]], WIDTH_BOUNDS[0])
+        consequents[:, consequent_at[1]] = rows[:, consequent_at[0]]
+        lo = np.array([b[0] for b in CONSEQUENT_BOUNDS])
+        hi = np.array([b[1] for b in CONSEQUENT_BOUNDS])
+        shape_c = self.template.centres.shape
+        shape_k = self.template.consequents.shape
+        clipped = np.clip(consequents.reshape(n, *shape_k), lo, hi)
+        return [FuzzyRules(centres[s].reshape(shape_c), widths[s].reshape(shape_c), clipped[s], name=name)
+                for s in range(n)]
+
+    @cached_property
+    def _slots(self) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
+        """Where the vector's values go: ``(2, k)`` arrays of (vector index, flat index into the
+        template's centres / widths / consequents), in the order of the module docstring."""
+        n_inputs = self.template.centres.shape[1]
+        centre_at: list[tuple[int, int]] = []
+        width_at: list[tuple[int, int]] = []
+        consequent_at: list[tuple[int, int]] = []
+        k = 0
+        for p in range(self.template.centres.shape[0]):
+            if self.antecedents:
+                for i in np.nonzero(self.used[p])[0]:
+                    centre_at.append((k, p * n_inputs + int(i)))
+                    width_at.append((k + 1, p * n_inputs + int(i)))
+                    k += 2
+            if self._tunes(p):
+                consequent_at.extend((k + c, p * N_CONSEQUENTS + c) for c in range(N_CONSEQUENTS))
+                k += N_CONSEQUENTS
+
+        def as_array(pairs: list[tuple[int, int]]) -> NDArray[np.intp]:
+            return np.array(pairs, dtype=np.intp).reshape(-1, 2).T
+
+        return as_array(centre_at), as_array(width_at), as_array(consequent_at)

@@ -37,6 +37,30 @@ def test_decode_keeps_dont_care_inputs_and_respects_bounds() -> None:
         np.testing.assert_allclose(encoding.encode(rules), vector)
 
 
+@pytest.mark.parametrize("scope", ["all", "open_water", "cautious"])
+def test_a_population_decodes_row_by_row_into_the_template(scope: str) -> None:
+    """The whole population is decoded at once; each rule base is its row's (encode gives the row
+    back) and everything the encoding does not hold is the template's."""
+    encoding = RuleEncoding.for_scope(scope)
+    box = encoding.bounds()
+    population = np.random.default_rng(7).uniform(box[:, 0], box[:, 1], size=(9, box.shape[0]))
+    decoded = encoding.decode_population(population)
+    assert len(decoded) == 9
+    template = encoding.template
+    for row, rules in zip(population, decoded, strict=True):
+        np.testing.assert_array_equal(encoding.encode(rules), row)
+        if not encoding.antecedents:
+            np.testing.assert_array_equal(rules.centres, template.centres)
+            np.testing.assert_array_equal(rules.widths, template.widths)
+        if encoding.tuned is not None:
+            fixed = [p for p in range(template.consequents.shape[0]) if p not in encoding.tuned]
+            np.testing.assert_array_equal(rules.consequents[fixed], template.consequents[fixed])
+    single = encoding.decode(population[4])
+    np.testing.assert_array_equal(single.consequents, decoded[4].consequents)
+    with pytest.raises(PlannerError, match=f"needs {encoding.size}"):
+        encoding.decode_population(population[:, 1:])
+
+
 def test_bad_vectors_are_clear_errors() -> None:
     encoding = RuleEncoding.default()
     with pytest.raises(PlannerError, match="needs 78"):
