@@ -90,14 +90,15 @@ def point_distances(pts_n, pts_e, count, pos_n, pos_e, out):
 
 
 @jit
-def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member):
+def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
+              origin_n, origin_e, cell_m, out, member):
     _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
-                     math.inf, out, member)
+                     math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member)
 
 
 @jit
 def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
-                     dir_e, lateral_max_m, out, member):
+                     dir_e, lateral_max_m, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member):
     """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
     point ``anchor``
     (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
@@ -177,8 +178,11 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
     vehicle_along = to_n * tangent_n + to_e * tangent_e
     if end >= 0 and vehicle_along > end_along + 0.5:
         # an end only if no wall point continues the line beyond it (points just outside the fit
-        # window, seen at grazing incidence, say the wall goes on)
+        # window, seen at grazing incidence, say the wall goes on), unless the grid has seen open
+        # water between the end and the nearest such point: then that point lies on a wall across
+        # the line's way (the far bank of a narrow canal at a corner turning away)
         m = 0
+        next_along = math.inf
         for k in range(count):
             if m < count_fit and member[m] == k:
                 m += 1  # a point of the fit
@@ -188,8 +192,11 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
                 along = rel_n * tangent_n + rel_e * tangent_e
                 if end_along < along <= end_along + 2.0 * fit_window_m and \
                         abs(rel_n * normal_n + rel_e * normal_e) < 1.5:
-                    end = -1
-                    break
+                    next_along = min(next_along, along)
+        if next_along < math.inf and not _open_water_along(
+                grid_occ, grid_emp, origin_n, origin_e, cell_m, mean_n, mean_e, tangent_n, tangent_e,
+                normal_n, normal_e, end_along, int((next_along - end_along) / cell_m), OPENING_GAP_M):
+            end = -1
     if end >= 0 and vehicle_along > end_along + 0.5:
         rel_n = pos_n - pts_n[end]
         rel_e = pos_e - pts_e[end]
@@ -232,19 +239,29 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
     """True unless the grid shows open water for more than ``max_gap_m`` along ``line`` (a wall
     row), between abeam of the vehicle and ``until_m`` ahead: the opening at a corner turning away
     has been seen empty, while a wall running on into a corner is occupied or unseen behind its
-    face. Samples half a metre behind the fitted face, three cells across."""
-    n_i, n_j = grid_occ.shape
+    face (``_open_water_along``)."""
     base = (pos_n - line[W_N]) * line[W_TN] + (pos_e - line[W_E]) * line[W_TE]
-    steps = int(until_m / cell_m)
+    return not _open_water_along(grid_occ, grid_emp, origin_n, origin_e, cell_m, line[W_N], line[W_E],
+                                 line[W_TN], line[W_TE], line[W_NN], line[W_NE], base, int(until_m / cell_m),
+                                 max_gap_m)
+
+
+@jit
+def _open_water_along(grid_occ, grid_emp, origin_n, origin_e, cell_m, p_n, p_e, t_n, t_e, nn, ne, from_m,
+                      steps, max_gap_m):
+    """True if the grid shows a run of open water the sonar has seen longer than ``max_gap_m`` along
+    the wall line through ``p`` with tangent ``t`` and normal ``nn, ne`` (towards the vehicle), in
+    ``steps`` samples a cell apart from ``from_m`` along it. Samples half a metre behind the fitted
+    face, three cells across: all three seen empty (``seen_empty``) is open water."""
+    n_i, n_j = grid_occ.shape
     empty_run = 0.0
     for k in range(steps):
-        along = base + k * cell_m
-        c_n = line[W_N] + along * line[W_TN] - 0.5 * line[W_NN]
-        c_e = line[W_E] + along * line[W_TE] - 0.5 * line[W_NE]
+        along = from_m + k * cell_m
+        c_n = p_n + along * t_n - 0.5 * nn
+        c_e = p_e + along * t_e - 0.5 * ne
         empty = True
         for w in range(-1, 2):
-            i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, c_n - w * cell_m * line[W_NN],
-                           c_e - w * cell_m * line[W_NE])
+            i, j = cell_of(origin_n, origin_e, cell_m, n_i, n_j, c_n - w * cell_m * nn, c_e - w * cell_m * ne)
             if i < 0:
                 continue
             if not seen_empty(grid_occ[i, j], grid_emp[i, j]):
@@ -253,10 +270,10 @@ def _wall_continues(grid_occ, grid_emp, origin_n, origin_e, cell_m, line, pos_n,
         if empty:
             empty_run += cell_m
             if empty_run > max_gap_m:
-                return False
+                return True
         else:
             empty_run = 0.0
-    return True
+    return False
 
 
 @jit
@@ -391,7 +408,8 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
             best_score = score[k]
             best = k
     if best >= 0:
-        _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
+        _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
+                  origin_n, origin_e, cell_m, out, member)
     if front < 0 or front == best:
         return
     if out[W_ROUNDING] > 0.5:
@@ -400,11 +418,13 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
         # no followed wall yet: a wall ahead is taken only when near (far ahead it may well be
         # the opposite bank, which the course points at while crabbing across a current)
         if front_d < wall_distance_m + 0.25 * anticipation_m:
-            _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, out, member)
+            _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
+                      grid_emp, origin_n, origin_e, cell_m, out, member)
         return
     ahead_line[:] = 0.0
     _fit_line_within(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
-                     course_e, front_half_width, ahead_line, member)
+                     course_e, front_half_width, grid_occ, grid_emp, origin_n, origin_e, cell_m, ahead_line,
+                     member)
     t1_n = out[W_TN]
     t1_e = out[W_TE]
     t2_n = ahead_line[W_TN]

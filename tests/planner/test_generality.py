@@ -124,3 +124,28 @@ def test_the_vehicle_is_slow_by_the_time_it_rounds_the_end_of_a_wall() -> None:
         assert rows[first, H_SPEED] < cap_mps + math.exp(-1.0) * (cruise - cap_mps)
         # the steps before say why it slowed: the end of the wall ahead (mode 4)
         assert np.all(rows[first - 10: first, H_WALL_MODE] == 4.0)
+
+
+@pytest.mark.parametrize(("canal", "side", "current_mps"), [("corner_left", "port", (0.0, 0.3)),
+                                                            ("corner_right", "starboard", (0.0, -0.3))])
+def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on(
+        canal: str, side: str, current_mps: tuple[float, float]) -> None:
+    """A 12 m canal turning 90 degrees away from the followed bank (either mirror image): the far
+    bank of the new leg lies across the followed line's extension 12 m past the corner, close enough
+    that its returns looked like the wall going on. The vehicle then never rounded the corner, took
+    the far bank for the followed wall and followed it the wrong way into the dead end of the
+    corner (wall RMSE 9-10 m, 2-4 contacts over 3 seeds, both rule sets). Those returns lie beyond
+    open water the grid has seen, so the corner is rounded now and the vehicle follows the bank on.
+    Round so tight a corner it still swings wide, to within the safety radius of the far bank on
+    some seeds (docs/RESULTS.md section 3), so contacts are not what this checks."""
+    from planner.closed_loop import H_WALL_MODE
+
+    centre, _ = UNSEEN_CANALS[canal]
+    scenario = canal_scenario(centre, 12.0, side, current_mps=current_mps, gust_sigma_mps=0.05)
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["reached_goal"]
+        assert metrics["wall_distance_rmse_m"] <= 1.5
+        assert np.any(result.history[b, 1: result.n_rows[b], H_WALL_MODE] == 2.0)  # it rounded the end

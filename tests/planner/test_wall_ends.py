@@ -119,3 +119,35 @@ def test_a_far_bank_point_behind_the_vehicle_does_not_anchor_the_followed_wall()
     without_prev = estimate(False)
     assert without_prev[P.W_FOUND] == 1.0 and without_prev[P.W_E] == -6.0  # the far bank, taken
     assert estimate(True)[P.W_FOUND] == 0.0
+
+
+def test_a_far_bank_across_the_way_of_a_narrow_corner_does_not_continue_the_followed_wall() -> None:
+    """The followed (starboard, east) bank ends at north 70 m: a narrow canal turns to starboard
+    there, between that corner and a far bank 10 m further north (face at north 79.7 m, running
+    east-west). The vehicle, 3 m past the end, must round it: the far bank's returns lie on the
+    followed line's extension 9.7 m past the end, and they are points across the line's way, not
+    its continuation, when the grid has seen the open water between (north 71-78 m). Unseen, that
+    water could be the wall going on behind sparse returns, so they still say it does."""
+    pos_n, pos_e = 73.0, VEHICLE_E_M
+    wall_n = np.arange(40.0, 71.0, 1.0)
+    far_e = np.arange(0.0, 31.0, 1.0)
+    pts_n = np.concatenate([wall_n, np.full(far_e.shape, 79.7)])
+    pts_e = np.concatenate([np.full(wall_n.shape, FACE_E_M - 0.3), far_e])
+    pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+    k = pts_n.shape[0]
+
+    def rounding(emp: np.ndarray) -> np.ndarray:
+        out = np.zeros(P.N_WALL)
+        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
+                        True, 70.0, FACE_E_M - 0.3, 0.0, -1.0, 0.5, np.zeros(SHAPE), emp, 0.0, 0.0, CELL_M,
+                        out, np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
+        return out
+
+    _, seen = _grid([], seen_empty_rows=range(71, 79))
+    out = rounding(seen)
+    assert out[P.W_FOUND] == 1.0 and out[P.W_ROUNDING] == 1.0
+    assert (out[P.W_N], out[P.W_E]) == (70.0, FACE_E_M - 0.3)  # the end point is the wall
+    to_vehicle = np.array([pos_n - 70.0, pos_e - (FACE_E_M - 0.3)])
+    # its normal points from it to the vehicle (39 degrees off the wall seen so far: not limited)
+    np.testing.assert_allclose([out[P.W_NN], out[P.W_NE]], to_vehicle / np.linalg.norm(to_vehicle))
+    assert rounding(np.zeros(SHAPE))[P.W_ROUNDING] == 0.0
