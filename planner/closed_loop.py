@@ -22,6 +22,8 @@ from planner.jit import borrowed, claim_next, jit, jit_parallel, prange
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     FIELD_ROWS,
+    ROUNDING_MIN_SPEED_FRACTION,
+    corner_speed,
     decide,
     fire,
     goal_geometry,
@@ -72,11 +74,6 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
-# rounding the end of a wall (and from the braking distance before it), the speed is capped at
-# r_max x standoff (the arc's speed), but not below this share of the cruise speed (docs/RESULTS.md
-# section 3: a lower floor rounds corners tighter still, but the tuned rules gain less from it than
-# the hand-written ones)
-ROUNDING_MIN_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
@@ -490,6 +487,9 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         if slow_for_end:
             # round the end of a wall at the standoff: no faster than the vehicle can turn on that arc
             speed_cmd = min(speed_cmd, rounding_speed)
+        elif task == L.TASK_WALL and wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5:
+            # a corner ahead whose arc the room inside it tightens: no faster than flies that arc
+            speed_cmd = min(speed_cmd, corner_speed(cfg, wall))
         heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
         # --- vehicle ---
         for q in range(5):

@@ -19,7 +19,7 @@ course into a heading with the DVL-measured current (crab angle), and the target
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
 DVL current (route and wall tasks fly at cruise speed through the water, times the fuzzy rules'
 speed factor; rounding the end of a wall, no faster than the vehicle can turn on the standoff's
-arc: ``closed_loop.ROUNDING_MIN_SPEED_FRACTION``).
+arc, ``ROUNDING_MIN_SPEED_FRACTION``; at a corner ahead, no faster than flies its arc, ``corner_speed``).
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ from planner.perception import (
     W_NEXT_TE,
     W_NEXT_TN,
     W_NN,
+    W_ROOM,
     W_TE,
     W_TN,
 )
@@ -51,12 +52,18 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude
 
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
-           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed"]
+           "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
+           "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
 # corners are rounded on an arc this many turning radii wide (at cruise speed, full yaw rate)
 CORNER_RADIUS_FACTOR = 2.0
+# rounding the end of a wall (and from the braking distance before it), the speed is capped at
+# r_max x standoff (the arc's speed), but not below this share of the cruise speed (docs/RESULTS.md
+# section 3: a lower floor rounds corners tighter still, but the tuned rules gain less from it than
+# the hand-written ones); the arc round a corner ahead is never sized for less than this share either
+ROUNDING_MIN_SPEED_FRACTION = 0.5
 # target following aims where the station point will be this many yaw time constants later (at
 # the target's estimated speed): about the time the heading loop takes to settle
 TARGET_LEAD_YAW_TAUS = 2.0
@@ -94,6 +101,34 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_s
             sect_dist[sector] = d
             sect_n[sector] = pts_n[k]
             sect_e[sector] = pts_e[k]
+
+
+@jit
+def corner_radius(cfg, wall):
+    """Radius of the arc round a corner ahead (wall row with W_NEXT): ``CORNER_RADIUS_FACTOR`` times
+    the turning radius at cruise speed, but no more than keeps the arc's middle ``wall_distance``
+    clear of the nearest obstacle inside the corner (``W_ROOM``, from the offset path's corner: the
+    inner bank of a narrow canal), and no less than the same factor times the turning radius at
+    ``ROUNDING_MIN_SPEED_FRACTION`` of the cruise speed. The middle of an arc of radius ``r``
+    tangent to both offset lines lies ``r (1 / cos(turn / 2) - 1)`` inside their corner."""
+    factor_m = CORNER_RADIUS_FACTOR * cfg[L.C_CRUISE] / cfg[L.C_MAX_YAW_RATE]  # per unit of speed share
+    cos_turn = min(max(wall[W_TN] * wall[W_NEXT_TN] + wall[W_TE] * wall[W_NEXT_TE], -1.0), 1.0)
+    inset = 1.0 / max(math.cos(0.5 * math.acos(cos_turn)), 1e-6) - 1.0
+    room_m = wall[W_ROOM] - cfg[L.C_WALL_DISTANCE]
+    if inset <= 0.0 or room_m >= factor_m * inset:
+        return factor_m
+    return max(room_m / inset, ROUNDING_MIN_SPEED_FRACTION * factor_m)
+
+
+@jit
+def corner_speed(cfg, wall):
+    """The speed cap at a corner ahead (wall row with W_NEXT): the speed whose turning radius times
+    ``CORNER_RADIUS_FACTOR`` is ``corner_radius`` where the room inside the corner tightens the arc;
+    ``inf`` where it does not (the rules' own speed stands)."""
+    radius = corner_radius(cfg, wall)
+    if radius >= CORNER_RADIUS_FACTOR * cfg[L.C_CRUISE] / cfg[L.C_MAX_YAW_RATE]:
+        return math.inf
+    return cfg[L.C_MAX_YAW_RATE] * radius / CORNER_RADIUS_FACTOR
 
 
 @jit
@@ -164,7 +199,7 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
             foot_n = pos_n - shift * wall[W_NN]
             foot_e = pos_e - shift * wall[W_NE]
             if wall[W_NEXT] > 0.5:
-                radius = CORNER_RADIUS_FACTOR * cfg[L.C_CRUISE] / cfg[L.C_MAX_YAW_RATE]
+                radius = corner_radius(cfg, wall)
                 carrot_n, carrot_e = corner_carrot(wall, foot_n, foot_e, lookahead, radius)
                 return carrot_n, carrot_e, 0.0, 0.0, 0.0, error, True
             return (foot_n + lookahead * wall[W_TN], foot_e + lookahead * wall[W_TE],

@@ -29,7 +29,7 @@ from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 __all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
-           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "N_WALL"]
+           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL"]
 
 N_SECTORS = 12
 SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
@@ -41,7 +41,10 @@ W_NEXT, W_CORNER_N, W_CORNER_E, W_NEXT_TN, W_NEXT_TE = 8, 9, 10, 11, 12
 ROUNDING_MAX_RAD = math.radians(60.0)
 SIDE_MIN_TAN = math.tan(math.radians(20.0))
 W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
-N_WALL = 14
+# at a corner ahead: the distance from the offset path's corner to the nearest obstacle point inside
+# the corner (inf if none; ``local_planner.corner_radius`` sizes the arc by it)
+W_ROOM = 14
+N_WALL = 15
 # hold_unseen_turn: the water checked ends this far short of the wall (its face's cells hold the
 # return's evidence), and a run of unseen cells no longer than this is tolerated (noise, a sample
 # on a cell edge)
@@ -364,7 +367,8 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     previous line, only points that lie towards it from the vehicle count as beside). A wall
     ahead closer than ``wall_distance + anticipation`` that the followed wall runs on into without a
     gap is a corner turning towards the wall side: its line is fitted too and the corner of the
-    offset path (both lines shifted by the standoff) is reported, so the carrot can round it in time.
+    offset path (both lines shifted by the standoff) is reported, so the carrot can round it in time,
+    with the room inside the corner (``W_ROOM``) that sizes the arc.
     At a corner turning away the wall ahead is the opposite bank and is left alone.
     """
     out[:] = 0.0
@@ -446,11 +450,27 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     p2_n = ahead_line[W_N] + wall_distance_m * ahead_line[W_NN]
     p2_e = ahead_line[W_E] + wall_distance_m * ahead_line[W_NE]
     u = ((p2_n - p1_n) * t2_e - (p2_e - p1_e) * t2_n) / denom
+    corner_n = p1_n + u * t1_n
+    corner_e = p1_e + u * t1_e
     out[W_NEXT] = 1.0
-    out[W_CORNER_N] = p1_n + u * t1_n
-    out[W_CORNER_E] = p1_e + u * t1_e
+    out[W_CORNER_N] = corner_n
+    out[W_CORNER_E] = corner_e
     out[W_NEXT_TN] = t2_n
     out[W_NEXT_TE] = t2_e
+    # the room inside the corner: the nearest point on the vehicle's side of both offset lines and on
+    # the other side of its course than the followed wall (the inner bank of a narrow canal at its
+    # corner; a followed wall that bends smoothly bulges inside the offset lines too, on the followed
+    # side), which the arc round the corner must keep clear of
+    room2 = math.inf
+    for k in range(count):
+        inside_1 = (pts_n[k] - p1_n) * out[W_NN] + (pts_e[k] - p1_e) * out[W_NE] > 0.0
+        inside_2 = (pts_n[k] - p2_n) * ahead_line[W_NN] + (pts_e[k] - p2_e) * ahead_line[W_NE] > 0.0
+        inside_1 = inside_1 and side_sign * (-s_yaw * (pts_n[k] - pos_n) + c_yaw * (pts_e[k] - pos_e)) < 0.0
+        d_n = pts_n[k] - corner_n
+        d_e = pts_e[k] - corner_e
+        d2 = d_n * d_n + d_e * d_e
+        room2 = min(room2, d2 if inside_1 and inside_2 else math.inf)
+    out[W_ROOM] = math.sqrt(room2)
 
 
 @jit

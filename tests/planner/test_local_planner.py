@@ -15,13 +15,27 @@ from hypothesis import strategies as st
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.local_planner import (
+    CORNER_RADIUS_FACTOR,
+    ROUNDING_MIN_SPEED_FRACTION,
     TARGET_LEAD_YAW_TAUS,
     corner_carrot,
+    corner_radius,
+    corner_speed,
     goal_geometry,
     heading_for_course,
     water_speed_for_ground_speed,
 )
-from planner.perception import N_WALL, W_CORNER_E, W_CORNER_N, W_NEXT, W_NEXT_TE, W_NEXT_TN, W_TE, W_TN
+from planner.perception import (
+    N_WALL,
+    W_CORNER_E,
+    W_CORNER_N,
+    W_NEXT,
+    W_NEXT_TE,
+    W_NEXT_TN,
+    W_ROOM,
+    W_TE,
+    W_TN,
+)
 
 FAST = settings(max_examples=200, deadline=None)
 
@@ -202,14 +216,18 @@ def test_water_speed_worked_examples(course_deg: float, ground: float, current: 
     assert speed == pytest.approx(expected, abs=1e-12)
 
 
-def _target_config() -> np.ndarray:
+def _example_config(name: str) -> np.ndarray:
     from missions import load_mission
     from missions.compile import compile_mission
     from planner.simulator import grid_layout_for, pack_config
 
     examples = Path(__file__).resolve().parents[2] / "missions" / "examples"
-    scenario = compile_mission(load_mission(examples / "target_following.json"), planner_kind="fixed_fuzzy")
+    scenario = compile_mission(load_mission(examples / name), planner_kind="fixed_fuzzy")
     return pack_config(scenario, grid_layout_for(scenario))
+
+
+def _target_config() -> np.ndarray:
+    return _example_config("target_following.json")
 
 
 @pytest.mark.parametrize(("speed_mps", "expected_behind_m"), [
@@ -233,3 +251,41 @@ def test_target_carrot_leads_the_station_point(speed_mps: float, expected_behind
         assert (target_n, target_e) == (100.0, 50.0) and not has_path
         np.testing.assert_allclose([goal_n, goal_e], np.array([100.0, 50.0]) - expected_behind_m * u,
                                    atol=1e-12)
+
+
+def test_the_arc_round_a_corner_ahead_fits_the_room_inside_it() -> None:
+    """A 90-degree corner of a canal ``w`` wide followed at the standoff ``s`` = 4 m: the inner
+    bank's corner lies (w - s) sqrt(2) from the offset path's corner, and the middle of an arc of
+    radius r tangent to both offset lines r (sqrt(2) - 1) inside it. At cruise (1.5 m/s, 8 deg/s)
+    the arc is twice the turning radius, 21.5 m, which a 20 m canal has room for with s to spare and
+    a 12 m canal does not: there the arc keeps s from the inner corner, r = ((w - s) sqrt(2) - s) /
+    (sqrt(2) - 1) = 17.65 m, flown at the speed whose turning radius is half that (1.23 m/s). With
+    less room still, never tighter than the arc at half the cruise speed."""
+    cfg = _example_config("canal_wall_following.json")
+    assert (cfg[L.C_CRUISE], cfg[L.C_WALL_DISTANCE]) == (1.5, 4.0)
+    turning_m = cfg[L.C_CRUISE] / cfg[L.C_MAX_YAW_RATE]
+    assert math.isclose(turning_m, 1.5 / math.radians(8.0))
+    wall = _wall(0.0, math.radians(-90.0), (100.0, 0.0))
+    for width_m in (20.0, 40.0):
+        wall[W_ROOM] = (width_m - 4.0) * math.sqrt(2.0)
+        assert corner_radius(cfg, wall) == CORNER_RADIUS_FACTOR * turning_m
+        assert corner_speed(cfg, wall) == math.inf  # the rules' own speed stands
+    wall[W_ROOM] = math.inf  # nothing inside the corner
+    assert corner_speed(cfg, wall) == math.inf
+    wall[W_ROOM] = (12.0 - 4.0) * math.sqrt(2.0)
+    expected_m = (8.0 * math.sqrt(2.0) - 4.0) / (math.sqrt(2.0) - 1.0)
+    assert math.isclose(expected_m, 17.65, abs_tol=0.01)
+    assert math.isclose(corner_radius(cfg, wall), expected_m)
+    assert math.isclose(corner_speed(cfg, wall), cfg[L.C_MAX_YAW_RATE] * expected_m / CORNER_RADIUS_FACTOR)
+    assert math.isclose(corner_speed(cfg, wall), 1.23, abs_tol=0.01)
+    wall[W_ROOM] = 5.0
+    floor_m = CORNER_RADIUS_FACTOR * ROUNDING_MIN_SPEED_FRACTION * turning_m
+    assert math.isclose(corner_radius(cfg, wall), floor_m)
+    assert math.isclose(corner_speed(cfg, wall), ROUNDING_MIN_SPEED_FRACTION * cfg[L.C_CRUISE])
+    # a gentler corner has its arc's middle nearer the offset corner (0.082 r inside it at 45
+    # degrees): the same room leaves the full arc
+    gentle = _wall(0.0, math.radians(-45.0), (100.0, 0.0))
+    gentle[W_ROOM] = (12.0 - 4.0) * math.sqrt(2.0)
+    inset = 1.0 / math.cos(math.radians(22.5)) - 1.0
+    assert (gentle[W_ROOM] - 4.0) / inset > CORNER_RADIUS_FACTOR * turning_m
+    assert corner_radius(cfg, gentle) == CORNER_RADIUS_FACTOR * turning_m

@@ -151,3 +151,29 @@ def test_a_far_bank_across_the_way_of_a_narrow_corner_does_not_continue_the_foll
     # its normal points from it to the vehicle (39 degrees off the wall seen so far: not limited)
     np.testing.assert_allclose([out[P.W_NN], out[P.W_NE]], to_vehicle / np.linalg.norm(to_vehicle))
     assert rounding(np.zeros(SHAPE))[P.W_ROUNDING] == 0.0
+
+
+def test_a_corner_ahead_reports_the_room_inside_it() -> None:
+    """A 12 m canal turning 90 degrees to port: the followed (starboard) bank's face runs north at
+    east 11.7 m into the wall ahead, whose face runs west at north 83.7 m; the inner bank's face runs
+    north at east 0.3 m up to north 72 m, then west. The offset path's corner is (79.7, 7.7), and the
+    room inside the corner is its distance to the inner bank's corner (72, 0.3), the nearest point
+    inside both offset lines: 10.68 m (``local_planner.corner_radius`` sizes the arc by it)."""
+    pos_n, pos_e = 60.0, VEHICLE_E_M
+    outer_n = np.arange(40.0, 84.0, 1.0)
+    ahead_e = np.arange(-20.0, 12.0, 1.0)
+    inner_n = np.arange(40.0, 73.0, 1.0)
+    inner_e = np.arange(-20.0, 0.5, 1.0)
+    pts_n = np.concatenate([outer_n, np.full(ahead_e.shape, 83.7), inner_n, np.full(inner_e.shape, 71.7)])
+    pts_e = np.concatenate([np.full(outer_n.shape, FACE_E_M - 0.3), ahead_e, np.full(inner_n.shape, 0.3),
+                            inner_e])
+    pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+    k = pts_n.shape[0]
+    out = np.zeros(P.N_WALL)
+    P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 41.2, 47.2, 6.0, True,
+                    pos_n, FACE_E_M - 0.3, 0.0, -1.0, 0.5, np.zeros(SHAPE), np.zeros(SHAPE), 0.0, 0.0, CELL_M,
+                    out, np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
+    assert out[P.W_FOUND] == 1.0 and out[P.W_NEXT] == 1.0
+    np.testing.assert_allclose([out[P.W_CORNER_N], out[P.W_CORNER_E]], [79.7, 7.7], atol=1e-9)
+    assert math.isclose(out[P.W_ROOM], math.hypot(79.7 - 72.0, 7.7 - 0.3), rel_tol=1e-9)
+    assert math.isclose(out[P.W_ROOM], 10.68, abs_tol=0.01)
