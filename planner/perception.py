@@ -95,8 +95,8 @@ def point_distances(pts_n, pts_e, count, pos_n, pos_e, out):
 @jit
 def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
               origin_n, origin_e, cell_m, out, member):
-    _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
-                     math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member)
+    return _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
+                            math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member)
 
 
 @jit
@@ -130,7 +130,7 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
             sum_n += pts_n[k]
             sum_e += pts_e[k]
     if count_fit == 0:
-        return
+        return 0
     mean_n = sum_n / count_fit
     mean_e = sum_e / count_fit
     s_nn = 0.0
@@ -153,7 +153,7 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
     else:
         norm = math.sqrt(to_n * to_n + to_e * to_e)
         if norm < 1e-9:
-            return
+            return 0
         normal_n = to_n / norm
         normal_e = to_e / norm
     dist = to_n * normal_n + to_e * normal_e
@@ -234,6 +234,7 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
     out[W_TN] = tangent_n
     out[W_TE] = tangent_e
     out[W_DIST] = abs(to_n * normal_n + to_e * normal_e)
+    return count_fit
 
 
 @jit
@@ -412,8 +413,11 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
             best_score = score[k]
             best = k
     if best >= 0:
-        _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
-                  origin_n, origin_e, cell_m, out, member)
+        n_fit = _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
+                          grid_emp, origin_n, origin_e, cell_m, out, member)
+        if not has_prev and n_fit < 3:
+            out[W_FOUND] = 0.0
+            return
     if front < 0 or front == best:
         return
     if out[W_ROUNDING] > 0.5:

@@ -177,3 +177,29 @@ def test_a_corner_ahead_reports_the_room_inside_it() -> None:
     np.testing.assert_allclose([out[P.W_CORNER_N], out[P.W_CORNER_E]], [79.7, 7.7], atol=1e-9)
     assert math.isclose(out[P.W_ROOM], math.hypot(79.7 - 72.0, 7.7 - 0.3), rel_tol=1e-9)
     assert math.isclose(out[P.W_ROOM], 10.68, abs_tol=0.01)
+
+
+def test_without_a_followed_line_a_wall_needs_three_points() -> None:
+    """At the start the sonar has swept a few degrees: one or two returns on the followed side make
+    a wall line through them with its normal towards the vehicle, which can lie across the canal (in
+    a 12 m canal the vehicle then steered for the far bank and touched it on 7 of 8 runs). Without a
+    previous line a wall needs three points in its fit; with one, a sparse fit stands (rounding a
+    post)."""
+    pos_n, pos_e = 50.0, VEHICLE_E_M
+
+    def found(pts_n: np.ndarray, has_prev: bool) -> float:
+        pts_e = np.full(pts_n.shape, FACE_E_M - 0.3)
+        pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+        k = pts_n.shape[0]
+        out = np.zeros(P.N_WALL)
+        grid = np.zeros(SHAPE)
+        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
+                        has_prev, pos_n, FACE_E_M - 0.3, 0.0, -1.0, 0.5, grid, grid, 0.0, 0.0, CELL_M, out,
+                        np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
+        return float(out[P.W_FOUND])
+
+    two = np.array([57.0, 58.0])  # 7-8 m ahead, 3.7 m to starboard: more than 20 degrees off the bow
+    three = np.array([56.0, 57.0, 58.0])
+    assert found(two, has_prev=False) == 0.0
+    assert found(three, has_prev=False) == 1.0
+    assert found(two, has_prev=True) == 1.0
