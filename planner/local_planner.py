@@ -88,13 +88,16 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_s
         rel_n = pts_n[k] - pos_n
         rel_e = pts_e[k] - pos_e
         d = pts_d[k]
+        lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)
         if has_wall:
-            lateral = side_sign * (-s_yaw * rel_n + c_yaw * rel_e)
             protrusion = (pts_n[k] - wall[W_N]) * wall[W_NN] + (pts_e[k] - wall[W_E]) * wall[W_NE]
             if lateral > -1.0 and protrusion < explained_m:
                 continue
-            if lateral < -1.0 and d > standoff_m:
-                continue  # the far bank repels only once nearer than the followed wall should be
+        if lateral < -1.0 and d > standoff_m:
+            # the far bank repels only once nearer than the followed wall should be, also while the
+            # followed wall is still being sought (a narrow canal's far bank would push the vehicle
+            # onto the followed one before the sonar has swept it)
+            continue
         bearing = math.atan2(rel_e, rel_n) - yaw
         sector = int(math.floor((bearing + 0.5 * SECTOR_WIDTH_RAD) / SECTOR_WIDTH_RAD)) % N_SECTORS
         if d < sect_dist[sector]:

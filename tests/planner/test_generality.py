@@ -135,11 +135,8 @@ def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on()
     not round the corner in time, took the far bank for the followed wall and followed it the wrong
     way into the dead end of the corner: wall RMSE 9.9-10.3 m on 5 of these 6 runs. Those returns
     lie beyond open water the grid has seen, so now the corner is rounded and the vehicle follows
-    the bank on. One run (corner left, port, seed 0) still ends on the far bank, by another way:
-    after the turn the first leg's far bank, behind the vehicle, lies on the followed side and
-    anchors the wall (docs/RESULTS.md section 3). Round so tight a corner the vehicle still swings
-    wide, to within the safety radius of the far bank on some runs, so contacts are not checked."""
-    good = 0
+    the bank on. (Round so tight a corner the vehicle swings wide: over seeds 0-7, one run of the
+    first mirror image comes within the safety radius of the far bank; docs/RESULTS.md section 3.)"""
     for canal, side, current_mps in (("corner_left", "port", (0.0, 0.3)),
                                      ("corner_right", "starboard", (0.0, -0.3))):
         centre, _ = UNSEEN_CANALS[canal]
@@ -148,8 +145,8 @@ def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on()
         result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
         for b in range(len(seeds)):
             metrics = result.metrics(b)
-            good += bool(metrics["reached_goal"] and metrics["wall_distance_rmse_m"] <= 1.5)
-    assert good >= 5
+            assert metrics["reached_goal"]
+            assert metrics["wall_distance_rmse_m"] <= 1.0
 
 
 @pytest.mark.parametrize(("canal", "side", "current_mps"), [("corner_left", "starboard", (0.2, -0.2)),
@@ -161,10 +158,9 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
     cruise turning radius whatever the room (21.5 m: its middle 2.4 m from the inner bank's
     corner); the inner corner's repulsion stalled the turn and the vehicle overshot onto the far
     bank after it (a contact on each of these seeds but one, on 11 of 16 runs over seeds 0-7).
-    Sized to the room (``local_planner.corner_radius``: 17.6 m, flown at 1.23 m/s) these runs are
-    clean. Over seeds 0-7, 3 of 16 runs still touch: one at the start, where the first wall fit in
-    so narrow a canal can be the far bank, and two at the second mirror image, whose clean runs pass
-    within 1.6-2.3 m of the far bank (docs/RESULTS.md section 3)."""
+    Sized to the room (``local_planner.corner_radius``: 17.6 m, flown at 1.23 m/s), and with the
+    start of the narrow canal mended (below), no run over seeds 0-7 touches, and every one keeps at
+    least 3.3 m of clearance (docs/RESULTS.md section 3)."""
     from planner.closed_loop import H_SPEED_CMD, H_WALL_MODE
 
     centre, _ = UNSEEN_CANALS[canal]
@@ -176,6 +172,29 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= 1.0
+        assert metrics["min_clearance_m"] >= 3.0
         rows = result.history[b, 1: result.n_rows[b]]
         corner_ahead = rows[:, H_WALL_MODE] == 3.0
         assert np.any(rows[corner_ahead, H_SPEED_CMD] < 0.9 * scenario.vehicle.cruise_speed_mps)
+
+
+@pytest.mark.parametrize("side", ["starboard", "port"])
+def test_the_start_in_a_narrow_canal_finds_the_followed_bank_not_the_far_one(side: str) -> None:
+    """A straight 12 m canal, the vehicle starting at the standoff from the followed bank, the far
+    bank 8 m off, cross currents either way. Before the sonar had swept the followed side, a wall
+    fitted through one or two returns could lie across the canal (starboard: 8 of 16 runs over
+    seeds 0-7 touched a bank), and with no wall model yet the far bank repelled the vehicle onto
+    the followed one (port: 9 of 16). Now a first wall needs three returns, and the far bank
+    repels only within the standoff while the wall is sought: no run touches, and every one keeps
+    at least 3.6 m of clearance (3 m asserted)."""
+    sign = 1.0 if side == "starboard" else -1.0
+    seeds = (0, 1, 2, 3)
+    for current_mps in ((0.0, -0.3 * sign), (0.2 * sign, -0.2 * sign)):
+        scenario = canal_scenario(np.array([[0.0, 0.0], [150.0, 0.0]]), 12.0, side, current_mps=current_mps,
+                                  gust_sigma_mps=0.05)
+        result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+        for b in range(len(seeds)):
+            metrics = result.metrics(b)
+            assert metrics["reached_goal"] and metrics["collisions"] == 0
+            assert metrics["min_clearance_m"] >= 3.0
+            assert metrics["wall_distance_rmse_m"] <= 0.6

@@ -23,6 +23,7 @@ from planner.local_planner import (
     corner_speed,
     goal_geometry,
     heading_for_course,
+    sector_obstacles,
     water_speed_for_ground_speed,
 )
 from planner.perception import (
@@ -289,3 +290,29 @@ def test_the_arc_round_a_corner_ahead_fits_the_room_inside_it() -> None:
     inset = 1.0 / math.cos(math.radians(22.5)) - 1.0
     assert (gentle[W_ROOM] - 4.0) / inset > CORNER_RADIUS_FACTOR * turning_m
     assert corner_radius(cfg, gentle) == CORNER_RADIUS_FACTOR * turning_m
+
+
+def test_while_the_wall_is_sought_only_the_followed_side_and_near_points_repel() -> None:
+    """Following the starboard wall, heading north, no wall model yet (the sonar has not swept the
+    followed side): a point on the far (port) side repels only once nearer than the standoff, as it
+    does with a wall model, so a narrow canal's far bank does not push the vehicle onto the followed
+    bank before the sonar has seen it. Points on the followed side repel; with no side (not a wall
+    task) every point does. Sectors are 30 degrees wide from the bow, clockwise."""
+    bearing = math.radians(-40.0)
+    # the far bank 8 m off, 40 degrees to port; a post 3 m to port; a point 6 m to starboard
+    pts_n = np.array([8.0 * math.cos(bearing), 0.0, 0.0])
+    pts_e = np.array([8.0 * math.sin(bearing), -3.0, 6.0])
+    pts_d = np.hypot(pts_n, pts_e)
+    port_bow, port_beam, starboard_beam = 11, 9, 3
+
+    def nearest(side_sign: float) -> np.ndarray:
+        dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
+        sector_obstacles(pts_n, pts_e, pts_d, 3, 0.0, 0.0, 0.0, np.zeros(N_WALL), side_sign, 1.5, 4.0, dist,
+                         north, east)
+        return dist
+
+    starboard = nearest(1.0)
+    assert starboard[starboard_beam] == 6.0 and starboard[port_beam] == 3.0  # within the standoff: it repels
+    assert np.isinf(starboard[port_bow])  # the far bank, further than the standoff, does not
+    no_side = nearest(0.0)
+    assert (no_side[port_bow], no_side[port_beam], no_side[starboard_beam]) == (pts_d[0], 3.0, 6.0)
