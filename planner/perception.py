@@ -469,11 +469,11 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     for k in range(count):
         inside_1 = (pts_n[k] - p1_n) * out[W_NN] + (pts_e[k] - p1_e) * out[W_NE] > 0.0
         inside_2 = (pts_n[k] - p2_n) * ahead_line[W_NN] + (pts_e[k] - p2_e) * ahead_line[W_NE] > 0.0
-        inside_1 = inside_1 and side_sign * (-s_yaw * (pts_n[k] - pos_n) + c_yaw * (pts_e[k] - pos_e)) < 0.0
+        far_side = side_sign * (-s_yaw * (pts_n[k] - pos_n) + c_yaw * (pts_e[k] - pos_e)) < 0.0
         d_n = pts_n[k] - corner_n
         d_e = pts_e[k] - corner_e
         d2 = d_n * d_n + d_e * d_e
-        room2 = min(room2, d2 if inside_1 and inside_2 else math.inf)
+        room2 = min(room2, d2 if inside_1 and inside_2 and far_side else math.inf)
     out[W_ROOM] = math.sqrt(room2)
 
 
