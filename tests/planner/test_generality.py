@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from planner.scenario import Scenario
-from planner.simulator import simulate
+from planner.simulator import SimResult, simulate
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
 from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario
 
@@ -128,6 +128,13 @@ def test_the_vehicle_is_slow_by_the_time_it_rounds_the_end_of_a_wall() -> None:
         assert np.all(rows[first - 10: first, H_WALL_MODE] == 4.0)
 
 
+def _fly_narrow_corner(canal: str, side: str, current_mps: tuple[float, float]) -> SimResult:
+    """The 90-degree corner canal ``canal`` of the unseen cases, 12 m wide instead, flown on seeds 0-2."""
+    centre, _ = UNSEEN_CANALS[canal]
+    scenario = canal_scenario(centre, 12.0, side, current_mps=current_mps, gust_sigma_mps=0.05)
+    return simulate(scenario, rngs=[np.random.default_rng(s) for s in (0, 1, 2)], record_pings=False)
+
+
 def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on() -> None:
     """A 12 m canal turning 90 degrees round the end of the followed bank (the inner one), both
     mirror images: the far bank of the new leg lies across the followed line's extension 12 m past
@@ -139,11 +146,8 @@ def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on()
     first mirror image comes within the safety radius of the far bank; docs/RESULTS.md section 3.)"""
     for canal, side, current_mps in (("corner_left", "port", (0.0, 0.3)),
                                      ("corner_right", "starboard", (0.0, -0.3))):
-        centre, _ = UNSEEN_CANALS[canal]
-        scenario = canal_scenario(centre, 12.0, side, current_mps=current_mps, gust_sigma_mps=0.05)
-        seeds = (0, 1, 2)
-        result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-        for b in range(len(seeds)):
+        result = _fly_narrow_corner(canal, side, current_mps)
+        for b in range(result.batch_size):
             metrics = result.metrics(b)
             assert metrics["reached_goal"]
             assert metrics["wall_distance_rmse_m"] <= 1.0
@@ -163,11 +167,8 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
     least 3.3 m of clearance (docs/RESULTS.md section 3)."""
     from planner.closed_loop import H_SPEED_CMD, H_WALL_MODE
 
-    centre, _ = UNSEEN_CANALS[canal]
-    scenario = canal_scenario(centre, 12.0, side, current_mps=current_mps, gust_sigma_mps=0.05)
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
+    result = _fly_narrow_corner(canal, side, current_mps)
+    for b in range(result.batch_size):
         metrics = result.metrics(b)
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
@@ -175,7 +176,7 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
         assert metrics["min_clearance_m"] >= 3.0
         rows = result.history[b, 1: result.n_rows[b]]
         corner_ahead = rows[:, H_WALL_MODE] == 3.0
-        assert np.any(rows[corner_ahead, H_SPEED_CMD] < 0.9 * scenario.vehicle.cruise_speed_mps)
+        assert np.any(rows[corner_ahead, H_SPEED_CMD] < 0.9 * result.scenario.vehicle.cruise_speed_mps)
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
