@@ -416,7 +416,7 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
         n_fit = _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
                           grid_emp, origin_n, origin_e, cell_m, out, member)
         if not has_prev and n_fit < 3:
-            out[W_FOUND] = 0.0
+            out[:] = 0.0  # no wall: nothing of the sparse fit (its line, a rounding flag) is left behind
             return
     if front < 0 or front == best:
         return
