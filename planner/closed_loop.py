@@ -454,6 +454,9 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 rng_t = math.hypot(trk[T.T_N] - pos_n, trk[T.T_E] - pos_e)
                 v_t = math.hypot(trk[T.T_VN], trk[T.T_VE])
                 v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
+                if trk[T.T_STATUS] == T.STATUS_LOST:
+                    # search: never park beside an estimate where nothing is seen
+                    v_ref = max(v_ref, 0.5 * cfg[L.C_CRUISE])
                 v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
         if kind == L.KIND_LOS:
             aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
@@ -483,7 +486,12 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                                        tgt_e, tgt_w, sect_dist, sect_n, sect_e, firing, con,
                                        choice, scales, v_ref, field)
         if task == L.TASK_TARGET and trk[T.T_STATUS] != T.STATUS_NONE:
-            speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
+            if v_ref > 0.0:
+                speed_cmd = water_speed_for_ground_speed(course, speed_cmd, c_n, c_e, cfg[L.C_MAX_SPEED])
+            else:
+                # too close to a target that is not drawing away: stop and drift (the vehicle cannot
+                # back off; stemming the current along a course at the target would close in on it)
+                speed_cmd = 0.0
         if slow_for_end:
             # round the end of a wall at the standoff: no faster than the vehicle can turn on that arc
             speed_cmd = min(speed_cmd, rounding_speed)

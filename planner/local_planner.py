@@ -14,10 +14,13 @@ off the fitted wall (this is where LOS points too); for waypoints the carrot on 
 for a target the carrot is where the station point, ``follow_distance`` behind the target's
 estimate (along its estimated velocity), will be ``TARGET_LEAD_YAW_TAUS`` yaw time constants later
 (lead pursuit: aiming at the station point itself is singular once the vehicle keeps station), the
-target itself weighted by ``Theta_Ur``. The executive turns the desired
+target itself weighted by ``Theta_Ur``; nearer than ``follow_distance`` to a still target (whose
+station point lies behind the vehicle), and while the track is lost, the carrot is the target's
+estimate, so that the sonar's sector stays on it. The executive turns the desired
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
-DVL current (route and wall tasks fly at cruise speed through the water, times the fuzzy rules'
+DVL current (none where ``v`` is 0: the vehicle cannot back off, so it stops and drifts; at least
+half the cruise speed while the track is lost; route and wall tasks fly at cruise speed through the water, times the fuzzy rules'
 speed factor; rounding the end of a wall, no faster than the vehicle can turn on the standoff's
 arc, ``ROUNDING_MIN_SPEED_FRACTION``; at a corner ahead, no faster than flies its arc, ``corner_speed``).
 """
@@ -221,6 +224,10 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
         target_n = track[T.T_N]
         target_e = track[T.T_E]
         target_weight = T.uncertainty_rate(track, cfg[L.C_TRK_REF_RADIUS])
+        if status == T.STATUS_LOST:
+            # the contact is lost: look where the estimate says the target is (the sonar sweeps
+            # the sector ahead), not at a station point that may lie behind the vehicle
+            return target_n, target_e, target_n, target_e, target_weight, 0.0, False
         v_n = track[T.T_VN]
         v_e = track[T.T_VE]
         speed = math.hypot(v_n, v_e)
@@ -231,6 +238,10 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
             d = math.hypot(target_n - pos_n, target_e - pos_e)
             if d < 1e-6:
                 return pos_n, pos_e, target_n, target_e, target_weight, 0.0, False
+            if d < cfg[L.C_FOLLOW_DISTANCE]:
+                # closer than the follow distance to a (nearly) still target: keep facing it, so
+                # that it stays in the sonar's sector; the station point lies behind the vehicle
+                return target_n, target_e, target_n, target_e, target_weight, 0.0, False
             u_n = (target_n - pos_n) / d
             u_e = (target_e - pos_e) / d
         follow = cfg[L.C_FOLLOW_DISTANCE]

@@ -115,6 +115,10 @@ def check_timeout(track, t_s, timeout_s):
     if track[T_STATUS] == STATUS_TRACKING and t_s - track[T_LAST] > timeout_s:
         track[T_STATUS] = STATUS_LOST
         track[T_LOSSES] += 1.0
+        # the estimate holds where the target was last predicted: a velocity not confirmed for a
+        # timeout is no longer worth extrapolating (searching along it runs away from the target)
+        track[T_VN] = 0.0
+        track[T_VE] = 0.0
 
 
 @jit

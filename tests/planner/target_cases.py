@@ -53,6 +53,20 @@ def target_scenario(times: NDArray[np.float64], positions: NDArray[np.float64], 
     )
 
 
+def stop_and_go_track(speed_mps: float = 1.0, leg_s: float = 60.0, stop_s: float = 60.0,
+                      turn_deg: float = 30.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Three straight legs at ``speed_mps``, the target still for ``stop_s`` between them (a diver
+    or a vehicle that pauses), the second leg turned ``turn_deg`` off the first and the third back."""
+    times = [0.0]
+    pos = [np.array([10.0, 0.0])]
+    for heading_deg in (0.0, turn_deg, 0.0):
+        h = math.radians(heading_deg)
+        times += [times[-1] + leg_s, times[-1] + leg_s + stop_s]
+        end = pos[-1] + speed_mps * leg_s * np.array([math.cos(h), math.sin(h)])
+        pos += [end, end]
+    return np.array(times[:-1]), np.array(pos[:-1])
+
+
 # target tracks of other shapes than the shipped example, for generalisation checks
 UNSEEN_TRACKS = {
     "s_curve_1.0": curving_track(1.0, 400.0, [(60.0, 1.5), (150.0, -1.5), (260.0, 1.0)]),

@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
+from planner.closed_loop import H_E, H_N, H_T, H_YAW
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
-from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario
+from tests.planner.target_cases import UNSEEN_TRACKS, stop_and_go_track, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
 CANALS = {name: (*UNSEEN_CANALS[name], limit) for name, limit in RMSE_LIMIT_M.items()}
@@ -80,6 +81,40 @@ def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float)
         assert metrics["track_losses"] == 0
         assert metrics["target_band_frac"] >= 0.8
         assert metrics["reached_goal"]
+
+
+@pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
+@pytest.mark.parametrize("follow_m", [8.5, 15.0])
+def test_a_target_that_stops_is_kept_in_view_and_followed_again(follow_m: float,
+                                                                 cross_current_mps: float) -> None:
+    """The target stops for a minute twice (1 m/s legs). The vehicle cannot back off, so it comes
+    to rest short of the target, or drifts; from 20 s into each stop until the target moves on, the
+    target stays inside the sonar's 120-degree sector (bearing within 60 degrees of the heading),
+    the track is never lost, and on the last leg the vehicle keeps the follow band again. (Before,
+    the carrot was the station point on the line of sight, which lies behind a vehicle nearer than
+    the follow distance: the vehicle turned its back on the still target and lost it, in 38 of 48
+    runs of 8.5 m and 15 m, with and without a cross current, hand-written and tuned rules.)"""
+    times, positions = stop_and_go_track()
+    stops = [(times[1], times[2]), (times[3], times[4])]
+    assert all(np.array_equal(positions[i], positions[i + 1]) for i in (1, 3))
+    scenario = target_scenario(times, positions, follow_m=follow_m, current_mps=(0.0, cross_current_mps))
+    half_sector_deg = math.degrees(scenario.sonar.sector_rad) / 2.0
+    assert math.isclose(half_sector_deg, 60.0)
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        assert result.metrics(b)["track_losses"] == 0
+        hist = result.trajectory(b)
+        truth = scenario.task.target.position_at(hist[:, H_T])
+        to_n, to_e = truth[:, 0] - hist[:, H_N], truth[:, 1] - hist[:, H_E]
+        bearing_deg = np.degrees(np.angle(np.exp(1j * (np.arctan2(to_e, to_n) - hist[:, H_YAW]))))
+        for start_s, end_s in stops:
+            still = (hist[:, H_T] >= start_s + 20.0) & (hist[:, H_T] <= end_s)
+            assert np.abs(bearing_deg[still]).max() < half_sector_deg
+        last_leg = hist[:, H_T] >= stops[-1][1] + 30.0
+        range_m = np.hypot(to_n, to_e)[last_leg]
+        in_band = (range_m >= follow_m - 1.0) & (range_m <= follow_m + 1.5)  # SPEC's target band
+        assert in_band.mean() >= 0.8
 
 
 def test_the_vehicle_slows_to_round_the_end_of_a_wall() -> None:

@@ -254,6 +254,34 @@ def test_target_carrot_leads_the_station_point(speed_mps: float, expected_behind
                                    atol=1e-12)
 
 
+def test_the_carrot_faces_a_still_target_from_inside_the_follow_distance_and_a_lost_one() -> None:
+    """A target estimated still (0.1 m/s, under the 0.2 m/s below which its heading means nothing)
+    at (100, 50) m: from 20 m away the carrot is the station point on the line of sight, 8.5 m short
+    of the target less the lead; from 5 m away that point lies behind the vehicle, so the carrot is the target
+    itself (the vehicle keeps facing it, and so keeps it in the sonar's sector). A lost track's
+    carrot is its estimate, from anywhere: the vehicle looks for the target where it was."""
+    cfg = _target_config()
+    track = np.zeros(T.N_TRACK)
+    track[T.T_STATUS] = T.STATUS_TRACKING
+    track[T.T_N], track[T.T_E] = 100.0, 50.0
+    track[T.T_VN] = 0.1
+    waypoints = np.array([[200.0, 50.0]])
+
+    def carrot(pos: tuple[float, float]) -> tuple[float, float]:
+        goal_n, goal_e, target_n, target_e, _, _, has_path = goal_geometry(
+            cfg, 10.0, pos[0], pos[1], 0.0, np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
+        assert (target_n, target_e) == (100.0, 50.0) and not has_path
+        return goal_n, goal_e
+
+    lead_m = TARGET_LEAD_YAW_TAUS * 1.5 * 0.1  # the lead at the estimated speed, as when it moves
+    np.testing.assert_allclose(carrot((80.0, 50.0)), (100.0 - (8.5 - lead_m), 50.0), atol=1e-12)
+    assert carrot((100.0, 45.0)) == (100.0, 50.0)
+    track[T.T_STATUS] = T.STATUS_LOST
+    track[T.T_VN] = 1.5  # a lost track's velocity is not followed either
+    for pos in ((80.0, 50.0), (100.0, 45.0), (130.0, 90.0)):
+        assert carrot(pos) == (100.0, 50.0)
+
+
 def test_the_arc_round_a_corner_ahead_fits_the_room_inside_it() -> None:
     """A 90-degree corner of a canal ``w`` wide followed at the standoff ``s`` = 4 m: the inner
     bank's corner lies (w - s) sqrt(2) from the offset path's corner, and the middle of an arc of

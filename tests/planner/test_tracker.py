@@ -165,3 +165,22 @@ def test_contact_outside_the_gate_is_rejected() -> None:
     sigma = math.sqrt(max(track[T.T_PN], track[T.T_PE]))
     assert _update(track, 21.0, n + 0.9 * (GATE_M + 3.0 * sigma), e)
     assert track[T.T_LAST] == 21.0
+
+
+def test_a_lost_track_holds_where_the_target_was_last_predicted() -> None:
+    """A target seen moving east at 1 m/s, then not at all: until the timeout the estimate coasts
+    on that velocity (constant-velocity prediction); once the track is lost it stays where it was
+    last predicted, however long the search takes."""
+    track = _new_track()
+    for k in range(11):
+        _update(track, float(k), 0.0, float(k))  # 1 m/s east, contacts every second
+    assert track[T.T_VE] == pytest.approx(1.0, abs=0.05)
+    T.predict_track(track, 15.0, ACCEL_NOISE)
+    T.check_timeout(track, 15.0, 4.0)  # 5 s without contact
+    assert track[T.T_STATUS] == T.STATUS_LOST
+    held_e = track[T.T_E]
+    assert held_e == pytest.approx(15.0, abs=0.3)  # coasted 5 s at about 1 m/s
+    for t in (20.0, 60.0):
+        T.predict_track(track, t, ACCEL_NOISE)
+        assert (track[T.T_VN], track[T.T_VE]) == (0.0, 0.0)
+        assert track[T.T_E] == held_e
