@@ -20,9 +20,10 @@ estimate, so that the sonar's sector stays on it. The executive turns the desire
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
 DVL current (none where ``v`` is 0: the vehicle cannot back off, so it stops and drifts; at least
-half the cruise speed while the track is lost; route and wall tasks fly at cruise speed through the water, times the fuzzy rules'
-speed factor; rounding the end of a wall, no faster than the vehicle can turn on the standoff's
-arc, ``ROUNDING_MIN_SPEED_FRACTION``; at a corner ahead, no faster than flies its arc, ``corner_speed``).
+half the cruise speed while the track is lost; route and wall tasks fly at cruise speed through
+the water, times the fuzzy rules' speed factor; rounding the end of a wall, no faster than the
+vehicle can turn on the standoff's arc, ``ROUNDING_MIN_SPEED_FRACTION``; at a corner ahead, no
+faster than flies its arc, ``corner_speed``).
 """
 
 from __future__ import annotations
