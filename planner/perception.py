@@ -40,6 +40,8 @@ W_FOUND, W_N, W_E, W_NN, W_NE, W_TN, W_TE, W_DIST = 0, 1, 2, 3, 4, 5, 6, 7
 W_NEXT, W_CORNER_N, W_CORNER_E, W_NEXT_TN, W_NEXT_TE = 8, 9, 10, 11, 12
 ROUNDING_MAX_RAD = math.radians(60.0)
 SIDE_MIN_TAN = math.tan(math.radians(20.0))
+# a wall ahead is looked for within this far either side of the course (or half the standoff)
+FRONT_MIN_HALF_WIDTH_M = 2.0
 W_ROUNDING = 13  # 1 while rounding the end of the wall seen so far (a corner turning away)
 # at a corner ahead: the distance from the offset path's corner to the nearest obstacle point inside
 # the corner (inf if none; ``local_planner.corner_radius`` sizes the arc by it)
@@ -381,7 +383,7 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     # a wall ahead no nearer than this is left alone (below): the nearest point ahead is sought
     # only among nearer ones, which finds the same point whenever it matters
     front_d = wall_distance_m + anticipation_m
-    front_half_width = max(2.0, 0.5 * wall_distance_m)
+    front_half_width = max(FRONT_MIN_HALF_WIDTH_M, 0.5 * wall_distance_m)
     # a corner turning away stays the anchor while the vehicle swings round it
     behind_m = wall_distance_m + 0.5 * (anticipation_m - wall_distance_m)
     # two passes: every point's candidacy as the wall ahead and as the anchor, branch-free (so it
@@ -425,7 +427,11 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     if best < 0:
         # no followed wall yet: a wall ahead is taken only when near (far ahead it may well be
         # the opposite bank, which the course points at while crabbing across a current)
-        if front_d < wall_distance_m + 0.25 * anticipation_m:
+        # nor when it lies further to the other side of the course than the narrowest wall ahead
+        # looked for: with a large standoff the opposite bank, which a crabbed course converges
+        # on, comes within the half width, and followed from the wrong side it reads as an end
+        lateral = side_sign * (-s_yaw * (pts_n[front] - pos_n) + c_yaw * (pts_e[front] - pos_e))
+        if front_d < wall_distance_m + 0.25 * anticipation_m and lateral >= -FRONT_MIN_HALF_WIDTH_M:
             _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
                       grid_emp, origin_n, origin_e, cell_m, out, member)
         return

@@ -42,6 +42,21 @@ def test_wall_following_on_unseen_canals(canal: str, side: str, kind: str) -> No
     _assert_clean_runs(scenario, (0, 1, 2), rmse_limit_m)
 
 
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "los", "apf"])
+def test_a_standoff_of_half_the_canal_s_width_follows_the_centre_line(kind: str) -> None:
+    """The port bank of the 20 m S-bend canal followed 10 m off: the centre line, with the far bank
+    as near as the followed one, under the 0.3 m/s current towards it. Every planner reaches the
+    goal without a contact, within a fifth of the standoff. (Before, on 3 of 6 seeds, the first wall
+    taken was the starboard bank the crabbed course converged on; followed with the wall to port it
+    read as an end behind the vehicle, which turned round: wall RMSE 19 m and 1-2 contacts.)"""
+    centre, width = UNSEEN_CANALS["s_bends"]
+    standoff_m = 10.0
+    assert standoff_m == width / 2.0
+    scenario = canal_scenario(centre, width, "port", standoff_m=standoff_m, current_mps=(0.0, 0.3),
+                              gust_sigma_mps=0.05, kind=kind)
+    _assert_clean_runs(scenario, (0, 1, 2), standoff_m / 5.0)
+
+
 @pytest.mark.parametrize("side", ["starboard", "port"])
 def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
     """The boat hides the bank behind it from a forward-looking sonar. (Without fuzzy caution the

@@ -203,3 +203,37 @@ def test_without_a_followed_line_a_wall_needs_three_points() -> None:
     assert found(two, has_prev=False) == 0.0
     assert found(three, has_prev=False) == 1.0
     assert found(two, has_prev=True) == 1.0
+
+
+def test_the_opposite_bank_a_crabbed_course_converges_on_is_not_the_wall_ahead() -> None:
+    """Following the port bank 10 m off, on the centre line of a 20 m canal (banks at east -10 and
+    +10 m), the vehicle heads north and is set 13 degrees east by the current; the sonar has swept
+    only the starboard half so far, so every return is of the starboard bank, which the course
+    converges on. Its nearest point within a wall ahead's half width (half the standoff, 5 m, either
+    side of the course) lies 4.7 m to the starboard side, 22.4 m away (nearer than the 22.7 m a wall
+    ahead is taken within at cruise speed): it is not a wall ahead to take as the
+    followed wall before one is found (taken, and followed with the wall to port, it read as an end
+    behind the vehicle, which turned round into the bank). A wall across the course 18 m ahead is."""
+    pos_n, pos_e, yaw = 1.7, 0.45, math.radians(-1.7)
+    course = math.radians(13.0)
+    bank_n = np.arange(8.5, 55.0, 1.5)
+
+    def estimate(pts_n: np.ndarray, pts_e: np.ndarray) -> np.ndarray:
+        pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+        k = pts_n.shape[0]
+        wall_distance_m, anticipation_m = 10.0, 8.0 + 4.0 * 1.5 / math.radians(8.0)  # at cruise speed
+        out = np.zeros(P.N_WALL)
+        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, yaw, math.cos(course), math.sin(course), -1.0,
+                        wall_distance_m, anticipation_m, wall_distance_m + anticipation_m + 2.0, 6.0, False,
+                        0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(SHAPE), np.zeros(SHAPE), -60.0, -20.0, CELL_M, out,
+                        np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
+        return out
+
+    rel_n, rel_e = bank_n - pos_n, 10.0 - pos_e
+    lateral = -(-math.sin(course) * rel_n + math.cos(course) * rel_e)  # > 0: to port of the course
+    within = (np.abs(lateral) <= 5.0) & (math.cos(course) * rel_n + math.sin(course) * rel_e > 0.0)
+    assert math.isclose(lateral[within][np.argmin(np.hypot(rel_n, rel_e)[within])], -4.7, abs_tol=0.05)
+    assert estimate(bank_n, np.full(bank_n.shape, 10.0))[P.W_FOUND] == 0.0
+    across_e = np.arange(-9.0, 9.5, 1.0)
+    across = estimate(np.full(across_e.shape, 18.0), across_e)
+    assert across[P.W_FOUND] == 1.0 and abs(across[P.W_NN]) > 0.99  # the face across the way, to the south
