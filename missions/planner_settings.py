@@ -79,7 +79,8 @@ class ApfSettings(MissionModel):
     d_max_m: Annotated[FiniteFloat, Field(gt=0.0, le=500.0)] = _APF.d_max_m
     lambda_goal: Probability = _APF.lambda_goal
     gamma_goal_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = _APF.gamma_goal_m
-    gamma_target_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = _APF.gamma_target_m
+    # null: the outer edge of the follow band, follow_distance_m + 1.5 m (planner.potential_field)
+    gamma_target_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] | None = _APF.gamma_target_m
     xi: Annotated[FiniteFloat, Field(ge=0.0, le=100.0)] = _APF.xi
     attraction_form: Literal["conventional", "as_printed"] = _APF.attraction_form
     k_tangent: Annotated[FiniteFloat, Field(ge=0.0, le=100.0)] = _APF.k_tangent

@@ -10,7 +10,8 @@ Obstacle points are the nearest occupied evidence per 30 degree sector around th
 12), so the force does not grow with how densely the sonar sampled a wall.
 
 Attraction (eq 9) to the goal ``P_g`` (weight ``lambda``) and the target ``P_t`` (weight
-``(1 - lambda) Theta_Ur``), switching layers at ``gamma_g`` / ``gamma_t``. Two forms, selectable:
+``(1 - lambda) Theta_Ur``), switching layers at ``gamma_g`` / ``gamma_t`` (by default the outer edge
+of the follow band, so the target pulls alike at any follow distance). Two forms, selectable:
 
 - ``conventional`` (default; Choset et al. 2005): quadratic potential inside the layer radius
   (force ``k d``), conic outside (force ``k gamma``): continuous at the switch;
@@ -30,6 +31,7 @@ from typing import Literal
 
 from planner.errors import PlannerError
 from planner.jit import jit
+from planner.tasks import TARGET_BAND_ABOVE_M
 
 __all__ = ["ApfParams", "ATTRACTION_FORMS", "attraction_magnitude", "repulsion_magnitude"]
 
@@ -39,14 +41,15 @@ ATTRACTION_FORMS = {"conventional": 0, "as_printed": 1}
 @dataclass(frozen=True)
 class ApfParams:
     """Gains of the plain APF planner. ``k_rep`` is sized so that a point at 3 m pushes about as
-    hard as the goal pulls from beyond ``gamma_goal_m`` (``k_att * gamma``)."""
+    hard as the goal pulls from beyond ``gamma_goal_m`` (``k_att * gamma``). ``gamma_target_m``
+    None: the target's layer radius is the outer edge of the follow band (``target_layer_m``)."""
 
     k_rep: float = 60.0
     k_att: float = 1.0
     d_max_m: float = 15.0
     lambda_goal: float = 0.5
     gamma_goal_m: float = 10.0
-    gamma_target_m: float = 10.0
+    gamma_target_m: float | None = None
     xi: float = 0.5
     attraction_form: Literal["conventional", "as_printed"] = "conventional"
     k_tangent: float = 1.0
@@ -54,7 +57,8 @@ class ApfParams:
     def __post_init__(self) -> None:
         if self.k_rep < 0.0 or self.k_att < 0.0 or self.xi < 0.0 or self.k_tangent < 0.0:
             raise PlannerError("apf gains k_rep, k_att, xi, k_tangent must be >= 0")
-        if not self.d_max_m > 0.0 or not self.gamma_goal_m > 0.0 or not self.gamma_target_m > 0.0:
+        if not self.d_max_m > 0.0 or not self.gamma_goal_m > 0.0 or not (
+                self.gamma_target_m is None or self.gamma_target_m > 0.0):
             raise PlannerError("apf d_max_m, gamma_goal_m, gamma_target_m must be > 0")
         if not 0.0 <= self.lambda_goal <= 1.0:
             raise PlannerError("apf lambda_goal must be in [0, 1]")
@@ -64,6 +68,15 @@ class ApfParams:
     @property
     def attraction_code(self) -> int:
         return ATTRACTION_FORMS[self.attraction_form]
+
+    def target_layer_m(self, follow_distance_m: float) -> float:
+        """``gamma_t`` of eq 9 for a target followed at ``follow_distance_m``: ``gamma_target_m`` if
+        set, else the outer edge of the follow band (10 m at the paper's 8.5 m), so that the
+        target's pull has the same shape about the follow distance whatever it is (a fixed 10 m
+        put a target followed at 15 m on the conic layer, where rules tuned at 8.5 m did worse)."""
+        if self.gamma_target_m is not None:
+            return self.gamma_target_m
+        return follow_distance_m + TARGET_BAND_ABOVE_M
 
 
 @jit

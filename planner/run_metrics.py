@@ -21,7 +21,7 @@ from planner.metrics import (
     summary_dict,
     true_occupancy,
 )
-from planner.tasks import TargetFollowingTask, WallFollowingTask
+from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M, TargetFollowingTask, WallFollowingTask
 
 if TYPE_CHECKING:
     from planner.simulator import SimResult
@@ -30,8 +30,6 @@ __all__ = ["compute_metrics", "compute_batch_metrics", "WALL_BAND_M", "TARGET_BA
            "TARGET_BAND_ABOVE_M"]
 
 WALL_BAND_M = 1.0
-TARGET_BAND_BELOW_M = 1.0
-TARGET_BAND_ABOVE_M = 1.5
 
 
 def compute_metrics(result: SimResult, b: int = 0, *, with_grid: bool = True) -> dict[str, Any]:

@@ -335,7 +335,8 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_D_MAX] = p.apf.d_max_m
     cfg[L.C_LAMBDA] = p.apf.lambda_goal
     cfg[L.C_GAMMA_GOAL] = p.apf.gamma_goal_m
-    cfg[L.C_GAMMA_TARGET] = p.apf.gamma_target_m
+    # (no target task: C_FOLLOW_DISTANCE is 0, and no target pulls)
+    cfg[L.C_GAMMA_TARGET] = p.apf.target_layer_m(cfg[L.C_FOLLOW_DISTANCE])
     cfg[L.C_XI] = p.apf.xi
     cfg[L.C_K_TANGENT] = p.apf.k_tangent
     cfg[L.C_ATT_FORM] = p.apf.attraction_code

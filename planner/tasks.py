@@ -12,7 +12,11 @@ from planner.errors import PlannerError
 from planner.world import TargetTrack
 
 __all__ = ["WallFollowingTask", "TargetFollowingTask", "WaypointsTask", "CoverageTask", "Task",
-           "TASK_CODES"]
+           "TASK_CODES", "TARGET_BAND_BELOW_M", "TARGET_BAND_ABOVE_M"]
+
+# the follow band of a target task: [follow - below, follow + above] (SPEC 3: 7.5 to 10 m for 8.5)
+TARGET_BAND_BELOW_M = 1.0
+TARGET_BAND_ABOVE_M = 1.5
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,8 @@ class WallFollowingTask:
 
 @dataclass(frozen=True)
 class TargetFollowingTask:
-    """Follow ``target`` at ``follow_distance_m``; done when its track ends."""
+    """Follow ``target`` at ``follow_distance_m``; done when its track ends. The range is kept when
+    it is within the follow band (``TARGET_BAND_BELOW_M`` below to ``TARGET_BAND_ABOVE_M`` above)."""
 
     target: TargetTrack
     follow_distance_m: float = 8.5

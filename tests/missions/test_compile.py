@@ -157,6 +157,11 @@ def test_planner_settings(minimal: dict[str, Any]) -> None:
     assert (config.apf.k_rep, config.apf.k_att, config.apf.attraction_form) == (3.0, 1.0, "as_printed")
     assert not config.q_learning.enabled and config.q_learning.epsilon == 0.2
     assert (config.los.lookahead_m, config.los.integral_gain) == (12.0, 0.2)
+    assert config.apf.gamma_target_m is None  # unset: the follow band's outer edge (planner)
+    minimal["planner"]["apf"]["gamma_target_m"] = 12.5
+    assert _compile(minimal).planner.apf.gamma_target_m == 12.5
+    minimal["planner"]["apf"]["gamma_target_m"] = None
+    assert _compile(minimal).planner.apf.gamma_target_m is None
 
 
 def test_overrides(minimal: dict[str, Any]) -> None:

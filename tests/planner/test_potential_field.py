@@ -4,13 +4,18 @@ velocity-relative Khatib repulsion of eqs 5 / 12, and parameter validation."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from planner import config_layout as L
 from planner.errors import PlannerError
 from planner.potential_field import ATTRACTION_FORMS, ApfParams, attraction_magnitude, repulsion_magnitude
+from planner.simulator import grid_layout_for, pack_config
+from planner.tasks import TARGET_BAND_ABOVE_M
+from tests.planner.target_cases import curving_track, target_scenario
 
 FAST = settings(max_examples=200, deadline=None)
 CONVENTIONAL = ATTRACTION_FORMS["conventional"]
@@ -130,6 +135,22 @@ def test_apf_params_defaults() -> None:
     params = ApfParams()
     assert params.attraction_code == CONVENTIONAL
     assert ApfParams(attraction_form="as_printed").attraction_code == AS_PRINTED
+
+
+@pytest.mark.parametrize(("follow_m", "band_edge_m"), [(8.5, 10.0), (15.0, 16.5), (5.0, 6.5)])
+def test_the_target_layer_is_the_follow_band_s_outer_edge_unless_set(follow_m: float,
+                                                                      band_edge_m: float) -> None:
+    """SPEC's band for the paper's 8.5 m is 7.5 to 10 m: the target's quadratic layer ends where the
+    band does (10 m, the radius every run before had), and moves with the follow distance; a
+    radius set in the mission stands. The simulator packs the layer of the scenario's task."""
+    assert follow_m + TARGET_BAND_ABOVE_M == band_edge_m
+    assert ApfParams().target_layer_m(follow_m) == band_edge_m
+    assert ApfParams(gamma_target_m=10.0).target_layer_m(follow_m) == 10.0
+    times, positions = curving_track(1.0, 60.0, [])
+    for apf, expected_m in ((ApfParams(), band_edge_m), (ApfParams(gamma_target_m=7.0), 7.0)):
+        scenario = target_scenario(times, positions, follow_m=follow_m)
+        scenario = replace(scenario, planner=replace(scenario.planner, apf=apf))
+        assert pack_config(scenario, grid_layout_for(scenario))[L.C_GAMMA_TARGET] == expected_m
 
 
 @pytest.mark.parametrize(
