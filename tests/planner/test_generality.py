@@ -15,6 +15,7 @@ import pytest
 from planner.closed_loop import H_E, H_N, H_T, H_YAW
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
+from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
 from tests.planner.target_cases import UNSEEN_TRACKS, stop_and_go_track, target_scenario
 
@@ -128,7 +129,7 @@ def test_a_target_that_stops_is_kept_in_view_and_followed_again(follow_m: float,
             assert np.abs(bearing_deg[still]).max() < half_sector_deg
         last_leg = hist[:, H_T] >= stops[-1][1] + 30.0
         range_m = np.hypot(to_n, to_e)[last_leg]
-        in_band = (range_m >= follow_m - 1.0) & (range_m <= follow_m + 1.5)  # SPEC's target band
+        in_band = (range_m >= follow_m - TARGET_BAND_BELOW_M) & (range_m <= follow_m + TARGET_BAND_ABOVE_M)
         assert in_band.mean() >= 0.8
 
 
