@@ -96,14 +96,16 @@ def point_distances(pts_n, pts_e, count, pos_n, pos_e, out):
 
 @jit
 def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
-              origin_n, origin_e, cell_m, out, member):
+              origin_n, origin_e, cell_m, out, member, prior_nn=0.0, prior_ne=0.0):
     return _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
-                            math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member)
+                            math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, prior_nn,
+                            prior_ne)
 
 
 @jit
 def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
-                     dir_e, lateral_max_m, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member):
+                     dir_e, lateral_max_m, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member,
+                     prior_nn=0.0, prior_ne=0.0):
     """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
     point ``anchor``
     (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
@@ -115,6 +117,8 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
     ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
     ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
     passes visit only those, usually a small part of the buffer, in its order: the sums are unchanged).
+    Through fewer than three points the line runs along ``prior_nn, prior_ne``, the normal of the
+    line followed before (a unit vector; zero: none, and the normal points at the vehicle).
     """
     anchor_n = pts_n[anchor]
     anchor_e = pts_e[anchor]
@@ -152,6 +156,10 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
         theta = 0.5 * math.atan2(2.0 * s_ne, s_nn - s_ee)
         normal_n = -math.sin(theta)
         normal_e = math.cos(theta)
+    elif prior_nn * prior_nn + prior_ne * prior_ne > 0.5:
+        # too few points to say which way the line runs: as the line followed before
+        normal_n = prior_nn
+        normal_e = prior_ne
     else:
         norm = math.sqrt(to_n * to_n + to_e * to_e)
         if norm < 1e-9:
@@ -416,7 +424,8 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
             best = k
     if best >= 0:
         n_fit = _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
-                          grid_emp, origin_n, origin_e, cell_m, out, member)
+                          grid_emp, origin_n, origin_e, cell_m, out, member, prev_nn if has_prev else 0.0,
+                          prev_ne if has_prev else 0.0)
         if not has_prev and n_fit < 3:
             out[:] = 0.0  # no wall: nothing of the sparse fit (its line, a rounding flag) is left behind
             return

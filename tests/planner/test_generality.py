@@ -58,6 +58,19 @@ def test_a_standoff_of_half_the_canal_s_width_follows_the_centre_line(kind: str)
     _assert_clean_runs(scenario, (0, 1, 2), standoff_m / 5.0)
 
 
+def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
+    """The 24 m canal's corner turning left, its outer (starboard) bank followed only 2.5 m off, 1 m
+    more than the safety radius. Near the bank the grid takes back grazing returns, and 10 m
+    before the corner the wall line rested on two of them; it used to point at the vehicle, ran
+    into the corner's open water, and the corner's arc was dropped for 1.6 s: on seed 0 the vehicle
+    touched the bank and never reached the goal. Now a line through too few returns runs as the
+    one followed before."""
+    centre, width = UNSEEN_CANALS["corner_left"]
+    scenario = canal_scenario(centre, width, "starboard", standoff_m=2.5, current_mps=(0.2, -0.2),
+                              gust_sigma_mps=0.05)
+    _assert_clean_runs(scenario, (0, 1, 2), RMSE_LIMIT_M["corner_left"])
+
+
 @pytest.mark.parametrize("side", ["starboard", "port"])
 def test_fixed_fuzzy_rounds_a_moored_boat(side: str) -> None:
     """The boat hides the bank behind it from a forward-looking sonar. (Without fuzzy caution the

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from planner import perception as P
 
@@ -237,3 +238,24 @@ def test_the_opposite_bank_a_crabbed_course_converges_on_is_not_the_wall_ahead()
     across_e = np.arange(-9.0, 9.5, 1.0)
     across = estimate(np.full(across_e.shape, 18.0), across_e)
     assert across[P.W_FOUND] == 1.0 and abs(across[P.W_NN]) > 0.99  # the face across the way, to the south
+
+
+def test_a_line_through_too_few_returns_runs_as_the_line_followed_before() -> None:
+    """Following the starboard face at east 12 m (normal west, to the vehicle, which is at east 8 m
+    heading north), the grid has taken back all but two returns near the anchor: north 104 and 104.5
+    m. Two points say nothing of the line's direction; the line through them runs as the face did,
+    4 m off, rather than pointing at the vehicle (45 degrees off here: at a 2.5 m standoff that
+    tilted line ran into the open water of the corner ahead, which dropped the corner's arc for
+    1.6 s, and the vehicle touched the bank)."""
+    pos_n, pos_e = 100.0, 8.0
+    pts_n = np.array([104.0, 104.5])
+    pts_e = np.array([12.0, 12.0])
+    pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
+    out = np.zeros(P.N_WALL)
+    k = pts_n.shape[0]
+    P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0, True,
+                    95.0, FACE_E_M, 0.0, -1.0, 1.0, np.zeros(SHAPE), np.zeros(SHAPE), 0.0, 0.0, CELL_M, out,
+                    np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
+    assert out[P.W_FOUND] == 1.0 and out[P.W_ROUNDING] == 0.0
+    assert (out[P.W_NN], out[P.W_NE]) == (0.0, -1.0)
+    assert out[P.W_DIST] == pytest.approx(FACE_E_M - pos_e)
