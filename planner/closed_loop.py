@@ -74,6 +74,8 @@ A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
 N_AUX = 19
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
+# looking for a target not yet acquired, or lost: at least this share of the cruise speed
+SEARCH_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
@@ -449,14 +451,14 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         v_ref = cfg[L.C_CRUISE]
         if task == L.TASK_TARGET:
             if trk[T.T_STATUS] == T.STATUS_NONE:
-                v_ref = 0.5 * cfg[L.C_CRUISE]
+                v_ref = SEARCH_SPEED_FRACTION * cfg[L.C_CRUISE]
             else:
                 rng_t = math.hypot(trk[T.T_N] - pos_n, trk[T.T_E] - pos_e)
                 v_t = math.hypot(trk[T.T_VN], trk[T.T_VE])
                 v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
                 if trk[T.T_STATUS] == T.STATUS_LOST:
                     # search: never park beside an estimate where nothing is seen
-                    v_ref = max(v_ref, 0.5 * cfg[L.C_CRUISE])
+                    v_ref = max(v_ref, SEARCH_SPEED_FRACTION * cfg[L.C_CRUISE])
                 v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
         if kind == L.KIND_LOS:
             aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
