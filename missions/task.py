@@ -58,7 +58,9 @@ class TargetFollowingTask(MissionModel):
     target: Target
     follow_distance_m: Annotated[FiniteFloat, Field(gt=0.0, le=200.0)]
     tracker_timeout_s: Annotated[FiniteFloat, Field(
-        gt=0.0, le=3600.0, description="no contact this long means the track is lost")] | None = None
+        gt=0.0, le=3600.0,
+        description="no contact this long means the track is lost; default (null): 12 s or 1.5 times the "
+                    "sonar's longest gap between passes over a bearing, whichever is longer")] | None = None
 
 
 class WaypointsTask(MissionModel):

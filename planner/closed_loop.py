@@ -196,6 +196,9 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
                 flags = PING_TARGET
         else:
             flags = PING_NO_RETURN
+        if not best_target and trk[T.T_BURST_K] > 0.0:
+            # the beam has left the target (or something nearer hides it): the pass is one contact
+            T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
         fuse_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], s_n, s_e, axis,
                   axis_n, axis_e, measured if has_return else sonar_range, has_return, not best_target,
                   sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT],
@@ -204,10 +207,12 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
             hit_n = s_n + measured * axis_n
             hit_e = s_e + measured * axis_e
             if best_target:
-                # the echo comes from the near side of a target of known radius: track its centre
+                # the echo comes from the near side of a target of known radius: its centre, on this
+                # ping's axis, joins the burst of the beam's pass over the target
                 centre = measured + cfg[L.C_TARGET_RADIUS]
-                T.update_track(trk, tp, s_n + centre * axis_n, s_e + centre * axis_e,
-                               cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+                T.add_contact(trk, tp, s_n + centre * axis_n, s_e + centre * axis_e)
+                if trk[T.T_BURST_K] * cfg[L.C_HEAD_STEP] >= T.BURST_MAX_SWEEP_RAD:
+                    T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
             else:
                 if occupied_near(occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
                                  hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
@@ -459,6 +464,12 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 if trk[T.T_STATUS] == T.STATUS_LOST:
                     # search: never park beside an estimate where nothing is seen
                     v_ref = max(v_ref, SEARCH_SPEED_FRACTION * cfg[L.C_CRUISE])
+                elif not T.velocity_known(trk):
+                    # a new track's velocity is the prior's 0 until the beam's next pass, and its
+                    # estimate stands still meanwhile: close in as if the target kept the vehicle's
+                    # own speed (no range rate), not as if it were still (stopping short of an
+                    # estimate the vehicle is drawing level with)
+                    v_ref = vs[3] + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
                 v_ref = min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
         if kind == L.KIND_LOS:
             aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n

@@ -92,19 +92,32 @@ class TrackerParams:
     """Constant-velocity Kalman filter of the target and its uncertainty radius (eqs 7-8).
 
     ``accel_noise_mps2`` is the white-acceleration spectral density's square root,
-    ``timeout_s`` the time without contact after which the track counts as lost.
+    ``timeout_s`` the time without contact after which the track counts as lost; None (the
+    default) means ``DEFAULT_TIMEOUT_S`` or ``LOST_AFTER_REVISITS`` of the sonar's longest gap
+    between passes over a bearing, whichever is longer (``timeout_for``): a slow scan (a long
+    range, a wide sector, a fine step) must not lose a target it has not had the time to see again.
     """
+
+    DEFAULT_TIMEOUT_S = 12.0
+    LOST_AFTER_REVISITS = 1.5
 
     accel_noise_mps2: float = 0.15
     measurement_noise_m: float = 0.5
-    timeout_s: float = 12.0
+    timeout_s: float | None = None
     reference_radius_m: float = 5.0
     gate_m: float = 12.0
 
     def __post_init__(self) -> None:
-        if min(self.accel_noise_mps2, self.measurement_noise_m, self.timeout_s,
+        timeout_s = self.DEFAULT_TIMEOUT_S if self.timeout_s is None else self.timeout_s
+        if min(self.accel_noise_mps2, self.measurement_noise_m, timeout_s,
                self.reference_radius_m, self.gate_m) <= 0.0:
             raise PlannerError("tracker parameters must be > 0")
+
+    def timeout_for(self, sonar: SonarParams) -> float:
+        """The time without contact after which a track scanned by ``sonar`` counts as lost."""
+        if self.timeout_s is not None:
+            return self.timeout_s
+        return max(self.DEFAULT_TIMEOUT_S, self.LOST_AFTER_REVISITS * sonar.revisit_s)
 
 
 @dataclass(frozen=True)

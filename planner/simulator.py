@@ -345,7 +345,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_RANGE_GAIN] = 0.25
     cfg[L.C_TRK_Q] = p.tracker.accel_noise_mps2
     cfg[L.C_TRK_R] = p.tracker.measurement_noise_m
-    cfg[L.C_TRK_TIMEOUT] = p.tracker.timeout_s
+    cfg[L.C_TRK_TIMEOUT] = p.tracker.timeout_for(s)
     cfg[L.C_TRK_REF_RADIUS] = p.tracker.reference_radius_m
     cfg[L.C_TRK_GATE] = p.tracker.gate_m
     cfg[L.C_QL_ENABLED] = 1.0 if (p.q_learning.enabled and p.is_fuzzy) else 0.0

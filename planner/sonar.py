@@ -58,6 +58,13 @@ class SonarParams:
     def full_circle(self) -> bool:
         return self.sector_rad >= 2.0 * math.pi - 1e-9
 
+    @property
+    def revisit_s(self) -> float:
+        """The longest time between two passes of the beam over one bearing: a turn of the circle,
+        or a sector's sweep there and back (a bearing at its edge)."""
+        pings = 2.0 * math.pi / self.step_rad if self.full_circle else 2.0 * self.sector_rad / self.step_rad
+        return pings * self.ping_period_s
+
 
 @jit
 def advance_head(angle_rad, direction, step_rad, half_sector_rad, full_circle):

@@ -10,6 +10,13 @@ standard deviations of the filter's position estimate (it grows by the filter's 
 ``M_1`` / ``M_2`` terms, and shrinks on contact), and ``Theta_Ur = r_ref / (r_ref + radius)`` in
 (0, 1] weights the target's attraction in eq 9 (1 = well tracked, towards 0 = lost).
 
+A mechanically scanned sonar's beam crosses the target in a burst of pings, each placing the contact
+on its own axis: across the burst the contacts sweep the target's width (about 2.4 m for a 1 m
+radius at 8.5 m), in the direction the head turns, which alternates from pass to pass. Fused one by
+one they read as a cross-range velocity of a few m/s, and between passes (seconds) the estimate ran
+off along it. So a burst is one measurement (``add_contact``, ``end_contact_burst``): the contacts'
+centroid, which lies on the bearing of the target's centre, at the burst's mean time.
+
 Tracker row layout ``(N_TRACK,)``: see the ``T_*`` indices.
 """
 
@@ -21,14 +28,21 @@ from planner.jit import jit
 
 __all__ = ["N_TRACK", "T_N", "T_E", "T_VN", "T_VE", "T_LAST", "T_STATUS", "T_LOSSES", "T_FIRST",
            "STATUS_NONE", "STATUS_TRACKING", "STATUS_LOST", "predict_track", "update_track",
-           "uncertainty_radius", "uncertainty_rate", "check_timeout"]
+           "uncertainty_radius", "uncertainty_rate", "check_timeout", "add_contact", "end_contact_burst",
+           "BURST_MAX_SWEEP_RAD", "velocity_known"]
 
 T_N, T_E, T_VN, T_VE = 0, 1, 2, 3
 T_PN, T_PNV, T_VVN, T_PE, T_PEV, T_VVE = 4, 5, 6, 7, 8, 9
 T_LAST, T_STATUS, T_LOSSES, T_FIRST, T_TIME = 10, 11, 12, 13, 14
-N_TRACK = 15
+# the burst of contacts being gathered: sums of north, east and time, and their count
+T_BURST_N, T_BURST_E, T_BURST_T, T_BURST_K = 15, 16, 17, 18
+N_TRACK = 19
 STATUS_NONE, STATUS_TRACKING, STATUS_LOST = 0.0, 1.0, 2.0
 INITIAL_SPEED_STD_MPS = 1.0
+# a burst over more pings than the head takes to sweep this angle is fused as it stands (a sector
+# narrower than the target's width holds the beam on it; the estimate must not wait for the beam to
+# leave); no target spans as much, so a pass over one is never split
+BURST_MAX_SWEEP_RAD = 0.5 * math.pi
 
 
 @jit
@@ -133,3 +147,46 @@ def uncertainty_rate(track, reference_radius_m):
     if track[T_STATUS] == STATUS_NONE:
         return 0.0
     return reference_radius_m / (reference_radius_m + uncertainty_radius(track))
+
+
+@jit
+def add_contact(track, t_s, z_n, z_e):
+    """Add a contact at ``(z_n, z_e)`` seen at ``t_s`` to the burst being gathered."""
+    track[T_BURST_N] += z_n
+    track[T_BURST_E] += z_e
+    track[T_BURST_T] += t_s
+    track[T_BURST_K] += 1.0
+
+
+@jit
+def end_contact_burst(track, t_s, measurement_noise_m, accel_noise_mps2, gate_m):
+    """Fuse the burst gathered so far as one contact at ``t_s`` and start a new one.
+
+    The centroid is seen at the contacts' mean time; a held track moves it on to ``t_s`` along the
+    estimated velocity (the filter's state is at ``t_s`` after its prediction). Returns True if a
+    burst was fused (``update_track``'s gate accepted it).
+    """
+    k = track[T_BURST_K]
+    if k == 0.0:
+        return False
+    z_n = track[T_BURST_N] / k
+    z_e = track[T_BURST_E] / k
+    t_mean = track[T_BURST_T] / k
+    track[T_BURST_N] = 0.0
+    track[T_BURST_E] = 0.0
+    track[T_BURST_T] = 0.0
+    track[T_BURST_K] = 0.0
+    if track[T_STATUS] == STATUS_TRACKING:
+        z_n += track[T_VN] * (t_s - t_mean)
+        z_e += track[T_VE] * (t_s - t_mean)
+    # the mean of k contacts: a k-th of one contact's variance, as k contacts fused one by one give
+    return update_track(track, t_s, z_n, z_e, measurement_noise_m / math.sqrt(k), accel_noise_mps2, gate_m)
+
+
+@jit
+def velocity_known(track):
+    """Whether a held track's velocity is measured: a track starts with the prior's velocity (0, with
+    ``INITIAL_SPEED_STD_MPS``), and a second fix (the beam's next pass) brings its variance down."""
+    v2 = 0.25 * INITIAL_SPEED_STD_MPS * INITIAL_SPEED_STD_MPS
+    return track[T_STATUS] == STATUS_TRACKING and track[T_VVN] < v2 and track[T_VVE] < v2
+

@@ -112,6 +112,28 @@ def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float)
         assert metrics["reached_goal"]
 
 
+@pytest.mark.parametrize(("track", "sector_deg", "range_m"), [("s_curve_1.0", 180.0, 60.0),
+                                                              ("turn_back_left_1.0", 180.0, 60.0),
+                                                              ("s_curve_1.0", 120.0, 100.0)])
+def test_target_following_under_a_slow_scan(track: str, sector_deg: float, range_m: float) -> None:
+    """The sonar's defaults (a 180-degree sector, 60 m: 8 s a sweep, a bearing at the sector's edge
+    passed every 16 s) and a 100 m range (18 s). Each pass of the beam over the target is one
+    contact on its bearing (``target_tracker.end_contact_burst``), and a track is lost only after
+    1.5 of the longest gap between passes (``TrackerParams.timeout_for``). Before, contact by
+    contact, the sweep across the target's width read as a cross velocity that the estimate ran off
+    along between passes: band 0.38-0.43 (S-curve, 180 degrees), 0.31-0.41 with 6 losses (turning
+    back), 0.21-0.30 with 17 losses (100 m), over the same 3 seeds."""
+    times, positions = UNSEEN_TRACKS[track]
+    scenario = target_scenario(times, positions, sector_deg=sector_deg, range_m=range_m)
+    assert scenario.sonar.revisit_s >= 15.9
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["track_losses"] == 0
+        assert metrics["target_band_frac"] >= 0.9
+
+
 @pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
 @pytest.mark.parametrize("follow_m", [8.5, 15.0])
 def test_a_target_that_stops_is_kept_in_view_and_followed_again(follow_m: float,

@@ -105,3 +105,22 @@ def test_beam_offsets_span_the_beam(width_deg: float, rays: int, expected_deg: l
     out = np.empty(rays)
     beam_offsets(math.radians(width_deg), rays, out)
     np.testing.assert_allclose(np.degrees(out), expected_deg, atol=1e-12)
+
+
+@pytest.mark.parametrize(("sector_deg", "step_deg", "range_m"), [(120.0, 1.8, 30.0), (180.0, 1.8, 60.0),
+                                                                 (90.0, 3.0, 100.0), (360.0, 1.8, 30.0)])
+def test_revisit_is_the_longest_gap_between_passes_over_a_bearing(sector_deg: float, step_deg: float,
+                                                                    range_m: float) -> None:
+    """Sweeping the head ping by ping, the longest gap between two pings on one bearing (over
+    every bearing of the sector) is ``revisit_s``: the sweep there and back, for a bearing at an edge
+    of the sector; a turn of the circle for a full-circle sonar. To within two pings: a sector of
+    120 degrees is not a whole number of 1.8-degree steps, and the head bounces at its edges."""
+    params = SonarParams(range_m=range_m, sector_rad=math.radians(sector_deg),
+                         step_rad=math.radians(step_deg))
+    cycle = round((360.0 if params.full_circle else 2.0 * sector_deg) / step_deg)
+    angles = _sweep(sector_deg, step_deg, 4 * cycle)
+    longest = 0
+    for bearing in np.unique(np.round(angles, 9)):
+        pings = np.flatnonzero(np.abs(np.angle(np.exp(1j * (angles - bearing)))) < 1e-6)
+        longest = max(longest, int(np.diff(pings).max()))
+    assert abs(longest * params.ping_period_s - params.revisit_s) <= 2.0 * params.ping_period_s

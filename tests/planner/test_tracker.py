@@ -11,6 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import target_tracker as T
+from planner.errors import PlannerError
+from planner.scenario import TrackerParams
+from planner.sonar import SonarParams
 
 MEAS_NOISE_M = 0.5
 ACCEL_NOISE = 0.05
@@ -184,3 +187,89 @@ def test_a_lost_track_holds_where_the_target_was_last_predicted() -> None:
         T.predict_track(track, t, ACCEL_NOISE)
         assert (track[T.T_VN], track[T.T_VE]) == (0.0, 0.0)
         assert track[T.T_E] == held_e
+
+
+def _pass_contacts(range_m: float, radius_m: float, step_deg: float, sweep_sign: float) -> list[float]:
+    """Bearings (rad) of the pings of one pass of a scanning beam over a still target ``range_m``
+    due north of the sonar: every axis within the target's angular half-width, in the order the
+    head turns (``sweep_sign`` +1 clockwise, -1 back)."""
+    half = math.asin(radius_m / range_m)
+    bearings = np.arange(-half, half + 1e-12, math.radians(step_deg))
+    return list(sweep_sign * bearings)
+
+
+def test_a_pass_over_a_still_target_is_one_contact_on_its_bearing() -> None:
+    """A still target 8.5 m north, radius 1 m, scanned at 1.8 degrees and 0.04 s a ping: each
+    ping places its contact on its own axis, so one pass sweeps 2.3 m of cross range. Fused one
+    by one, the passes (2.7 s apart, the head turning the other way each time) read as a cross
+    (east) velocity of more than 0.5 m/s, and the estimate runs off between passes; as one burst
+    per pass the estimate stays on the target's bearing and nearly still."""
+    range_m, radius_m = 8.5, 1.0
+    centre = range_m + radius_m  # the echo's range plus the radius, as the simulator tracks it
+    one_by_one, by_burst = _new_track(), _new_track()
+    max_cross_speed = 0.0
+    for p in range(6):
+        t0 = 2.7 * p
+        bearings = _pass_contacts(range_m, radius_m, 1.8, 1.0 if p % 2 == 0 else -1.0)
+        for i, bearing in enumerate(bearings):
+            t = t0 + 0.04 * i
+            z_n, z_e = centre * math.cos(bearing), centre * math.sin(bearing)
+            _update(one_by_one, t, z_n, z_e)
+            T.add_contact(by_burst, t, z_n, z_e)
+            max_cross_speed = max(max_cross_speed, abs(one_by_one[T.T_VE]))
+        assert T.end_contact_burst(by_burst, t0 + 0.04 * len(bearings), MEAS_NOISE_M, ACCEL_NOISE, GATE_M)
+        assert by_burst[T.T_BURST_K] == 0.0
+        # the pings' bearings are a grid of 1.8 degrees: within half a step's cross range
+        assert abs(by_burst[T.T_E]) < centre * math.radians(1.8) / 2.0
+        assert math.hypot(by_burst[T.T_VN], by_burst[T.T_VE]) < 0.1
+    assert max_cross_speed > 0.5
+
+
+def test_a_burst_is_its_centroid_moved_on_along_the_velocity() -> None:
+    """A burst's contacts at their mean time are the centroid; a held track moves it on to the
+    fusing time along its velocity; k contacts count as one with a k-th of the variance."""
+    track = _new_track()
+    for t, z in ((0.0, (0.0, 0.0)), (0.1, (2.0, 0.0)), (0.2, (1.0, 3.0))):
+        T.add_contact(track, t, *z)
+    assert T.end_contact_burst(track, 0.3, MEAS_NOISE_M, ACCEL_NOISE, GATE_M)
+    assert (track[T.T_N], track[T.T_E]) == pytest.approx((1.0, 1.0))  # a new track: no velocity yet
+    assert track[T.T_PN] == pytest.approx(MEAS_NOISE_M**2 / 3.0)
+    assert not T.velocity_known(track)
+    held = _tracked(20.0)  # moving at VELOCITY
+    reference = held.copy()
+    for t in (20.5, 20.7):
+        T.add_contact(held, t, *_target(t))
+    assert T.end_contact_burst(held, 21.0, MEAS_NOISE_M, ACCEL_NOISE, GATE_M)
+    # the same as one contact at 21.0: the centroid (where the target was at 20.6) moved on 0.4 s
+    # at the estimated velocity, with half the variance
+    mean_n, mean_e = _target(20.6)
+    z = (mean_n + 0.4 * reference[T.T_VN], mean_e + 0.4 * reference[T.T_VE])
+    assert T.update_track(reference, 21.0, *z, MEAS_NOISE_M / math.sqrt(2.0), ACCEL_NOISE, GATE_M)
+    assert held[:T.T_BURST_N] == pytest.approx(reference[:T.T_BURST_N], rel=1e-9, abs=1e-12)
+    assert T.velocity_known(held)
+    assert not T.end_contact_burst(held, 22.0, MEAS_NOISE_M, ACCEL_NOISE, GATE_M)  # nothing gathered
+
+
+def test_the_velocity_is_known_from_the_second_fix() -> None:
+    track = _new_track()
+    assert not T.velocity_known(track)
+    _update(track, 0.0, *_target(0.0))
+    assert not T.velocity_known(track)  # the prior's velocity, 0
+    T.predict_track(track, 2.7, ACCEL_NOISE)
+    _update(track, 2.7, *_target(2.7))
+    assert T.velocity_known(track)
+    assert (track[T.T_VN], track[T.T_VE]) == pytest.approx(VELOCITY, abs=0.15)
+
+
+def test_the_default_timeout_waits_for_the_sonar_to_come_round_again() -> None:
+    """The shipped target mission's sonar (120 degrees, 30 m) passes a bearing at least every 5.3
+    s: 12 s stands. The defaults (180 degrees, 60 m: 0.08 s a ping, 200 pings there and back) take
+    16 s at the sector's edge, so a track is lost after 1.5 of that, 24 s; a timeout given stands."""
+    shipped = SonarParams(range_m=30.0, sector_rad=math.radians(120.0))
+    assert TrackerParams().timeout_for(shipped) == TrackerParams.DEFAULT_TIMEOUT_S == 12.0
+    defaults = SonarParams()
+    assert defaults.revisit_s == pytest.approx(200 * 0.08)
+    assert TrackerParams().timeout_for(defaults) == pytest.approx(24.0)
+    assert TrackerParams(timeout_s=5.0).timeout_for(defaults) == 5.0
+    with pytest.raises(PlannerError):
+        TrackerParams(timeout_s=0.0)
