@@ -57,7 +57,8 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
-           "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed"]
+           "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
+           "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
@@ -71,6 +72,10 @@ ROUNDING_MIN_SPEED_FRACTION = 0.5
 # target following aims where the station point will be this many yaw time constants later (at
 # the target's estimated speed): about the time the heading loop takes to settle
 TARGET_LEAD_YAW_TAUS = 2.0
+# a search for a target not yet seen swings the heading this far either side of the start heading
+# before turning round, at this share of the maximum yaw rate
+SEARCH_SWING_RAD = math.radians(60.0)
+SEARCH_TURN_RATE_FRACTION = 0.8
 
 
 @jit
@@ -182,6 +187,20 @@ def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
 
 
 @jit
+def search_heading(start_yaw_rad, search_s, rate_rad_s):
+    """The heading ``search_s`` into a search for a target the sector has not seen: 60 degrees to
+    starboard of the start heading, back to 60 degrees to port (both beams are in the sector by
+    then), then round to port for good (astern), turning at ``rate_rad_s``."""
+    swing = SEARCH_SWING_RAD / rate_rad_s
+    turned = rate_rad_s * search_s
+    if search_s <= swing:
+        return start_yaw_rad + turned
+    if search_s <= 3.0 * swing:
+        return start_yaw_rad + 2.0 * SEARCH_SWING_RAD - turned
+    return start_yaw_rad - SEARCH_SWING_RAD - (turned - 3.0 * SEARCH_SWING_RAD)
+
+
+@jit
 def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n, start_e, track, sigma_int,
                   integral):
     """Goal point, target point and weight, and the ILOS cross-track error.
@@ -219,8 +238,13 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
     if task == L.TASK_TARGET:
         status = track[T.T_STATUS]
         if status == T.STATUS_NONE:
-            # not acquired yet: hold the start heading slowly (the sonar looks ahead)
-            return (pos_n + 20.0 * math.cos(yaw), pos_e + 20.0 * math.sin(yaw), 0.0, 0.0, 0.0, 0.0,
+            # not acquired yet: hold the start heading slowly (the sonar looks ahead) until the
+            # beam has passed every bearing of its sector and found nothing; then look round
+            look = yaw
+            if t_s >= cfg[L.C_TARGET_SEARCH_S] and cfg[L.C_FULL_CIRCLE] < 0.5:
+                look = search_heading(cfg[L.C_START_YAW], t_s - cfg[L.C_TARGET_SEARCH_S],
+                                      SEARCH_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE])
+            return (pos_n + 20.0 * math.cos(look), pos_e + 20.0 * math.sin(look), 0.0, 0.0, 0.0, 0.0,
                     False)
         target_n = track[T.T_N]
         target_e = track[T.T_E]

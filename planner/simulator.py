@@ -323,6 +323,8 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
         cfg[L.C_FOLLOW_DISTANCE] = task.follow_distance_m
         cfg[L.C_TARGET_END] = task.target.end_time_s
         cfg[L.C_TARGET_RADIUS] = task.target.radius_m
+        cfg[L.C_TARGET_SEARCH_S] = s.revisit_s
+        cfg[L.C_START_YAW] = scenario.start.yaw_rad
     else:
         cfg[L.C_TASK] = L.TASK_WAYPOINTS
     cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS}.get(p.kind, L.KIND_FUZZY)

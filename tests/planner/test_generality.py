@@ -8,16 +8,18 @@ up to 1.5 m/s that turn back. Each case asserts the task-level outcome a user wo
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from planner.closed_loop import H_E, H_N, H_T, H_YAW
+from planner.closed_loop import H_E, H_N, H_T, H_TRACK, H_YAW
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
+from planner.target_tracker import STATUS_NONE
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
-from tests.planner.target_cases import UNSEEN_TRACKS, stop_and_go_track, target_scenario
+from tests.planner.target_cases import UNSEEN_TRACKS, curving_track, stop_and_go_track, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
 CANALS = {name: (*UNSEEN_CANALS[name], limit) for name, limit in RMSE_LIMIT_M.items()}
@@ -129,6 +131,28 @@ def test_target_following_under_a_slow_scan(track: str, sector_deg: float, range
     seeds = (0, 1, 2)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["track_losses"] == 0
+        assert metrics["target_band_frac"] >= 0.9
+
+
+@pytest.mark.parametrize("start_m", [(0.0, 12.0), (0.0, -12.0), (-10.0, -5.0), (-5.0, 12.0)])
+def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple[float, float]) -> None:
+    """The target starts abeam, either side, or on a quarter astern, outside the 120-degree sector
+    the vehicle (heading north) looks into. Once the beam has passed every bearing of the sector
+    and found nothing (``SonarParams.revisit_s``), the vehicle swings 60 degrees to starboard, back
+    to 60 degrees to port, then turns round (``local_planner.search_heading``): every run acquires
+    the target within 40 s and then follows it. (Before, holding the start heading, 5 of these 12
+    runs never acquired it, the rest after 23-57 s.)"""
+    times, positions = curving_track(1.0, 300.0, [(60.0, 1.5), (150.0, -1.5)], start_m=start_m)
+    scenario = target_scenario(times, positions)
+    scenario = replace(scenario, start=replace(scenario.start, yaw_rad=0.0))
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        hist = result.trajectory(b)
+        acquired = np.flatnonzero(hist[:, H_TRACK] != STATUS_NONE)
+        assert acquired.size and hist[acquired[0], H_T] <= 40.0
         metrics = result.metrics(b)
         assert metrics["track_losses"] == 0
         assert metrics["target_band_frac"] >= 0.9

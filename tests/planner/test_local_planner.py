@@ -17,12 +17,14 @@ from planner import target_tracker as T
 from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     ROUNDING_MIN_SPEED_FRACTION,
+    SEARCH_SWING_RAD,
     TARGET_LEAD_YAW_TAUS,
     corner_carrot,
     corner_radius,
     corner_speed,
     goal_geometry,
     heading_for_course,
+    search_heading,
     sector_obstacles,
     water_speed_for_ground_speed,
 )
@@ -344,3 +346,18 @@ def test_while_the_wall_is_sought_only_the_followed_side_and_near_points_repel()
     assert np.isinf(starboard[port_bow])  # the far bank, further than the standoff, does not
     no_side = nearest(0.0)
     assert (no_side[port_bow], no_side[port_beam], no_side[starboard_beam]) == (pts_d[0], 3.0, 6.0)
+
+
+def test_the_search_swings_to_starboard_then_port_then_turns_round() -> None:
+    """At 0.1 rad/s from a start heading of 1 rad: 60 degrees to starboard after 10.5 s, back to
+    60 degrees to port after three times that, then round to port at the same rate."""
+    rate = 0.1
+    swing_s = SEARCH_SWING_RAD / rate
+    assert math.isclose(SEARCH_SWING_RAD, math.radians(60.0))
+    assert search_heading(1.0, 0.0, rate) == 1.0
+    assert search_heading(1.0, 0.5 * swing_s, rate) == pytest.approx(1.0 + 0.5 * SEARCH_SWING_RAD)
+    assert search_heading(1.0, swing_s, rate) == pytest.approx(1.0 + SEARCH_SWING_RAD)
+    assert search_heading(1.0, 2.0 * swing_s, rate) == pytest.approx(1.0)
+    assert search_heading(1.0, 3.0 * swing_s, rate) == pytest.approx(1.0 - SEARCH_SWING_RAD)
+    later = [search_heading(1.0, 3.0 * swing_s + dt, rate) for dt in (10.0, 40.0)]
+    assert later == pytest.approx([1.0 - SEARCH_SWING_RAD - 1.0, 1.0 - SEARCH_SWING_RAD - 4.0])
