@@ -96,6 +96,16 @@ def test_fixed_fuzzy_passes_boats_that_hide_the_bank(side: str) -> None:
     _assert_clean_runs(scenario, (0, 1, 2, 3), 3.0)  # the boats stand 4-6 m out from the bank
 
 
+def _assert_followed(scenario: Scenario, seeds: tuple[int, ...], min_band: float) -> SimResult:
+    """Every seed keeps the track (no loss) and the follow band at least ``min_band`` of the time."""
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["track_losses"] == 0
+        assert metrics["target_band_frac"] >= min_band
+    return result
+
+
 TRACKS = {name: UNSEEN_TRACKS[name] for name in ("s_curve_1.0", "fast_1.5", "turn_back_1.5",
                                                   "turn_back_left_1.0")}
 
@@ -105,13 +115,8 @@ TRACKS = {name: UNSEEN_TRACKS[name] for name in ("s_curve_1.0", "fast_1.5", "tur
 def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float) -> None:
     times, positions = TRACKS[track]
     scenario = target_scenario(times, positions, current_mps=(0.0, cross_current_mps))
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        metrics = result.metrics(b)
-        assert metrics["track_losses"] == 0
-        assert metrics["target_band_frac"] >= 0.8
-        assert metrics["reached_goal"]
+    result = _assert_followed(scenario, (0, 1, 2), 0.8)
+    assert all(result.metrics(b)["reached_goal"] for b in range(3))
 
 
 @pytest.mark.parametrize(("track", "sector_deg", "range_m"), [("s_curve_1.0", 180.0, 60.0),
@@ -128,12 +133,7 @@ def test_target_following_under_a_slow_scan(track: str, sector_deg: float, range
     times, positions = UNSEEN_TRACKS[track]
     scenario = target_scenario(times, positions, sector_deg=sector_deg, range_m=range_m)
     assert scenario.sonar.revisit_s >= 15.9
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        metrics = result.metrics(b)
-        assert metrics["track_losses"] == 0
-        assert metrics["target_band_frac"] >= 0.9
+    _assert_followed(scenario, (0, 1, 2), 0.9)
 
 
 @pytest.mark.parametrize("start_m", [(0.0, 12.0), (0.0, -12.0), (-10.0, -5.0), (-5.0, 12.0)])
@@ -147,15 +147,11 @@ def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple
     times, positions = curving_track(1.0, 300.0, [(60.0, 1.5), (150.0, -1.5)], start_m=start_m)
     scenario = target_scenario(times, positions)
     scenario = replace(scenario, start=replace(scenario.start, yaw_rad=0.0))
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
+    result = _assert_followed(scenario, (0, 1, 2), 0.9)
+    for b in range(3):
         hist = result.trajectory(b)
         acquired = np.flatnonzero(hist[:, H_TRACK] != STATUS_NONE)
         assert acquired.size and hist[acquired[0], H_T] <= 40.0
-        metrics = result.metrics(b)
-        assert metrics["track_losses"] == 0
-        assert metrics["target_band_frac"] >= 0.9
 
 
 @pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
