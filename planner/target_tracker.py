@@ -11,11 +11,12 @@ standard deviations of the filter's position estimate (it grows by the filter's 
 (0, 1] weights the target's attraction in eq 9 (1 = well tracked, towards 0 = lost).
 
 A mechanically scanned sonar's beam crosses the target in a burst of pings, each placing the contact
-on its own axis: across the burst the contacts sweep the target's width (about 2.4 m for a 1 m
+on its own axis: across the burst the contacts sweep the target's width (about 2.3 m for a 1 m
 radius at 8.5 m), in the direction the head turns, which alternates from pass to pass. Fused one by
-one they read as a cross-range velocity of a few m/s, and between passes (seconds) the estimate ran
-off along it. So a burst is one measurement (``add_contact``, ``end_contact_burst``): the contacts'
-centroid, which lies on the bearing of the target's centre, at the burst's mean time.
+one they read as a cross-range velocity (over 0.5 m/s for a still target), and between passes
+(seconds) the estimate ran off along it. So a burst is one measurement (``add_contact``,
+``end_contact_burst``): the contacts' centroid, which lies on the bearing of the target's centre,
+moved on from the burst's mean time.
 
 Tracker row layout ``(N_TRACK,)``: see the ``T_*`` indices.
 """
