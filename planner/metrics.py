@@ -16,7 +16,7 @@ from planner.geometry import SegmentIndex, build_segment_index, candidate_range,
 from planner.jit import jit, jit_parallel, prange
 
 __all__ = ["METRIC_KEYS", "clearance_series", "polyline_distance_series", "batch_series", "collision_entries",
-           "grid_iou", "true_occupancy"]
+           "grid_iou", "true_occupancy", "inside_polygons"]
 
 METRIC_KEYS = (
     "reached_goal", "collisions", "min_clearance_m", "duration_s", "path_length_m",
@@ -145,6 +145,24 @@ def batch_series(times: NDArray[np.float64], north: NDArray[np.float64], east: N
                          index.items, walls, wall_index.meta, wall_index.starts, wall_index.items,
                          NEAREST_SEARCH_REACH_M, clearance, wall_distance)
     return clearance, (wall_distance if wall_segments is not None else None)
+
+
+def inside_polygons(north: NDArray[np.float64], east: NDArray[np.float64], segments: NDArray[np.float64],
+                    segment_body: NDArray[np.int64], first_body: int) -> NDArray[np.bool_]:
+    """Whether each position ``(T,)`` lies inside one of the closed polygons whose edges are the
+    ``segments (S, 4)`` of bodies ``first_body`` and on (``World.segment_body``; walls come first and
+    are open), by the even-odd rule: a ray eastwards from the point crosses an odd number of edges.
+    """
+    north = np.asarray(north, dtype=np.float64)
+    east = np.asarray(east, dtype=np.float64)
+    inside = np.zeros(north.shape, dtype=bool)
+    for body in np.unique(segment_body[segment_body >= first_body]):
+        n0, e0, n1, e1 = segments[segment_body == body].T
+        straddles = (n0 > north[:, None]) != (n1 > north[:, None])  # (T, k)
+        span = np.where(n1 == n0, 1.0, n1 - n0)
+        crossing_e = e0 + (north[:, None] - n0) * (e1 - e0) / span
+        inside ^= np.count_nonzero(straddles & (east[:, None] < crossing_e), axis=1) % 2 == 1
+    return inside
 
 
 def collision_entries(clearance_m: NDArray[np.float64], safety_radius_m: float) -> int:

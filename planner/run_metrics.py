@@ -17,6 +17,7 @@ from planner.metrics import (
     collision_entries,
     finite_or_none,
     grid_iou,
+    inside_polygons,
     polyline_distance_series,
     summary_dict,
     true_occupancy,
@@ -85,6 +86,9 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
     east = rows[:, H_E]
     values: dict[str, Any] = {}
     values["reached_goal"] = bool(result.reached_goal[b])
+    # inside a polygon obstacle the distance to its edges is a depth: the clearance is negative
+    inside = inside_polygons(north, east, world.segments, world.segment_body, world.n_walls)
+    clearance = np.where(inside, -np.abs(clearance), clearance)
     values["collisions"] = collision_entries(clearance, scenario.vehicle.safety_radius_m)
     values["min_clearance_m"] = finite_or_none(float(clearance.min())) if clearance.size else None
     values["duration_s"] = float(times[-1])

@@ -10,9 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner.geometry import point_segment_distances
-from planner.metrics import clearance_series, polyline_distance_series
+from planner.metrics import clearance_series, inside_polygons, polyline_distance_series
 from planner.run_metrics import compute_batch_metrics, compute_metrics
+from planner.scenario import PlannerConfig, Route, Scenario, SimParams
 from planner.simulator import simulate
+from planner.tasks import WaypointsTask
+from planner.vehicle import StartState
+from planner.world import build_world
 from tests.planner.canal_cases import unseen_canal_scenarios
 from tests.planner.target_cases import unseen_track_scenarios
 
@@ -60,3 +64,33 @@ def test_batch_metrics_equal_the_per_vehicle_metrics(case: str) -> None:
     assert len({m["path_length_m"] for m in batched}) == 3  # three different runs were scored
     key = "target_distance_rmse_m" if case == "track" else "wall_distance_rmse_m"
     assert all(m[key] is not None for m in batched)
+
+
+def test_inside_polygons_by_the_even_odd_rule() -> None:
+    """A 10 m square and a triangle after a wall: points inside either are inside, points
+    outside (also beside the wall, which is open) are not, whatever the edges' direction."""
+    square = [(0.0, 0.0), (0.0, 10.0), (10.0, 10.0), (10.0, 0.0)]
+    triangle = [(20.0, 0.0), (30.0, 5.0), (20.0, 10.0)][::-1]
+    world = build_world([[(-5.0, -5.0), (40.0, -5.0)]], polygons=[square, triangle])
+    north = np.array([5.0, 0.5, 9.9, 10.5, 5.0, 22.0, 28.0, 28.0, 15.0, -4.0])
+    east = np.array([5.0, 9.5, 0.1, 5.0, -1.0, 5.0, 5.0, 8.0, 5.0, -4.9])
+    expected = [True, True, True, False, False, True, True, False, False, False]
+    inside = inside_polygons(north, east, world.segments, world.segment_body, world.n_walls)
+    assert inside.tolist() == expected
+
+
+def test_a_run_through_a_polygon_obstacle_is_a_collision_with_negative_clearance() -> None:
+    """LOS has no obstacle avoidance: on a straight route through a 20 m square block it sails
+    through. The clearance to the block's edges is positive inside it, so before the run counted
+    two grazes (in and out, 0 m clearance) and a minimum clearance near 0; it is one collision,
+    and the minimum clearance is minus the half width (10 m) less the vehicle's offset."""
+    block = [(40.0, -10.0), (40.0, 10.0), (60.0, 10.0), (60.0, -10.0)]
+    scenario = Scenario(world=build_world([], polygons=[block]), route=Route(np.array([[100.0, 0.0]]), 5.0),
+                        task=WaypointsTask(), start=StartState((0.0, 0.0), 5.0, 0.0, 1.5),
+                        planner=PlannerConfig(kind="los"), sim=SimParams(0.2, 200.0, 0))
+    result = simulate(scenario, rngs=[np.random.default_rng(0)], record_pings=False)
+    metrics = compute_metrics(result, 0, with_grid=False)
+    assert metrics["reached_goal"]
+    assert metrics["collisions"] == 1
+    assert -10.0 <= metrics["min_clearance_m"] < -9.0
+    assert compute_batch_metrics(result)[0]["collisions"] == 1
