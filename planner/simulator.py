@@ -303,8 +303,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_MAX_OCC] = g.max_occupied
     cfg[L.C_DISCOUNT] = g.discount
     cfg[L.C_OCC_BELIEF] = g.occupied_belief
-    pings_per_pass = s.sector_rad / s.step_rad
-    cfg[L.C_MAX_AGE] = max(2.5 * pings_per_pass * s.ping_period_s, 5.0)
+    cfg[L.C_MAX_AGE] = max(2.5 * s.sweep_s, 5.0)
     cfg[L.C_EXPLAINED] = 1.5
     cfg[L.C_GOAL_TOL] = scenario.route.goal_tolerance_m
     cfg[L.C_LOOKAHEAD] = p.los.lookahead_m
@@ -317,7 +316,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
         cfg[L.C_FIT_WINDOW] = max(6.0, task.wall_distance_m + 2.0)
         cfg[L.C_WALL_MEMORY] = 10.0
         cfg[L.C_WALL_SWITCH_PENALTY] = 1.0
-        cfg[L.C_WALL_SEARCH_S] = 2.0 * pings_per_pass * s.ping_period_s
+        cfg[L.C_WALL_SEARCH_S] = 2.0 * s.sweep_s
     elif isinstance(task, TargetFollowingTask):
         cfg[L.C_TASK] = L.TASK_TARGET
         cfg[L.C_FOLLOW_DISTANCE] = task.follow_distance_m

@@ -59,11 +59,15 @@ class SonarParams:
         return self.sector_rad >= 2.0 * math.pi - 1e-9
 
     @property
+    def sweep_s(self) -> float:
+        """The time the head takes to sweep the sector once (a turn, for a full circle)."""
+        return self.sector_rad / self.step_rad * self.ping_period_s
+
+    @property
     def revisit_s(self) -> float:
         """The longest time between two passes of the beam over one bearing: a turn of the circle,
         or a sector's sweep there and back (a bearing at its edge)."""
-        pings = 2.0 * math.pi / self.step_rad if self.full_circle else 2.0 * self.sector_rad / self.step_rad
-        return pings * self.ping_period_s
+        return self.sweep_s if self.full_circle else 2.0 * self.sweep_s
 
 
 @jit
