@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from planner.geometry import (
@@ -90,8 +90,12 @@ def test_ray_circle_hit_lies_on_the_circle(o_n: float, o_e: float, angle: float,
                                            radius: float) -> None:
     d_n, d_e = math.cos(angle), math.sin(angle)
     t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, radius)
-    inside = math.hypot(c_n - o_n, c_e - o_e) <= radius
-    if inside:
+    distance = math.hypot(c_n - o_n, c_e - o_e)
+    if abs(distance - radius) <= 1e-9 * radius:
+        # on the circle to rounding (hypot and the kernel's squared distance disagree there, e.g.
+        # 0.1 m from a 0.1 m circle's centre and 1e-9 m aside): inside or not, either answer holds
+        assume(False)
+    if distance < radius:
         assert t == 0.0
     elif math.isinf(t):
         # a miss: the ray's closest approach (t >= 0) stays outside the circle
