@@ -24,6 +24,7 @@ from missions.schema import Mission
 from missions.task import CoverageTask, TargetFollowingTask, WallFollowingTask
 from missions.types import SEED_MAX
 from missions.units import radians_from_degrees, rate_rad_s_from_dps, yaw_rad_from_heading_deg
+from planner.collision_guard import GuardParams
 from planner.current import CurrentField, GustParams
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyParams, FuzzyRules
@@ -221,6 +222,7 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
             los=LosParams(lookahead_m=settings.los.lookahead_m, integral_gain=settings.los.integral_gain),
             tracker=tracker,
             q_learning=QLearningParams(**settings.q_learning.model_dump()),
+            guard=GuardParams(**settings.guard.model_dump()),
         )
 
 

@@ -11,16 +11,18 @@ from pydantic import Discriminator, Field, StrictBool, Tag, model_validator
 
 from missions.errors import Loc, located_error
 from missions.types import FiniteFloat, MissionModel, Name, Probability
+from planner.collision_guard import GuardParams
 from planner.fuzzy import CONSEQUENT_NAMES, N_CONSEQUENTS, N_INPUTS, N_RULES
 from planner.potential_field import ApfParams
 from planner.scenario import LosParams, QLearningParams
 
-__all__ = ["InlineRules", "ApfSettings", "QLearningSettings", "LosSettings", "PlannerSettings",
-           "PlannerKind", "RuleSetId"]
+__all__ = ["InlineRules", "ApfSettings", "QLearningSettings", "LosSettings", "GuardSettings",
+           "PlannerSettings", "PlannerKind", "RuleSetId"]
 
 _APF = ApfParams()
 _LOS = LosParams()
 _QL = QLearningParams()
+_GUARD = GuardParams()
 
 PlannerKind = Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los"]
 
@@ -103,6 +105,16 @@ class LosSettings(MissionModel):
     integral_gain: Annotated[FiniteFloat, Field(ge=0.0, le=10.0)] = _LOS.integral_gain
 
 
+class GuardSettings(MissionModel):
+    """The collision guard (``planner.collision_guard``): no turn onto a course whose path comes
+    nearer than ``clearance_m`` to an obstacle the sonar has seen. For the fuzzy and APF planners on
+    route and target tasks (not wall following, not LOS)."""
+
+    enabled: StrictBool = _GUARD.enabled
+    clearance_m: Annotated[FiniteFloat, Field(
+        gt=0.0, le=100.0, description="null: twice vehicle.safety_radius_m")] | None = _GUARD.clearance_m
+
+
 class PlannerSettings(MissionModel):
     """The local planner; ``rules`` is an inline rule base or the id of a stored one."""
 
@@ -112,3 +124,4 @@ class PlannerSettings(MissionModel):
     firing: Literal["type1", "interval_type2"] = "type1"
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
+    guard: GuardSettings = GuardSettings()

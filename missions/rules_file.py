@@ -75,8 +75,11 @@ class RuleSetFile(MissionModel):
 
 
 def mission_sha256(mission: Mission) -> str:
-    """SHA-256 of the mission's canonical JSON (sorted keys, defaults filled in)."""
-    text = json.dumps(mission.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    """SHA-256 of the mission's canonical JSON: sorted keys, and fields at their defaults left out, so
+    that a field the format gains (with a default) leaves the hash of every mission that does not
+    set it as it was; a default written out hashes as if left out."""
+    text = json.dumps(mission.model_dump(mode="json", exclude_defaults=True), sort_keys=True,
+                      separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -16,6 +16,8 @@ import numpy as np
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
+from planner.collision_guard import MAX_SAMPLES as GUARD_SAMPLES
+from planner.collision_guard import guard_course
 from planner.current import sample_current
 from planner.geometry import candidate_range, ray_circle, ray_segment_hit
 from planner.jit import borrowed, claim_next, jit, jit_parallel, prange
@@ -291,7 +293,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # by both threads. The loop's own arrays
     # are views into buffers owned here until the end of the call (``_hold``).
     float_own = np.zeros(5 + 5 * n_points + 2 * N_WALL + (3 + FIELD_ROWS) * N_SECTORS + 9 + n_rules
-                         + 4 * n_rays + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK)
+                         + 4 * n_rays + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK
+                         + 5 + 2 * GUARD_SAMPLES)
     int_own = np.zeros(2 * n_points + n_rules + 2, dtype=np.int64)
     # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
     block_own = np.empty(6 * PING_BLOCK_CELLS)
@@ -328,7 +331,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # and the two threads fly neighbouring vehicles at the same time
     vs, o = _carve(fs, o, 5)
     ax, o = _carve(fs, o, N_AUX)
-    trk, o_float = _carve(fs, o, T.N_TRACK)
+    trk, o = _carve(fs, o, T.N_TRACK)
+    guard_state, o = _carve(fs, o, 5)
+    guard_flat, o_float = _carve(fs, o, 2 * GUARD_SAMPLES)
+    guard_samples = guard_flat.reshape((2, GUARD_SAMPLES))
     vs[:] = vstate[b]
     ax[:] = aux[b]
     trk[:] = track[b]
@@ -505,6 +511,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 # too close to a target that is not drawing away: stop and drift (the vehicle cannot
                 # back off; stemming the current along a course at the target would close in on it)
                 speed_cmd = 0.0
+        if cfg[L.C_GUARD_CLEARANCE] > 0.0:
+            # no turn onto a course that sweeps the bow through an obstacle seen (planner.collision_guard)
+            course, speed_cmd = guard_course(vs, course, speed_cmd, c_n, c_e, cfg, use_n, use_e, use_d, n_use,
+                                             cfg[L.C_GUARD_CLEARANCE], guard_state, guard_samples)
         if slow_for_end:
             # round the end of a wall at the standoff: no faster than the vehicle can turn on that arc
             speed_cmd = min(speed_cmd, rounding_speed)

@@ -11,6 +11,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.collision_guard import GuardParams
 from planner.current import CurrentField
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyParams, FuzzyRules
@@ -142,6 +143,7 @@ class PlannerConfig:
     los: LosParams = field(default_factory=LosParams)
     tracker: TrackerParams = field(default_factory=TrackerParams)
     q_learning: QLearningParams = field(default_factory=QLearningParams)
+    guard: GuardParams = field(default_factory=GuardParams)
 
     def __post_init__(self) -> None:
         if self.kind not in PLANNER_KINDS:

@@ -353,6 +353,10 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_QL_GAMMA] = p.q_learning.gamma
     cfg[L.C_QL_STEP] = p.q_learning.alpha * p.q_learning.learning_rate
     cfg[L.C_QL_EPSILON] = p.q_learning.epsilon
+    # the collision guard: not for wall following (its reference is the standoff from the wall) nor
+    # for LOS (the baseline without obstacle avoidance)
+    guarded = p.guard.enabled and p.kind != "los" and not isinstance(task, WallFollowingTask)
+    cfg[L.C_GUARD_CLEARANCE] = p.guard.clearance_for(v.safety_radius_m) if guarded else 0.0
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
     return cfg

@@ -37,6 +37,17 @@ def test_target_following_keeps_the_band(seed: int) -> None:
     assert metrics["track_losses"] == 0
 
 
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("planner", ["fixed_fuzzy", "apf"])
+def test_cluttered_transit_keeps_clear_of_every_obstacle(planner: str, seed: int) -> None:
+    # before the collision guard, fixed_fuzzy drove through the reef on seeds 1 and 2 (minimum
+    # clearance -9.3 and -10.6 m) and grazed a boat on seed 0
+    metrics = _metrics("cluttered_transit.json", planner, seed)
+    assert metrics["collisions"] == 0
+    assert metrics["min_clearance_m"] >= 1.5  # the vehicle's safety radius
+    assert metrics["reached_goal"]
+
+
 @pytest.mark.parametrize("name", ["cluttered_transit.json", "coverage_survey.json"])
 def test_route_examples_reach_their_goal(name: str) -> None:
     scenario = compile_mission(load_mission(EXAMPLES / name))

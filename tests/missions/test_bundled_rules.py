@@ -7,12 +7,13 @@ figures, also where they are worse (a 90-degree corner towards the followed star
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from missions import load_mission
+from missions import Mission, load_mission
 from missions.bundled_rules import BUNDLED_TASKS, bundled_rule_file, bundled_rules
 from missions.compile import compile_mission
 from missions.rules_file import load_rules, mission_sha256
@@ -44,6 +45,17 @@ def test_bundled_set_was_trained_only_on_its_shipped_example(kind: str, task: st
     assert len(provenance.fitness_history) == provenance.iterations
     assert provenance.fitness_history[-1] == pytest.approx(provenance.best_fitness)
     assert not EVALUATION_SEEDS & set(provenance.seeds)  # the seeds judged on were never trained on
+
+
+def test_a_mission_s_hash_does_not_see_defaults_written_out_nor_fields_left_at_them() -> None:
+    # the provenance hash must survive the format gaining a field (planner.guard did, after the
+    # bundled sets were trained): a mission that writes a default out hashes as one that does not
+    data = json.loads((EXAMPLES / "cluttered_transit.json").read_text())
+    plain = mission_sha256(Mission.model_validate(data))
+    data["planner"]["guard"] = {"enabled": True, "clearance_m": None}
+    assert mission_sha256(Mission.model_validate(data)) == plain
+    data["planner"]["guard"] = {"enabled": False}
+    assert mission_sha256(Mission.model_validate(data)) != plain
 
 
 @pytest.mark.parametrize("task", BUNDLED_TASKS)

@@ -2,7 +2,8 @@
 
 Canals of other shapes (S-bends, 90-degree corners turning either way, narrowing, a moored boat
 sticking out from the followed wall), the wall on either side, cross currents up to 0.3 m/s; targets
-up to 1.5 m/s that turn back. Each case asserts the task-level outcome a user would check.
+up to 1.5 m/s that turn back; random fields of rocks and blocks across a transit. Each case asserts
+the task-level outcome a user would check.
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ import numpy as np
 import pytest
 
 from planner.closed_loop import H_E, H_N, H_T, H_TRACK, H_YAW
+from planner.collision_guard import GuardParams
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
 from planner.target_tracker import STATUS_NONE
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
+from tests.planner.clutter_cases import clutter_scenario
 from tests.planner.target_cases import UNSEEN_TRACKS, curving_track, stop_and_go_track, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
@@ -305,3 +308,29 @@ def test_the_start_in_a_narrow_canal_finds_the_followed_bank_not_the_far_one(sid
             assert metrics["reached_goal"] and metrics["collisions"] == 0
             assert metrics["min_clearance_m"] >= 3.0
             assert metrics["wall_distance_rmse_m"] <= 0.6
+
+
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf"])
+@pytest.mark.parametrize("field_seed", range(6))
+def test_obstacle_fields_never_seen_are_crossed_without_a_collision(field_seed: int, kind: str) -> None:
+    # nine rocks and blocks, four in ten on the route's line, at least 15 m apart, under a 0.1 m/s
+    # cross current; without the collision guard the same runs hit obstacles in 3 of these 6 fields
+    # (fixed_fuzzy) and 5 (apf). APF's field is not always enough to get through: in front of a
+    # block across the route's line it may circle (the APF local minimum; field 1, seed 1), so
+    # only the fuzzy planner, the missions' default, is held to the goal
+    scenario = clutter_scenario(field_seed, kind)
+    seeds = (0, 1)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["collisions"] == 0
+        assert metrics["min_clearance_m"] >= scenario.vehicle.safety_radius_m
+        assert metrics["reached_goal"] or kind == "apf"
+
+
+def test_without_the_guard_a_decider_turns_into_an_obstacle_field_s_rocks() -> None:
+    # the same field as above, guard off: what the guard is for (the runs above would fail without it)
+    scenario = clutter_scenario(1, "apf")
+    unguarded = replace(scenario, planner=replace(scenario.planner, guard=GuardParams(enabled=False)))
+    result = simulate(unguarded, rngs=[np.random.default_rng(s) for s in (0, 1)], record_pings=False)
+    assert sum(result.metrics(b)["collisions"] for b in range(2)) > 0
