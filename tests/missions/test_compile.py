@@ -260,3 +260,18 @@ def test_q_learning_switch_reaches_the_planner() -> None:
     doc["planner"]["q_learning"] = {"enabled": True, "epsilon": 0.05}
     config = compile_mission(load_mission(doc)).planner.q_learning
     assert config.enabled and config.epsilon == 0.05
+
+
+def test_the_collision_guard_s_settings_reach_the_planner() -> None:
+    import json
+    from pathlib import Path
+
+    from missions import load_mission
+    from missions.compile import compile_mission
+
+    example = Path(__file__).resolve().parents[2] / "missions" / "examples" / "cluttered_transit.json"
+    doc = json.loads(example.read_text())
+    assert compile_mission(load_mission(doc)).planner.guard.enabled  # on unless switched off
+    doc["planner"]["guard"] = {"enabled": False, "clearance_m": 4.5}
+    config = compile_mission(load_mission(doc)).planner.guard
+    assert not config.enabled and config.clearance_m == 4.5

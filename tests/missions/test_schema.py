@@ -198,6 +198,8 @@ INVALID = [
     ({"planner.rules": {**RULES, "consequents": [[1, 10, 4, 0.3, 1.5, 1]] + [[1, 10, 4, 0.3, 0.5, 1]] * 7}},
      "planner.rules.consequents[0][4]", "lambda"),
     ({"planner.rules": ""}, "planner.rules", "at least 1"),
+    ({"planner.guard": {"clearance_m": 0}}, "planner.guard.clearance_m", "greater than 0"),
+    ({"planner.guard": {"enabled": "yes"}}, "planner.guard.enabled", "boolean"),
     # the occupancy grid estimate
     ({"route.waypoints_m": [[0, 0], [1000, 1000]], "grid.cell_m": 0.05}, "grid.cell_m", "grid cells"),
 ]
