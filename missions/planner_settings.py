@@ -107,12 +107,15 @@ class LosSettings(MissionModel):
 
 class GuardSettings(MissionModel):
     """The collision guard (``planner.collision_guard``): no turn onto a course whose path comes
-    nearer than ``clearance_m`` to an obstacle the sonar has seen. For the fuzzy and APF planners on
-    route and target tasks (not wall following, not LOS)."""
+    nearer than ``clearance_m`` to an obstacle the sonar has seen; on route tasks, also detours
+    round what is seen across a leg (``planner.detour``: A* on the occupancy grid). For the fuzzy and
+    APF planners on route and target tasks (not wall following, not LOS)."""
 
     enabled: StrictBool = _GUARD.enabled
     clearance_m: Annotated[FiniteFloat, Field(
         gt=0.0, le=100.0, description="null: twice vehicle.safety_radius_m")] | None = _GUARD.clearance_m
+    detour: Annotated[StrictBool, Field(
+        description="route tasks: re-plan the carrot round obstacles seen across the leg")] = _GUARD.detour
 
 
 class PlannerSettings(MissionModel):

@@ -19,6 +19,15 @@ from planner.angles import wrap_pi
 from planner.collision_guard import MAX_SAMPLES as GUARD_SAMPLES
 from planner.collision_guard import guard_course
 from planner.current import sample_current
+from planner.detour import (
+    DETOUR_CLEAR,
+    DETOUR_FOUND,
+    HEAP_PER_CELL,
+    REACH_LOOKAHEADS,
+    plan_detour,
+    run_is_clear,
+)
+from planner.detour import MAX_SIDE as DETOUR_SIDE
 from planner.geometry import candidate_range, ray_circle, ray_segment_hit
 from planner.jit import borrowed, claim_next, jit, jit_parallel, prange
 from planner.local_planner import (
@@ -74,13 +83,17 @@ A_GUST_N, A_GUST_E, A_HEAD, A_HEAD_DIR, A_NEXT_PING, A_INTEGRAL, A_WAYPOINT, A_D
 A_PING_ID, A_VG_N, A_VG_E, A_N_PINGS = range(9, 13)
 # the last wall line found: point (n, e), normal (n, e), time
 A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 19)
-N_AUX = 19
+# a detour's carrot round obstacles across a route's leg (planner.detour): north, east, 1 if in use,
+# and the side of the leg's line it keeps to (+1 right, -1 left, 0 none)
+A_DETOUR_N, A_DETOUR_E, A_DETOUR_ON, A_DETOUR_SIDE = range(19, 23)
+N_AUX = 23
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
 # looking for a target not yet acquired, or lost: at least this share of the cruise speed
 SEARCH_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
+DETOUR_EVERY_S = 1.0  # a detour is re-planned this often
 PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
 
 
@@ -296,6 +309,16 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                          + 4 * n_rays + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + N_AUX + T.N_TRACK
                          + 5 + 2 * GUARD_SAMPLES)
     int_own = np.zeros(2 * n_points + n_rules + 2, dtype=np.int64)
+    # the detour search's scratch, only where detours are planned
+    detour_cells = DETOUR_SIDE * DETOUR_SIDE if cfg[L.C_DETOUR_HALF] > 0.0 else 1
+    blocked_own = np.empty(detour_cells, dtype=np.uint8)
+    dcost_own = np.empty(detour_cells)
+    dparent_own = np.empty(detour_cells, dtype=np.int64)
+    heap_key_own = np.empty(HEAP_PER_CELL * detour_cells)
+    heap_item_own = np.empty(HEAP_PER_CELL * detour_cells, dtype=np.int64)
+    d_blocked, d_cost, d_parent = borrowed(blocked_own), borrowed(dcost_own), borrowed(dparent_own)
+    d_heap_key, d_heap_item = borrowed(heap_key_own), borrowed(heap_item_own)
+    detour_every = max(int(round(DETOUR_EVERY_S / dt)), 1)
     # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
     block_own = np.empty(6 * PING_BLOCK_CELLS)
     cells_own = np.empty(2 * PING_BLOCK_CELLS, dtype=np.int64)
@@ -459,6 +482,32 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
             cfg, t, pos_n, pos_e, yaw, wall, waypoints, ax[A_WAYPOINT], start_pos[0], start_pos[1],
             trk, sigma, ax[A_INTEGRAL])
+        if cfg[L.C_DETOUR_HALF] > 0.0:
+            if step % detour_every == 0:
+                wp = int(ax[A_WAYPOINT])
+                reach_m = REACH_LOOKAHEADS * cfg[L.C_LOOKAHEAD]
+                status, d_n, d_e, d_side = DETOUR_CLEAR, 0.0, 0.0, 0.0
+                # the search only where the points the grid confirms come near the straight run
+                # (within a search cell more than the clearance)
+                plan_cell_m = max(cfg[L.C_CELL], 2.0 * cfg[L.C_DETOUR_HALF] / DETOUR_SIDE)
+                near_m = cfg[L.C_GUARD_CLEARANCE] + 2.0 * plan_cell_m
+                if not run_is_clear(use_n, use_e, n_use, pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1],
+                                    cfg[L.C_DETOUR_HALF], near_m):
+                    status, d_n, d_e, d_side = plan_detour(
+                        occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF],
+                        pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1], cfg[L.C_GUARD_CLEARANCE],
+                        cfg[L.C_DETOUR_HALF], reach_m, ax[A_DETOUR_SIDE], d_blocked, d_cost, d_parent,
+                        d_heap_key, d_heap_item)
+                ax[A_DETOUR_ON] = 1.0 if status == DETOUR_FOUND else 0.0
+                if status == DETOUR_FOUND:
+                    ax[A_DETOUR_SIDE] = d_side
+                elif status == DETOUR_CLEAR:
+                    ax[A_DETOUR_SIDE] = 0.0
+                ax[A_DETOUR_N] = d_n
+                ax[A_DETOUR_E] = d_e
+            if ax[A_DETOUR_ON] > 0.5:
+                goal_n = ax[A_DETOUR_N]
+                goal_e = ax[A_DETOUR_E]
         v_ref = cfg[L.C_CRUISE]
         if task == L.TASK_TARGET:
             if trk[T.T_STATUS] == T.STATUS_NONE:
@@ -584,7 +633,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     aux[b, :] = ax
     track[b, :] = trk
     pmeta[b, :] = pm
-    _hold(float_own, int_own, block_own, cells_own)
+    _hold(float_own, int_own, block_own, cells_own, blocked_own, dcost_own, dparent_own, heap_key_own,
+          heap_item_own)
 
 
 @jit

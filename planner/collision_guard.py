@@ -30,15 +30,16 @@ from planner.jit import jit
 from planner.local_planner import heading_for_course
 from planner.vehicle import step_vehicle
 
-__all__ = ["GuardParams", "rollout_clearance", "guard_course", "CANDIDATE_STEP_RAD", "CRAWL_SPEED_FRACTION",
-           "MAX_SAMPLES", "CLEARANCE_SAFETY_RADII"]
+__all__ = ["GuardParams", "rollout_horizon_s", "rollout_clearance", "guard_course", "CANDIDATE_STEP_RAD",
+           "CRAWL_SPEED_FRACTION", "MAX_SAMPLES", "CLEARANCE_SAFETY_RADII"]
 
 # candidate courses either side of the command, this far apart (the last one is half a turn round)
 CANDIDATE_STEP_RAD = math.radians(10.0)
 # no safe course: the one with the most clearance, at this share of the cruise speed
 CRAWL_SPEED_FRACTION = 0.3
-# the rollout: steps of about this long, at most this many, over at most this long
-ROLLOUT_STEP_S = 0.5
+# the rollout: steps of about this long (1.5 m at the cruise speed: a point 3 m off the path midway
+# between two samples is judged 3.09 m off), at most this many, over at most this long
+ROLLOUT_STEP_S = 1.0
 MAX_SAMPLES = 96
 MAX_HORIZON_S = 48.0
 # already nearer than the clearance: a course may bring the vehicle no nearer than this less than now
@@ -50,10 +51,12 @@ CLEARANCE_SAFETY_RADII = 2.0
 @dataclass(frozen=True)
 class GuardParams:
     """Switch and clearance of the collision guard; ``clearance_m`` None: twice the vehicle's
-    safety radius."""
+    safety radius. ``detour``: on route tasks, also re-plan the carrot round obstacles seen across
+    the leg (``planner.detour``, at the same clearance)."""
 
     enabled: bool = True
     clearance_m: float | None = None
+    detour: bool = True  # with the guard, on route tasks: detours round what is seen (planner.detour)
 
     def __post_init__(self) -> None:
         if self.clearance_m is not None and not self.clearance_m > 0.0:
@@ -67,6 +70,15 @@ class GuardParams:
 
 
 @jit
+def rollout_horizon_s(cfg, yaw_rad, course_rad):
+    """How long the rollout onto ``course_rad`` from ``yaw_rad`` runs: the turn at the maximum yaw
+    rate plus two yaw time constants, then one turning diameter (``2 / r_max`` at any speed)."""
+    r_max = cfg[L.C_MAX_YAW_RATE]
+    turn_s = abs(wrap_pi(course_rad - yaw_rad)) / r_max + 2.0 * cfg[L.C_YAW_TAU]
+    return min(turn_s + 2.0 / r_max, MAX_HORIZON_S)
+
+
+@jit
 def rollout_clearance(vs, course_rad, speed_cmd_mps, current_n, current_e, cfg, pts_n, pts_e, n_pts,
                       stop_below_m, state, samples):
     """Smallest distance (m) from the path the vehicle ``vs (5,)`` flies onto ``course_rad`` (the
@@ -75,8 +87,7 @@ def rollout_clearance(vs, course_rad, speed_cmd_mps, current_n, current_e, cfg, 
     no smaller than ``stop_below_m`` (the exact one where that is 0). ``state (5,)``, ``samples (2,
     MAX_SAMPLES)``: scratch. ``inf`` without points."""
     r_max = cfg[L.C_MAX_YAW_RATE]
-    turn_s = abs(wrap_pi(course_rad - vs[2])) / r_max + 2.0 * cfg[L.C_YAW_TAU]
-    horizon_s = min(turn_s + 2.0 / r_max, MAX_HORIZON_S)  # a turning diameter: 2 v / r_max at v
+    horizon_s = rollout_horizon_s(cfg, vs[2], course_rad)
     n_samples = min(int(math.ceil(horizon_s / ROLLOUT_STEP_S)), MAX_SAMPLES)
     dt_s = horizon_s / n_samples
     heading = heading_for_course(course_rad, speed_cmd_mps, current_n, current_e)
@@ -125,6 +136,10 @@ def guard_course(vs, course_rad, speed_cmd_mps, current_n, current_e, cfg, pts_n
     for p in range(n_pts):
         d_now = min(d_now, pts_d[p])
     floor_m = max(min(clearance_m, d_now - NEARER_SLACK_M), 0.0)
+    # nothing within the rollout's reach (its fastest ground speed for its time): the command stands
+    fastest = max(vs[3], min(speed_cmd_mps, cfg[L.C_MAX_SPEED])) + math.hypot(current_n, current_e)
+    if d_now > fastest * rollout_horizon_s(cfg, vs[2], course_rad) + floor_m:
+        return course_rad, speed_cmd_mps
     if rollout_clearance(vs, course_rad, speed_cmd_mps, current_n, current_e, cfg, pts_n, pts_e, n_pts,
                          floor_m, state, samples) >= floor_m:
         return course_rad, speed_cmd_mps

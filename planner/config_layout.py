@@ -32,7 +32,9 @@ C_QL_ENABLED, C_QL_GAMMA, C_QL_STEP, C_QL_EPSILON = range(65, 69)
 C_TARGET_SEARCH_S, C_START_YAW = range(69, 71)
 # the collision guard's clearance (m); 0: no guard
 C_GUARD_CLEARANCE = 71
-N_CONFIG = 72
+# detours round obstacles seen across a route's leg: the search window's half side (m); 0: none
+C_DETOUR_HALF = 72
+N_CONFIG = 73
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

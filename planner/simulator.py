@@ -52,6 +52,7 @@ from planner.closed_loop import (
     advance,
 )
 from planner.current import gust_decay
+from planner.detour import WINDOW_LOOKAHEADS
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
@@ -59,7 +60,7 @@ from planner.jit import jit_parallel, prange
 from planner.occupancy_grid import GridLayout, clear_dirty_tiles, dirty_map_shape, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
-from planner.tasks import TargetFollowingTask, WallFollowingTask
+from planner.tasks import CoverageTask, TargetFollowingTask, WallFollowingTask, WaypointsTask
 from planner.vehicle import heading_gain_per_s
 from planner.world import World
 
@@ -357,6 +358,8 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     # for LOS (the baseline without obstacle avoidance)
     guarded = p.guard.enabled and p.kind != "los" and not isinstance(task, WallFollowingTask)
     cfg[L.C_GUARD_CLEARANCE] = p.guard.clearance_for(v.safety_radius_m) if guarded else 0.0
+    routed = guarded and p.guard.detour and isinstance(task, WaypointsTask | CoverageTask)
+    cfg[L.C_DETOUR_HALF] = min(s.range_m, WINDOW_LOOKAHEADS * p.los.lookahead_m) if routed else 0.0
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
     return cfg

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,20 @@ def test_cluttered_transit_keeps_clear_of_every_obstacle(planner: str, seed: int
     assert metrics["collisions"] == 0
     assert metrics["min_clearance_m"] >= 1.5  # the vehicle's safety radius
     assert metrics["reached_goal"]
+
+
+@pytest.mark.parametrize("planner", ["fixed_fuzzy", "apf"])
+def test_a_reef_across_the_route_is_gone_round_not_circled_in_front_of(planner: str) -> None:
+    # at a cruise of 1 m/s the decider's side flips in front of the reef, which lies across the
+    # route's line; with the guard alone the vehicle circled there, clear of it, for the rest of the
+    # 600 s (seeds 0-2, both planners); detours on the grid take it round
+    data = json.loads((EXAMPLES / "cluttered_transit.json").read_text())
+    data["vehicle"] = {"cruise_speed_mps": 1.0}
+    for seed in (0, 1):
+        scenario = compile_mission(load_mission(data), planner_kind=planner, seed=seed)
+        metrics = simulate(scenario, rngs=[np.random.default_rng(seed)]).metrics()
+        assert metrics["reached_goal"]
+        assert metrics["collisions"] == 0
 
 
 @pytest.mark.parametrize("name", ["cluttered_transit.json", "coverage_survey.json"])

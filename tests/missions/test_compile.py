@@ -272,6 +272,6 @@ def test_the_collision_guard_s_settings_reach_the_planner() -> None:
     example = Path(__file__).resolve().parents[2] / "missions" / "examples" / "cluttered_transit.json"
     doc = json.loads(example.read_text())
     assert compile_mission(load_mission(doc)).planner.guard.enabled  # on unless switched off
-    doc["planner"]["guard"] = {"enabled": False, "clearance_m": 4.5}
+    doc["planner"]["guard"] = {"enabled": False, "clearance_m": 4.5, "detour": False}
     config = compile_mission(load_mission(doc)).planner.guard
-    assert not config.enabled and config.clearance_m == 4.5
+    assert not config.enabled and config.clearance_m == 4.5 and not config.detour

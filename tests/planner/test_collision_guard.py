@@ -21,7 +21,8 @@ from planner.collision_guard import (
 from planner.errors import PlannerError
 from planner.scenario import PlannerConfig, Route, Scenario
 from planner.simulator import grid_layout_for, pack_config
-from planner.tasks import WallFollowingTask, WaypointsTask
+from planner.sonar import SonarParams
+from planner.tasks import CoverageTask, WallFollowingTask, WaypointsTask
 from planner.vehicle import VehicleParams
 from planner.world import build_world
 
@@ -142,3 +143,22 @@ def test_the_guard_flies_with_fuzzy_and_apf_on_routes_but_not_with_los_nor_along
     assert clearance("fixed_fuzzy", WaypointsTask(), GuardParams(enabled=False)) == 0.0
     assert clearance("los", WaypointsTask()) == 0.0
     assert clearance("fixed_fuzzy", WallFollowingTask(wall_side="starboard", wall_distance_m=4.0)) == 0.0
+
+
+def test_detours_are_planned_on_route_tasks_only_and_with_the_guard() -> None:
+    def half(kind: str, task: object, guard: GuardParams | None = None, range_m: float = 50.0) -> float:
+        planner = PlannerConfig(kind=kind, guard=guard or GuardParams())  # type: ignore[arg-type]
+        scenario = Scenario(world=build_world([[(0.0, 5.0), (100.0, 5.0)]]),
+                            route=Route(np.array([[100.0, 0.0]])), task=task, planner=planner,  # type: ignore[arg-type]
+                            sonar=SonarParams(range_m=range_m))
+        return float(pack_config(scenario, grid_layout_for(scenario))[L.C_DETOUR_HALF])
+
+    # five lookaheads (8 m) either side, or the sonar's reach if less
+    assert half("fixed_fuzzy", WaypointsTask()) == 40.0
+    assert half("fixed_fuzzy", WaypointsTask(), range_m=30.0) == 30.0
+    assert half("apf", CoverageTask(area_m=np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 50.0]]),
+                                    lane_spacing_m=10.0)) == 40.0
+    assert half("fixed_fuzzy", WaypointsTask(), GuardParams(detour=False)) == 0.0
+    assert half("fixed_fuzzy", WaypointsTask(), GuardParams(enabled=False)) == 0.0
+    assert half("los", WaypointsTask()) == 0.0
+    assert half("fixed_fuzzy", WallFollowingTask(wall_side="starboard", wall_distance_m=4.0)) == 0.0

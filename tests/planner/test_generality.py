@@ -314,10 +314,9 @@ def test_the_start_in_a_narrow_canal_finds_the_followed_bank_not_the_far_one(sid
 @pytest.mark.parametrize("field_seed", range(6))
 def test_obstacle_fields_never_seen_are_crossed_without_a_collision(field_seed: int, kind: str) -> None:
     # nine rocks and blocks, four in ten on the route's line, at least 15 m apart, under a 0.1 m/s
-    # cross current; without the collision guard the same runs hit obstacles in 3 of these 6 fields
-    # (fixed_fuzzy) and 5 (apf). APF's field is not always enough to get through: in front of a
-    # block across the route's line it may circle (the APF local minimum; field 1, seed 1), so
-    # only the fuzzy planner, the missions' default, is held to the goal
+    # cross current; without the collision guard the same runs hit obstacles in 2 of these 6 fields
+    # (fixed_fuzzy) and 4 (apf); with the guard but no detours APF circled in front of a block
+    # across the route's line to the end (field 1, seed 1: the APF local minimum)
     scenario = clutter_scenario(field_seed, kind)
     seeds = (0, 1)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
@@ -325,11 +324,11 @@ def test_obstacle_fields_never_seen_are_crossed_without_a_collision(field_seed: 
         metrics = result.metrics(b)
         assert metrics["collisions"] == 0
         assert metrics["min_clearance_m"] >= scenario.vehicle.safety_radius_m
-        assert metrics["reached_goal"] or kind == "apf"
+        assert metrics["reached_goal"]
 
 
 def test_without_the_guard_a_decider_turns_into_an_obstacle_field_s_rocks() -> None:
-    # the same field as above, guard off: what the guard is for (the runs above would fail without it)
+    # one of the fields above, guard off: what the guard is for
     scenario = clutter_scenario(1, "apf")
     unguarded = replace(scenario, planner=replace(scenario.planner, guard=GuardParams(enabled=False)))
     result = simulate(unguarded, rngs=[np.random.default_rng(s) for s in (0, 1)], record_pings=False)

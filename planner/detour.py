@@ -1,0 +1,282 @@
+"""Detours round what the sonar has seen across a route's leg: A* on the evidential grid (SPEC 4.8,
+on the map built so far rather than a chart).
+
+A reactive decider steers from the nearest obstacle points; an obstacle wider than its field, lying
+across the leg (the cluttered transit's reef), leaves it circling in front: the side of the
+nearest point that the tangential field turns to flips from one point of the face to the next,
+the classic local minimum of potential fields. So once a second, while the straight run from the
+vehicle to its next waypoint passes within ``clearance_m`` of a cell believed occupied, the route
+carrot is replaced by one on the shortest path round the obstacles seen: A* (Hart, Nilsson &
+Raphael 1968; 8-connected, octile heuristic, no corner cutting) on a window of the grid round the
+vehicle (``WINDOW_LOOKAHEADS`` route lookaheads either side, or the sonar's reach if less; at most
+``MAX_SIDE`` cells a side, each one or more grid cells), where a cell is blocked within ``clearance_m`` of an occupied one and water not yet seen
+counts as free. The carrot is the furthest point of that path, up to ``reach_m`` along it, that the
+vehicle sees in a straight line through free cells. A waypoint outside the window is aimed at where
+the straight run to it leaves the window.
+
+An obstacle on the leg's line is as short to pass either side, and a path re-planned each second
+from a moving vehicle would flip sides (a vehicle circled a rock that way). So a path keeps to the
+side of the line that the previous one took (``prefer_side``: +1 the right of the run to the goal,
+-1 the left, 0 none yet): a step into a cell on the other side costs ``1 + SIDE_PENALTY`` times as
+much, so the other side is taken only where it is much the shorter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.jit import jit
+from planner.occupancy_grid import believed_occupied
+
+__all__ = ["MAX_SIDE", "WINDOW_LOOKAHEADS", "REACH_LOOKAHEADS", "HEAP_PER_CELL", "SIDE_PENALTY",
+           "HEURISTIC_WEIGHT", "plan_detour", "run_is_clear", "DETOUR_NONE", "DETOUR_CLEAR", "DETOUR_FOUND"]
+
+MAX_SIDE = 160  # plan cells a side of the window
+# the window reaches this many (route) lookaheads either side of the vehicle, or the sonar's range
+# if that is less; the carrot lies up to REACH_LOOKAHEADS along the path
+WINDOW_LOOKAHEADS = 5.0
+REACH_LOOKAHEADS = 3.0
+SIDE_PENALTY = 0.5  # extra cost share of a step on the side of the line the previous path did not take
+# weighted A* (Pohl 1970): the heuristic counts this many times, so that the search expands a
+# fraction of the window's cells and its path is at most this many times the shortest
+HEURISTIC_WEIGHT = 1.5
+HEAP_PER_CELL = 4  # the search's heap holds this many entries per window cell (lazy deletion)
+DETOUR_NONE, DETOUR_CLEAR, DETOUR_FOUND = 0, 1, 2  # no path found / the straight run is clear / a carrot
+_SQRT2 = math.sqrt(2.0)
+
+
+@jit
+def run_is_clear(pts_n, pts_e, n_pts, a_n, a_e, b_n, b_e, reach_m, clearance_m):
+    """True if no point of ``pts_n, pts_e (n_pts,)`` lies within ``clearance_m`` of the first
+    ``reach_m`` of the straight run from ``a`` to ``b``: the cheap test before a search (the grid
+    confirms the points)."""
+    d_n = b_n - a_n
+    d_e = b_e - a_e
+    length = math.hypot(d_n, d_e)
+    if length < 1e-9:
+        return True
+    u_n = d_n / length
+    u_e = d_e / length
+    run = min(length, reach_m)
+    for p in range(n_pts):
+        r_n = pts_n[p] - a_n
+        r_e = pts_e[p] - a_e
+        along = min(max(r_n * u_n + r_e * u_e, 0.0), run)
+        off_n = r_n - along * u_n
+        off_e = r_e - along * u_e
+        if off_n * off_n + off_e * off_e < clearance_m * clearance_m:
+            return False
+    return True
+
+
+@jit
+def _blocked_on_line(blocked, side, a_i, a_j, b_i, b_j):
+    """True if the straight line between plan cells ``a`` and ``b`` crosses a blocked cell (sampled
+    every half cell)."""
+    n = int(math.ceil(2.0 * max(abs(b_i - a_i), abs(b_j - a_j)))) + 1
+    for k in range(n + 1):
+        f = k / n
+        i = int(math.floor(a_i + f * (b_i - a_i) + 0.5))
+        j = int(math.floor(a_j + f * (b_j - a_j) + 0.5))
+        if blocked[i * side + j]:
+            return True
+    return False
+
+
+@jit
+def _push(heap_key, heap_item, size, key, item):
+    """Push onto the binary min-heap of ``size`` entries; returns the new size."""
+    k = size
+    heap_key[k] = key
+    heap_item[k] = item
+    while k > 0:
+        parent = (k - 1) >> 1
+        if heap_key[parent] <= heap_key[k]:
+            break
+        heap_key[parent], heap_key[k] = heap_key[k], heap_key[parent]
+        heap_item[parent], heap_item[k] = heap_item[k], heap_item[parent]
+        k = parent
+    return size + 1
+
+
+@jit
+def _pop(heap_key, heap_item, size):
+    """Pop the smallest entry; returns ``(item, new size)``."""
+    top = heap_item[0]
+    size -= 1
+    heap_key[0] = heap_key[size]
+    heap_item[0] = heap_item[size]
+    k = 0
+    while True:
+        left = 2 * k + 1
+        if left >= size:
+            break
+        child = left
+        if left + 1 < size and heap_key[left + 1] < heap_key[left]:
+            child = left + 1
+        if heap_key[k] <= heap_key[child]:
+            break
+        heap_key[child], heap_key[k] = heap_key[k], heap_key[child]
+        heap_item[child], heap_item[k] = heap_item[k], heap_item[child]
+        k = child
+    return top, size
+
+
+@jit
+def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n, pos_e, goal_n, goal_e,
+                clearance_m, half_m, reach_m, prefer_side, blocked, cost, parent, heap_key, heap_item):
+    """``(status, carrot_n, carrot_e, side)`` of a detour from ``(pos_n, pos_e)`` to ``(goal_n, goal_e)``
+    (see the module docstring); status ``DETOUR_CLEAR`` (the straight run keeps clear: no
+    carrot), ``DETOUR_FOUND`` or ``DETOUR_NONE`` (no path in the window); ``side`` the side of the
+    straight run the carrot lies on (+1 right, -1 left, 0 none). Scratch: ``blocked
+    (MAX_SIDE**2,) uint8``, ``cost (MAX_SIDE**2,)``, ``parent (MAX_SIDE**2,) int64``, ``heap_key,
+    heap_item (HEAP_PER_CELL * MAX_SIDE**2,)``."""
+    n_i, n_j = grid_occ.shape
+    factor = max(1, int(math.ceil(2.0 * half_m / (MAX_SIDE * cell_m))))
+    plan_m = factor * cell_m
+    side = min(int(math.ceil(2.0 * half_m / plan_m)), MAX_SIDE)
+    # the window's corner on the grid's cells, so that each plan cell holds whole grid cells
+    i0 = int(math.floor((pos_n - origin_n) / cell_m)) - (side * factor) // 2
+    j0 = int(math.floor((pos_e - origin_e) / cell_m)) - (side * factor) // 2
+    win_n = origin_n + i0 * cell_m
+    win_e = origin_e + j0 * cell_m
+    n_cells = side * side
+    for c in range(n_cells):
+        blocked[c] = 0
+    # occupied plan cells, grown by the clearance (to the cell centres, plus half a cell)
+    grow = clearance_m / plan_m + 0.5
+    r = int(math.ceil(grow))
+    any_occupied = False
+    for a in range(side):
+        gi_lo = max(i0 + a * factor, 0)
+        gi_hi = min(i0 + (a + 1) * factor, n_i)
+        for b in range(side):
+            gj_lo = max(j0 + b * factor, 0)
+            gj_hi = min(j0 + (b + 1) * factor, n_j)
+            occupied = False
+            for gi in range(gi_lo, gi_hi):
+                ui = np.uint64(gi)  # inside the grid: unsigned, no negative-index fix-ups
+                for gj in range(gj_lo, gj_hi):
+                    uj = np.uint64(gj)
+                    if believed_occupied(grid_occ[ui, uj], grid_emp[ui, uj], threshold):
+                        occupied = True
+                        break
+                if occupied:
+                    break
+            if not occupied:
+                continue
+            any_occupied = True
+            for da in range(-r, r + 1):
+                aa = a + da
+                if aa < 0 or aa >= side:
+                    continue
+                for db in range(-r, r + 1):
+                    bb = b + db
+                    if bb >= 0 and bb < side and da * da + db * db <= grow * grow:
+                        blocked[aa * side + bb] = 1
+    if not any_occupied:
+        return DETOUR_CLEAR, 0.0, 0.0, 0.0
+    # start and goal in plan cells (fractional); a goal outside the window: where the run leaves it
+    s_i = (pos_n - win_n) / plan_m - 0.5
+    s_j = (pos_e - win_e) / plan_m - 0.5
+    g_i = (goal_n - win_n) / plan_m - 0.5
+    g_j = (goal_e - win_e) / plan_m - 0.5
+    lo = 0.0
+    hi = side - 1.0
+    if g_i < lo or g_i > hi or g_j < lo or g_j > hi:
+        f = 1.0
+        d_i = g_i - s_i
+        d_j = g_j - s_j
+        if d_i > 0.0:
+            f = min(f, (hi - s_i) / d_i)
+        elif d_i < 0.0:
+            f = min(f, (lo - s_i) / d_i)
+        if d_j > 0.0:
+            f = min(f, (hi - s_j) / d_j)
+        elif d_j < 0.0:
+            f = min(f, (lo - s_j) / d_j)
+        g_i = s_i + f * d_i
+        g_j = s_j + f * d_j
+    start = int(min(max(math.floor(s_i + 0.5), 0), side - 1)) * side + int(min(max(math.floor(s_j + 0.5), 0),
+                                                                           side - 1))
+    goal = int(min(max(math.floor(g_i + 0.5), 0), side - 1)) * side + int(min(max(math.floor(g_j + 0.5), 0),
+                                                                          side - 1))
+    blocked[start] = 0  # the vehicle's own cell is where the search starts, blocked or not
+    if not _blocked_on_line(blocked, side, start // side, start % side, goal // side, goal % side):
+        return DETOUR_CLEAR, 0.0, 0.0, 0.0
+    blocked[goal] = 0
+    for c in range(n_cells):
+        cost[c] = math.inf
+        parent[c] = -1
+    goal_i = goal // side
+    goal_j = goal % side
+    start_i = start // side
+    start_j = start % side
+    # the straight run: a cell (i, j) lies to its right (+1) where (i - start_i) run_j - (j - start_j) run_i
+    # is < 0 (north, east axes: the right of a run north is east)
+    run_i = goal_i - start_i
+    run_j = goal_j - start_j
+    cost[start] = 0.0
+    size = _push(heap_key, heap_item, 0, 0.0, start)
+    capacity = heap_key.shape[0]
+    found = False
+    while size > 0:
+        cur, size = _pop(heap_key, heap_item, size)
+        if cur == goal:
+            found = True
+            break
+        if cost[cur] < 0.0:
+            continue  # closed already (a stale heap entry)
+        c_i = cur // side
+        c_j = cur % side
+        base = cost[cur]
+        cost[cur] = -1.0 - base  # closed; the cost is kept, negated and shifted
+        for di in range(-1, 2):
+            ni = c_i + di
+            if ni < 0 or ni >= side:
+                continue
+            for dj in range(-1, 2):
+                nj = c_j + dj
+                if (di == 0 and dj == 0) or nj < 0 or nj >= side:
+                    continue
+                nxt = ni * side + nj
+                if blocked[nxt] or cost[nxt] < 0.0:
+                    continue
+                if di != 0 and dj != 0 and (blocked[c_i * side + nj] or blocked[ni * side + c_j]):
+                    continue  # no cutting past a blocked corner
+                step = _SQRT2 if (di != 0 and dj != 0) else 1.0
+                if prefer_side != 0.0 and ((ni - start_i) * run_j - (nj - start_j) * run_i) * prefer_side > 0:
+                    step *= 1.0 + SIDE_PENALTY
+                g = base + step
+                if g < cost[nxt]:
+                    cost[nxt] = g
+                    parent[nxt] = cur
+                    if size >= capacity:
+                        return DETOUR_NONE, 0.0, 0.0, 0.0
+                    h_i = abs(goal_i - ni)
+                    h_j = abs(goal_j - nj)
+                    h = max(h_i, h_j) + (_SQRT2 - 1.0) * min(h_i, h_j)
+                    size = _push(heap_key, heap_item, size, g + HEURISTIC_WEIGHT * h, nxt)
+    if not found:
+        return DETOUR_NONE, 0.0, 0.0, 0.0
+    # walk back from the goal; the carrot: the furthest path cell within reach that the start sees,
+    # else the path's first step
+    reach_cells = reach_m / plan_m
+    cur = goal
+    first_step = goal
+    while cur != start:
+        along = -1.0 - cost[cur] if cost[cur] < 0.0 else cost[cur]
+        if along <= reach_cells and not _blocked_on_line(blocked, side, start // side, start % side,
+                                                          cur // side, cur % side):
+            break
+        first_step = cur
+        cur = parent[cur]
+        if cur < 0:
+            return DETOUR_NONE, 0.0, 0.0, 0.0
+    best = first_step if cur == start else cur
+    cross = (best // side - start_i) * run_j - (best % side - start_j) * run_i
+    carrot_side = 1.0 if cross < 0.0 else (-1.0 if cross > 0.0 else 0.0)
+    return (DETOUR_FOUND, win_n + (best // side + 0.5) * plan_m, win_e + (best % side + 0.5) * plan_m,
+            carrot_side)
