@@ -93,7 +93,7 @@ SEARCH_SPEED_FRACTION = 0.5
 # recorded ping columns: t, sensor n, e, yaw, beam angle rel. bow, range (nan: none), flags
 N_PING = 7
 VALIDITY_EVERY_STEPS = 5
-DETOUR_EVERY_S = 1.0  # a detour is re-planned this often
+DETOUR_EVERY_S = 2.0  # a detour is re-planned this often
 PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
 
 

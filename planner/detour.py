@@ -4,21 +4,23 @@ on the map built so far rather than a chart).
 A reactive decider steers from the nearest obstacle points; an obstacle wider than its field, lying
 across the leg (the cluttered transit's reef), leaves it circling in front: the side of the
 nearest point that the tangential field turns to flips from one point of the face to the next,
-the classic local minimum of potential fields. So once a second, while the straight run from the
+the classic local minimum of potential fields. So every 2 s, while the straight run from the
 vehicle to its next waypoint passes within ``clearance_m`` of a cell believed occupied, the route
-carrot is replaced by one on the shortest path round the obstacles seen: A* (Hart, Nilsson &
-Raphael 1968; 8-connected, octile heuristic, no corner cutting) on a window of the grid round the
-vehicle (``WINDOW_LOOKAHEADS`` route lookaheads either side, or the sonar's reach if less; at most
-``MAX_SIDE`` cells a side, each one or more grid cells), where a cell is blocked within ``clearance_m`` of an occupied one and water not yet seen
-counts as free. The carrot is the furthest point of that path, up to ``reach_m`` along it, that the
-vehicle sees in a straight line through free cells. A waypoint outside the window is aimed at where
-the straight run to it leaves the window.
+carrot is replaced by one on a path round the obstacles seen: weighted A* (Hart, Nilsson & Raphael
+1968; Pohl 1970: ``HEURISTIC_WEIGHT`` times the octile heuristic, so the path is at most that many
+times the shortest; 8-connected, no corner cutting) on a window of the grid round the vehicle
+(``WINDOW_LOOKAHEADS`` route lookaheads either side, or the sonar's reach if less; at most
+``MAX_SIDE`` cells a side, each one or more grid cells), where a cell is blocked within
+``clearance_m`` of an occupied one and water not yet seen counts as free. The carrot is the
+furthest point of that path, up to ``reach_m`` along it, that the vehicle sees in a straight line
+through free cells. A waypoint outside the window is aimed at where the straight run to it leaves
+the window.
 
-An obstacle on the leg's line is as short to pass either side, and a path re-planned each second
-from a moving vehicle would flip sides (a vehicle circled a rock that way). So a path keeps to the
-side of the line that the previous one took (``prefer_side``: +1 the right of the run to the goal,
--1 the left, 0 none yet): a step into a cell on the other side costs ``1 + SIDE_PENALTY`` times as
-much, so the other side is taken only where it is much the shorter.
+An obstacle on the leg's line is as short to pass either side, and a path re-planned from a moving
+vehicle would flip sides (a vehicle circled a rock that way). So a path keeps to the side of the
+line that the previous one took (``prefer_side``: +1 the right of the run to the goal, -1 the
+left, 0 none yet): a step into a cell on the other side costs ``1 + SIDE_PENALTY`` times as much,
+so the other side is taken only where it is much the shorter.
 """
 
 from __future__ import annotations
@@ -39,8 +41,7 @@ MAX_SIDE = 160  # plan cells a side of the window
 WINDOW_LOOKAHEADS = 5.0
 REACH_LOOKAHEADS = 3.0
 SIDE_PENALTY = 0.5  # extra cost share of a step on the side of the line the previous path did not take
-# weighted A* (Pohl 1970): the heuristic counts this many times, so that the search expands a
-# fraction of the window's cells and its path is at most this many times the shortest
+# the heuristic counts this many times: the search expands a fraction of the window's cells
 HEURISTIC_WEIGHT = 1.5
 HEAP_PER_CELL = 4  # the search's heap holds this many entries per window cell (lazy deletion)
 DETOUR_NONE, DETOUR_CLEAR, DETOUR_FOUND = 0, 1, 2  # no path found / the straight run is clear / a carrot

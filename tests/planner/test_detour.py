@@ -6,7 +6,15 @@ import math
 
 import numpy as np
 
-from planner.detour import DETOUR_CLEAR, DETOUR_FOUND, DETOUR_NONE, HEAP_PER_CELL, MAX_SIDE, plan_detour
+from planner.detour import (
+    DETOUR_CLEAR,
+    DETOUR_FOUND,
+    DETOUR_NONE,
+    HEAP_PER_CELL,
+    MAX_SIDE,
+    plan_detour,
+    run_is_clear,
+)
 
 CELL_M = 1.0
 SIZE = 200  # grid cells a side; the grid's corner at (-100, -100)
@@ -90,3 +98,16 @@ def test_a_path_keeps_to_the_side_the_last_one_took_unless_the_other_is_much_sho
     assert _plan(nearly, (50.0, 0.0), prefer_side=1.0)[3] == 1.0
     lopsided = [(20.0, float(e)) for e in range(-4, 21)]
     assert _plan(lopsided, (50.0, 0.0), prefer_side=1.0)[3] == -1.0
+
+
+def test_the_cheap_test_of_a_run_measures_to_the_segment_within_reach() -> None:
+    pn = np.array([20.0, 50.0, -2.0])
+    pe = np.array([3.5, 0.0, 0.0])
+    # 3.5 m off the run at 20 m: clear at 3 m, not at 4 m
+    assert run_is_clear(pn[:1], pe[:1], 1, 0.0, 0.0, 100.0, 0.0, 40.0, 3.0)
+    assert not run_is_clear(pn[:1], pe[:1], 1, 0.0, 0.0, 100.0, 0.0, 40.0, 4.0)
+    # on the line but 50 m ahead: beyond a 40 m reach (10 m past its end), not beyond 60 m
+    assert run_is_clear(pn[1:2], pe[1:2], 1, 0.0, 0.0, 100.0, 0.0, 40.0, 3.0)
+    assert not run_is_clear(pn[1:2], pe[1:2], 1, 0.0, 0.0, 100.0, 0.0, 60.0, 3.0)
+    # 2 m behind the vehicle: within 3 m of the run's start
+    assert not run_is_clear(pn[2:], pe[2:], 1, 0.0, 0.0, 100.0, 0.0, 40.0, 3.0)

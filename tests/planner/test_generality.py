@@ -315,8 +315,7 @@ def test_the_start_in_a_narrow_canal_finds_the_followed_bank_not_the_far_one(sid
 def test_obstacle_fields_never_seen_are_crossed_without_a_collision(field_seed: int, kind: str) -> None:
     # nine rocks and blocks, four in ten on the route's line, at least 15 m apart, under a 0.1 m/s
     # cross current; without the collision guard the same runs hit obstacles in 2 of these 6 fields
-    # (fixed_fuzzy) and 4 (apf); with the guard but no detours APF circled in front of a block
-    # across the route's line to the end (field 1, seed 1: the APF local minimum)
+    # (fixed_fuzzy) and 4 (apf)
     scenario = clutter_scenario(field_seed, kind)
     seeds = (0, 1)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
