@@ -27,6 +27,7 @@ const FIELDS = [
   ["environment.current.velocity_mps.0", "current north m/s", "number", 0.05, null, "uniform"],
   ["environment.current.velocity_mps.1", "current east m/s", "number", 0.05, null, "uniform"],
   ["planner.kind", "planner", "select:fixed_fuzzy,pso_fuzzy,aco_pso_fuzzy,apf,los"],
+  ["planner.guard.enabled", "collision guard", "checkbox:true"],  // checkbox:<default when unset>
   ["sim.max_time_s", "max time s", "number", 10],
   ["sim.dt_s", "time step s", "number", 0.05],
   ["sim.seed", "seed", "number", 1],
@@ -172,6 +173,9 @@ function renderEditor() {
     if (kind.startsWith("select:")) {
       input = document.createElement("select");
       input.innerHTML = kind.slice(7).split(",").map((v) => `<option>${v}</option>`).join("");
+    } else if (kind.startsWith("checkbox:")) {
+      input = document.createElement("input");
+      input.type = "checkbox";
     } else {
       input = document.createElement("input");
       input.type = kind;
@@ -180,13 +184,18 @@ function renderEditor() {
     input.id = "field-" + path.replace(/\./g, "-");
     input.dataset.path = path;
     const value = getPath(doc, path);
-    input.value = value === undefined || value === null ? "" : String(value);
-    input.onchange = () => {
-      const raw = input.value;
-      const v = kind === "number" ? (raw === "" ? undefined : Number(raw)) : raw;
-      setPath(S.doc, path, v);
-      edited();
-    };
+    if (kind.startsWith("checkbox:")) {
+      input.checked = value === undefined || value === null ? kind.slice(9) === "true" : Boolean(value);
+      input.onchange = () => { setPath(S.doc, path, input.checked); edited(); };
+    } else {
+      input.value = value === undefined || value === null ? "" : String(value);
+      input.onchange = () => {
+        const raw = input.value;
+        const v = kind === "number" ? (raw === "" ? undefined : Number(raw)) : raw;
+        setPath(S.doc, path, v);
+        edited();
+      };
+    }
     row.appendChild(input);
     const err = document.createElement("div");
     err.className = "error"; err.dataset.path = jsonPathOf(path);

@@ -67,12 +67,17 @@ def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> Non
     _change(page, "#field-sim-max_time_s", "150")  # a short run keeps the test quick
     _change(page, "#wp-1-north", "980")  # move the last waypoint 20 m south
     page.wait_for_function("S.doc.route.waypoints_m[1][0] === 980")
+    # the collision guard's switch: on unless the mission says otherwise
+    assert page.is_checked("#field-planner-guard-enabled")
+    page.uncheck("#field-planner-guard-enabled")
+    page.wait_for_function("S.doc.planner.guard.enabled === false")
     page.click("#save")
     page.wait_for_selector("#save-state[data-state=saved]")
     stored = service.http.get("/api/missions").json()["items"]
     assert [m["name"] for m in stored] == ["canal-wall-following"]
     mission = service.http.get(f"/api/missions/{stored[0]['id']}").json()["mission"]
     assert mission["route"]["waypoints_m"][1] == [980, -120] and mission["sim"]["max_time_s"] == 150
+    assert mission["planner"]["guard"]["enabled"] is False
 
     # a bad value is refused at its field, and the run button waits for a valid mission
     _change(page, "#field-vehicle-max_speed_mps", "-1")
