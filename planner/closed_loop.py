@@ -24,6 +24,7 @@ from planner.detour import (
     DETOUR_FOUND,
     HEAP_PER_CELL,
     REACH_LOOKAHEADS,
+    plan_cell_m,
     plan_detour,
     run_is_clear,
 )
@@ -319,6 +320,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     d_blocked, d_cost, d_parent = borrowed(blocked_own), borrowed(dcost_own), borrowed(dparent_own)
     d_heap_key, d_heap_item = borrowed(heap_key_own), borrowed(heap_item_own)
     detour_every = max(int(round(DETOUR_EVERY_S / dt)), 1)
+    detour_reach_m = REACH_LOOKAHEADS * cfg[L.C_LOOKAHEAD]
+    # a search only where the points the grid confirms come near the straight run: within the
+    # clearance and two search cells (the search's blocked cells reach half a cell beyond it)
+    detour_near_m = cfg[L.C_GUARD_CLEARANCE] + 2.0 * plan_cell_m(cfg[L.C_DETOUR_HALF], cfg[L.C_CELL])
     # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
     block_own = np.empty(6 * PING_BLOCK_CELLS)
     cells_own = np.empty(2 * PING_BLOCK_CELLS, dtype=np.int64)
@@ -485,18 +490,13 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         if cfg[L.C_DETOUR_HALF] > 0.0:
             if step % detour_every == 0:
                 wp = int(ax[A_WAYPOINT])
-                reach_m = REACH_LOOKAHEADS * cfg[L.C_LOOKAHEAD]
                 status, d_n, d_e, d_side = DETOUR_CLEAR, 0.0, 0.0, 0.0
-                # the search only where the points the grid confirms come near the straight run
-                # (within a search cell more than the clearance)
-                plan_cell_m = max(cfg[L.C_CELL], 2.0 * cfg[L.C_DETOUR_HALF] / DETOUR_SIDE)
-                near_m = cfg[L.C_GUARD_CLEARANCE] + 2.0 * plan_cell_m
                 if not run_is_clear(use_n, use_e, n_use, pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1],
-                                    cfg[L.C_DETOUR_HALF], near_m):
+                                    cfg[L.C_DETOUR_HALF], detour_near_m):
                     status, d_n, d_e, d_side = plan_detour(
                         occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF],
                         pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1], cfg[L.C_GUARD_CLEARANCE],
-                        cfg[L.C_DETOUR_HALF], reach_m, ax[A_DETOUR_SIDE], d_blocked, d_cost, d_parent,
+                        cfg[L.C_DETOUR_HALF], detour_reach_m, ax[A_DETOUR_SIDE], d_blocked, d_cost, d_parent,
                         d_heap_key, d_heap_item)
                 ax[A_DETOUR_ON] = 1.0 if status == DETOUR_FOUND else 0.0
                 if status == DETOUR_FOUND:

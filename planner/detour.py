@@ -33,7 +33,8 @@ from planner.jit import jit
 from planner.occupancy_grid import believed_occupied
 
 __all__ = ["MAX_SIDE", "WINDOW_LOOKAHEADS", "REACH_LOOKAHEADS", "HEAP_PER_CELL", "SIDE_PENALTY",
-           "HEURISTIC_WEIGHT", "plan_detour", "run_is_clear", "DETOUR_NONE", "DETOUR_CLEAR", "DETOUR_FOUND"]
+           "HEURISTIC_WEIGHT", "plan_detour", "plan_cell_m", "run_is_clear", "DETOUR_NONE", "DETOUR_CLEAR",
+           "DETOUR_FOUND"]
 
 MAX_SIDE = 160  # plan cells a side of the window
 # the window reaches this many (route) lookaheads either side of the vehicle, or the sonar's range
@@ -46,6 +47,13 @@ HEURISTIC_WEIGHT = 1.5
 HEAP_PER_CELL = 4  # the search's heap holds this many entries per window cell (lazy deletion)
 DETOUR_NONE, DETOUR_CLEAR, DETOUR_FOUND = 0, 1, 2  # no path found / the straight run is clear / a carrot
 _SQRT2 = math.sqrt(2.0)
+
+
+@jit
+def plan_cell_m(half_m, cell_m):
+    """The side (m) of the search's cells for a window ``half_m`` either side on a grid of
+    ``cell_m``: whole grid cells, as few as keep the window within ``MAX_SIDE`` cells a side."""
+    return max(1, int(math.ceil(2.0 * half_m / (MAX_SIDE * cell_m)))) * cell_m
 
 
 @jit
@@ -135,8 +143,8 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
     (MAX_SIDE**2,) uint8``, ``cost (MAX_SIDE**2,)``, ``parent (MAX_SIDE**2,) int64``, ``heap_key,
     heap_item (HEAP_PER_CELL * MAX_SIDE**2,)``."""
     n_i, n_j = grid_occ.shape
-    factor = max(1, int(math.ceil(2.0 * half_m / (MAX_SIDE * cell_m))))
-    plan_m = factor * cell_m
+    plan_m = plan_cell_m(half_m, cell_m)
+    factor = int(round(plan_m / cell_m))
     side = min(int(math.ceil(2.0 * half_m / plan_m)), MAX_SIDE)
     # the window's corner on the grid's cells, so that each plan cell holds whole grid cells
     i0 = int(math.floor((pos_n - origin_n) / cell_m)) - (side * factor) // 2

@@ -12,6 +12,7 @@ from planner.detour import (
     DETOUR_NONE,
     HEAP_PER_CELL,
     MAX_SIDE,
+    plan_cell_m,
     plan_detour,
     run_is_clear,
 )
@@ -111,3 +112,10 @@ def test_the_cheap_test_of_a_run_measures_to_the_segment_within_reach() -> None:
     assert not run_is_clear(pn[1:2], pe[1:2], 1, 0.0, 0.0, 100.0, 0.0, 60.0, 3.0)
     # 2 m behind the vehicle: within 3 m of the run's start
     assert not run_is_clear(pn[2:], pe[2:], 1, 0.0, 0.0, 100.0, 0.0, 40.0, 3.0)
+
+
+def test_search_cells_are_whole_grid_cells_and_keep_the_window_within_its_side() -> None:
+    assert plan_cell_m(40.0, 1.0) == 1.0  # 80 cells a side
+    assert plan_cell_m(40.0, 0.25) == 0.5  # 320 grid cells a side: two to a search cell, 160
+    assert plan_cell_m(100.0, 1.0) == 2.0  # 200 m: 100 search cells of two grid cells
+    assert 2.0 * 100.0 / plan_cell_m(100.0, 0.3) <= MAX_SIDE
