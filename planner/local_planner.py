@@ -231,16 +231,19 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
             return (foot_n + lookahead * wall[W_TN], foot_e + lookahead * wall[W_TE],
                     0.0, 0.0, 0.0, error, True)
         if t_s < cfg[L.C_WALL_SEARCH_S] and to_goal > cfg[L.C_GOAL_CAPTURE]:
-            # no wall sensed yet: hold the course until the sonar has swept the sector twice
-            return (pos_n + lookahead * math.cos(yaw), pos_e + lookahead * math.sin(yaw), 0.0, 0.0, 0.0,
-                    0.0, False)
+            # no wall sensed yet: hold the start heading as the course over ground until the sonar
+            # has swept the sector twice (not the heading of the moment: the autopilot's crab angle
+            # into a cross current would turn that, step after step, into a turn across the canal)
+            start_yaw = cfg[L.C_START_YAW]
+            return (pos_n + lookahead * math.cos(start_yaw), pos_e + lookahead * math.sin(start_yaw), 0.0, 0.0,
+                    0.0, 0.0, False)
         return goal_n, goal_e, 0.0, 0.0, 0.0, 0.0, False
     if task == L.TASK_TARGET:
         status = track[T.T_STATUS]
         if status == T.STATUS_NONE:
             # not acquired yet: hold the start heading slowly (the sonar looks ahead) until the
             # beam has passed every bearing of its sector and found nothing; then look round
-            look = yaw
+            look = cfg[L.C_START_YAW]
             if t_s >= cfg[L.C_TARGET_SEARCH_S] and cfg[L.C_FULL_CIRCLE] < 0.5:
                 look = search_heading(cfg[L.C_START_YAW], t_s - cfg[L.C_TARGET_SEARCH_S],
                                       SEARCH_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE])

@@ -324,9 +324,10 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
         cfg[L.C_TARGET_END] = task.target.end_time_s
         cfg[L.C_TARGET_RADIUS] = task.target.radius_m
         cfg[L.C_TARGET_SEARCH_S] = s.revisit_s
-        cfg[L.C_START_YAW] = scenario.start.yaw_rad
     else:
         cfg[L.C_TASK] = L.TASK_WAYPOINTS
+    # the course held until the sonar has found what the task follows
+    cfg[L.C_START_YAW] = scenario.start.yaw_rad
     cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS}.get(p.kind, L.KIND_FUZZY)
     cfg[L.C_FIRING] = p.fuzzy.firing_code
     cfg[L.C_TYPE2_SPREAD] = p.fuzzy.type2_spread

@@ -63,6 +63,30 @@ def test_a_standoff_of_half_the_canal_s_width_follows_the_centre_line(kind: str)
     _assert_clean_runs(scenario, (0, 1, 2), standoff_m / 5.0)
 
 
+# sonars other than the default (a 180-degree sector at 60 m, 1.8-degree steps: 8 s a sweep)
+OTHER_SONARS = {
+    "slow sector scan (0.9-degree steps, 16 s a sweep)": {"step_rad": math.radians(0.9)},
+    "270 degrees at 80 m (29 s a sweep)": {"sector_rad": math.radians(270.0), "range_m": 80.0},
+}
+
+
+@pytest.mark.parametrize("canal", ["s_bends", "narrowing"])
+@pytest.mark.parametrize("side", ["starboard", "port"])
+@pytest.mark.parametrize("sonar", sorted(OTHER_SONARS))
+def test_wall_following_with_other_sonars(sonar: str, side: str, canal: str) -> None:
+    """The unseen canals with sonars that reach the followed side later than the default one does.
+    Until the wall is found the vehicle holds its start heading as its course over ground. (Before,
+    the carrot lay along the heading of the moment, which the autopilot crabs into the current;
+    under the 0.3 m/s current towards the port bank the vehicle turned into it before the sonar had
+    swept that side: a contact on every port-side run of these canals with either sonar.)"""
+    centre, width, rmse_limit_m = CANALS[canal]
+    current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
+    scenario = canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05)
+    scenario = replace(scenario, sonar=replace(scenario.sonar, **OTHER_SONARS[sonar]))
+    assert scenario.sonar.sweep_s >= 15.0
+    _assert_clean_runs(scenario, (0, 1, 2), rmse_limit_m)
+
+
 def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
     """The 24 m canal's corner turning left, its outer (starboard) bank followed only 2.5 m off, 1 m
     more than the safety radius. Near the bank the grid takes back grazing returns, and 10 m

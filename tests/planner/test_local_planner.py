@@ -361,3 +361,25 @@ def test_the_search_swings_to_starboard_then_port_then_turns_round() -> None:
     assert search_heading(1.0, 3.0 * swing_s, rate) == pytest.approx(1.0 - SEARCH_SWING_RAD)
     later = [search_heading(1.0, 3.0 * swing_s + dt, rate) for dt in (10.0, 40.0)]
     assert later == pytest.approx([1.0 - SEARCH_SWING_RAD - 1.0, 1.0 - SEARCH_SWING_RAD - 4.0])
+
+
+@pytest.mark.parametrize("example", ["canal_wall_following.json", "target_following.json"])
+def test_until_the_sonar_finds_the_wall_or_the_target_the_start_heading_is_the_course(example: str) -> None:
+    """No wall found yet (wall task) or no target acquired yet (target task, before the search):
+    the carrot lies straight ahead along the start heading, whatever the heading of the moment. The
+    carrot used to lie along the vehicle's own heading; the autopilot crabs into a cross current
+    (``heading_for_course``), so each step's course became the last step's crabbed heading, and the
+    vehicle turned across the canal (into the port bank under the 0.3 m/s current of the unseen
+    canals, with a sonar slower to reach that side than the default)."""
+    cfg = _example_config(example)
+    start_yaw = cfg[L.C_START_YAW]
+    assert start_yaw == 0.0  # both examples start heading north
+    waypoints = np.array([[500.0, 0.0]])
+    track = np.zeros(T.N_TRACK)
+    track[T.T_STATUS] = T.STATUS_NONE
+    for yaw in (0.0, math.radians(-30.0), math.radians(25.0)):
+        goal_n, goal_e, *_, has_path = goal_geometry(cfg, 1.0, 10.0, -2.0, yaw, np.zeros(N_WALL), waypoints,
+                                                     0.0, 0.0, 0.0, track, 0.0, 0.0)
+        assert not has_path
+        course = math.atan2(goal_e + 2.0, goal_n - 10.0)
+        assert course == pytest.approx(start_yaw, abs=1e-12)
