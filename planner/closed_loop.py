@@ -454,8 +454,11 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                     # boat moored along the wall runs across the canal into the bank behind it)
                     limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,
                                     WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt, pos_n, pos_e)
-                    # and, once the sonar has swept its sector twice, only into water it has seen
-                    if t >= cfg[L.C_WALL_SEARCH_S]:
+                    # and, once the sonar has swept its sector twice, only into water it has seen;
+                    # sooner too when it rounds the end of the wall seen so far: a slow sonar (a
+                    # full circle at 100 m takes 27 s) has not looked ahead again since the start,
+                    # and the wall there is unseen, not ended
+                    if t >= cfg[L.C_WALL_SEARCH_S] or wall[W_ROUNDING] > 0.5:
                         hold_unseen_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side, pos_n, pos_e,
                                          cfg[L.C_WALL_DISTANCE], cfg[L.C_LOOKAHEAD], occ, emp,
                                          cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,6 +86,22 @@ def test_wall_following_with_other_sonars(sonar: str, side: str, canal: str) -> 
     scenario = replace(scenario, sonar=replace(scenario.sonar, **OTHER_SONARS[sonar]))
     assert scenario.sonar.sweep_s >= 15.0
     _assert_clean_runs(scenario, (0, 1, 2), rmse_limit_m)
+
+
+def test_a_full_circle_sonar_does_not_take_the_unseen_bank_ahead_for_an_end() -> None:
+    """The shipped canal with a 360-degree sonar at 100 m: 27 s a revolution, so at first the bank
+    ahead is seen once, as the beam leaves the bow, and then not again for half a minute. The wall
+    seen so far seemed to end 28 m on; rounding that end turned the vehicle towards the bank before
+    the sweeps that confirm a turn (two revolutions) had been made, and on seed 0 every planner ran
+    into it. A rounding turn now also waits for the grid to have seen the water it leads into."""
+    from missions import load_mission
+    from missions.compile import compile_mission
+
+    example = Path(__file__).resolve().parents[2] / "missions" / "examples" / "canal_wall_following.json"
+    scenario = compile_mission(load_mission(example), planner_kind="fixed_fuzzy")
+    scenario = replace(scenario, sonar=replace(scenario.sonar, sector_rad=2.0 * math.pi, range_m=100.0))
+    assert scenario.sonar.sweep_s > 26.0
+    _assert_clean_runs(scenario, (0, 1, 2), 2.0)
 
 
 def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
