@@ -488,7 +488,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         # --- goal geometry and decision ---
         sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
         goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal_geometry(
-            cfg, t, pos_n, pos_e, yaw, wall, waypoints, ax[A_WAYPOINT], start_pos[0], start_pos[1],
+            cfg, t, pos_n, pos_e, wall, waypoints, ax[A_WAYPOINT], start_pos[0], start_pos[1],
             trk, sigma, ax[A_INTEGRAL])
         if cfg[L.C_DETOUR_HALF] > 0.0:
             if step % detour_every == 0:

@@ -201,7 +201,7 @@ def search_heading(start_yaw_rad, search_s, rate_rad_s):
 
 
 @jit
-def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n, start_e, track, sigma_int,
+def goal_geometry(cfg, t_s, pos_n, pos_e, wall, waypoints, aux_wp, start_n, start_e, track, sigma_int,
                   integral):
     """Goal point, target point and weight, and the ILOS cross-track error.
 
@@ -235,8 +235,8 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, yaw, wall, waypoints, aux_wp, start_n,
             # has swept the sector twice (not the heading of the moment: the autopilot's crab angle
             # into a cross current would turn that, step after step, into a turn across the canal)
             start_yaw = cfg[L.C_START_YAW]
-            return (pos_n + lookahead * math.cos(start_yaw), pos_e + lookahead * math.sin(start_yaw), 0.0, 0.0,
-                    0.0, 0.0, False)
+            return (pos_n + lookahead * math.cos(start_yaw), pos_e + lookahead * math.sin(start_yaw),
+                    0.0, 0.0, 0.0, 0.0, False)
         return goal_n, goal_e, 0.0, 0.0, 0.0, 0.0, False
     if task == L.TASK_TARGET:
         status = track[T.T_STATUS]

@@ -250,7 +250,7 @@ def test_target_carrot_leads_the_station_point(speed_mps: float, expected_behind
     waypoints = np.array([[200.0, 50.0]])
     for pos in ((90.0, 45.0), (104.0, 58.0)):
         goal_n, goal_e, target_n, target_e, _, _, has_path = goal_geometry(
-            cfg, 10.0, pos[0], pos[1], 0.0, np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
+            cfg, 10.0, pos[0], pos[1], np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
         assert (target_n, target_e) == (100.0, 50.0) and not has_path
         np.testing.assert_allclose([goal_n, goal_e], np.array([100.0, 50.0]) - expected_behind_m * u,
                                    atol=1e-12)
@@ -271,7 +271,7 @@ def test_the_carrot_faces_a_still_target_from_inside_the_follow_distance_and_a_l
 
     def carrot(pos: tuple[float, float]) -> tuple[float, float]:
         goal_n, goal_e, target_n, target_e, _, _, has_path = goal_geometry(
-            cfg, 10.0, pos[0], pos[1], 0.0, np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
+            cfg, 10.0, pos[0], pos[1], np.zeros(N_WALL), waypoints, 0.0, 0.0, 0.0, track, 0.0, 0.0)
         assert (target_n, target_e) == (100.0, 50.0) and not has_path
         return goal_n, goal_e
 
@@ -366,20 +366,24 @@ def test_the_search_swings_to_starboard_then_port_then_turns_round() -> None:
 @pytest.mark.parametrize("example", ["canal_wall_following.json", "target_following.json"])
 def test_until_the_sonar_finds_the_wall_or_the_target_the_start_heading_is_the_course(example: str) -> None:
     """No wall found yet (wall task) or no target acquired yet (target task, before the search):
-    the carrot lies straight ahead along the start heading, whatever the heading of the moment. The
-    carrot used to lie along the vehicle's own heading; the autopilot crabs into a cross current
-    (``heading_for_course``), so each step's course became the last step's crabbed heading, and the
-    vehicle turned across the canal (into the port bank under the 0.3 m/s current of the unseen
-    canals, with a sonar slower to reach that side than the default)."""
-    cfg = _example_config(example)
-    start_yaw = cfg[L.C_START_YAW]
-    assert start_yaw == 0.0  # both examples start heading north
+    the carrot lies straight ahead along the start heading (40 degrees here), wherever the vehicle
+    is. It used to lie along the vehicle's heading of the moment; the autopilot crabs into a cross
+    current (``heading_for_course``), so each step's course became the last step's crabbed heading,
+    and the vehicle turned across the canal (into the port bank under the 0.3 m/s current of the
+    unseen canals, with a sonar slower to reach that side than the default)."""
+    from missions import load_mission
+    from missions.compile import compile_mission
+    from planner.simulator import grid_layout_for, pack_config
+
+    mission = load_mission(Path(__file__).resolve().parents[2] / "missions" / "examples" / example)
+    mission = mission.model_copy(update={"start": mission.start.model_copy(update={"heading_deg": 40.0})})
+    scenario = compile_mission(mission, planner_kind="fixed_fuzzy")
+    cfg = pack_config(scenario, grid_layout_for(scenario))
     waypoints = np.array([[500.0, 0.0]])
     track = np.zeros(T.N_TRACK)
     track[T.T_STATUS] = T.STATUS_NONE
-    for yaw in (0.0, math.radians(-30.0), math.radians(25.0)):
-        goal_n, goal_e, *_, has_path = goal_geometry(cfg, 1.0, 10.0, -2.0, yaw, np.zeros(N_WALL), waypoints,
-                                                     0.0, 0.0, 0.0, track, 0.0, 0.0)
+    for pos_n, pos_e in ((10.0, -2.0), (-30.0, 55.0)):
+        goal_n, goal_e, *_, has_path = goal_geometry(cfg, 1.0, pos_n, pos_e, np.zeros(N_WALL), waypoints, 0.0,
+                                                     0.0, 0.0, track, 0.0, 0.0)
         assert not has_path
-        course = math.atan2(goal_e + 2.0, goal_n - 10.0)
-        assert course == pytest.approx(start_yaw, abs=1e-12)
+        assert math.atan2(goal_e - pos_e, goal_n - pos_n) == pytest.approx(math.radians(40.0), abs=1e-12)
