@@ -113,6 +113,26 @@ def target_position(times, positions, t_s):
 
 
 @jit
+def waypoint_reached(waypoints, idx, start_n, start_e, pos_n, pos_e, accept_m):
+    """True once the vehicle at ``(pos_n, pos_e)`` is within ``accept_m`` of waypoint ``idx`` of
+    ``waypoints (W, 2)``, or has passed it: crossed the line through it square to the leg that ends
+    there (from the previous waypoint, or the start for the first), as ArduPilot and MOOS-IvP's
+    waypoint behaviour also count it. A vehicle that cannot turn inside the acceptance circle (a
+    lawnmower's lanes closer than its turning diameter) would otherwise circle the waypoint."""
+    b_n = waypoints[idx, 0]
+    b_e = waypoints[idx, 1]
+    if math.hypot(b_n - pos_n, b_e - pos_e) < accept_m:
+        return True
+    a_n = start_n if idx == 0 else waypoints[idx - 1, 0]
+    a_e = start_e if idx == 0 else waypoints[idx - 1, 1]
+    leg_n = b_n - a_n
+    leg_e = b_e - a_e
+    if leg_n * leg_n + leg_e * leg_e < 1e-12:
+        return False
+    return (pos_n - b_n) * leg_n + (pos_e - b_e) * leg_e >= 0.0
+
+
+@jit
 def _cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range, segments, seg_meta, seg_starts, seg_items, circles,
                has_target, tgt_n, tgt_e, tgt_radius, hits):
     """First hit of the beam's rays ``dirs (R, 2)`` (unit north, east; ``n_rays`` of them), the
@@ -624,8 +644,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         else:
             idx = int(ax[A_WAYPOINT])
             if task == L.TASK_WAYPOINTS and idx < n_wp - 1:
-                to_waypoint = math.hypot(waypoints[idx, 0] - new_n, waypoints[idx, 1] - new_e)
-                if to_waypoint < cfg[L.C_WAYPOINT_ACCEPT]:
+                if waypoint_reached(waypoints, idx, start_pos[0], start_pos[1], new_n, new_e,
+                                    cfg[L.C_WAYPOINT_ACCEPT]):
                     ax[A_WAYPOINT] = idx + 1.0
                     ax[A_INTEGRAL] = 0.0
             elif math.hypot(goal_n - new_n, goal_e - new_e) <= cfg[L.C_GOAL_TOL]:

@@ -72,3 +72,23 @@ def test_route_examples_reach_their_goal(name: str) -> None:
         lanes = scenario.route.waypoints_m
         lane_length = float(np.sum(np.linalg.norm(np.diff(lanes, axis=0), axis=1)))
         assert metrics["path_length_m"] >= 0.95 * lane_length
+
+
+@pytest.mark.parametrize("planner", ["fixed_fuzzy", "apf", "los"])
+def test_a_lawnmower_with_lanes_closer_than_the_turning_diameter_is_flown_to_its_end(planner: str) -> None:
+    """The coverage survey with the vehicle's yaw rate cut to 5 deg/s: at 1.5 m/s it turns on a
+    17 m radius, so it cannot turn from one lane into the next (30 m apart) inside a lane end's
+    5 m acceptance circle. A waypoint passed (the line square to its leg crossed) now counts as
+    reached; before, APF and LOS circled the first lane end until the time ran out, and the
+    hand-written rules took 1239 s instead of 689 s."""
+    data = json.loads((EXAMPLES / "coverage_survey.json").read_text())
+    data.setdefault("vehicle", {})["max_yaw_rate_dps"] = 5.0
+    scenario = compile_mission(load_mission(data), planner_kind=planner)
+    assert 2.0 * scenario.vehicle.cruise_speed_mps / scenario.vehicle.max_yaw_rate_rad_s > 30.0
+    metrics = simulate(scenario).metrics()
+    assert metrics["reached_goal"]
+    lanes = scenario.route.waypoints_m
+    lane_length = float(np.sum(np.linalg.norm(np.diff(lanes, axis=0), axis=1)))
+    assert metrics["path_length_m"] >= 0.95 * lane_length
+    # no longer than a quarter more than the lanes take at the cruise speed (the wide turns)
+    assert metrics["duration_s"] <= 1.25 * lane_length / scenario.vehicle.cruise_speed_mps

@@ -171,3 +171,20 @@ def test_a_reused_workspace_gives_the_runs_of_fresh_memory(short_canal):
         np.testing.assert_array_equal(reused.history, fresh.history)
         np.testing.assert_array_equal(reused.grid_occupied, fresh.grid_occupied)
         np.testing.assert_array_equal(reused.grid_empty, fresh.grid_empty)
+
+
+def test_a_waypoint_is_reached_inside_its_circle_or_once_passed() -> None:
+    """Leg from the start (0, 0) to waypoint 0 at (100, 0), then on to (100, 30), acceptance 5 m:
+    inside the circle counts; so does any point past the line x = 100 square to the first leg (30 m
+    to the side too), or past y = 30 on the second leg; short of those lines, outside the circle,
+    does not."""
+    from planner.closed_loop import waypoint_reached
+
+    waypoints = np.array([[100.0, 0.0], [100.0, 30.0], [0.0, 30.0]])
+    first = [((96.0, 2.0), True), ((99.9, 30.0), False), ((100.0, 30.0), True), ((120.0, -10.0), True),
+             ((90.0, 0.0), False)]
+    for (pos_n, pos_e), expected in first:
+        assert waypoint_reached(waypoints, 0, 0.0, 0.0, pos_n, pos_e, 5.0) is expected
+    second = [((100.0, 26.0), True), ((80.0, 29.9), False), ((80.0, 30.5), True)]
+    for (pos_n, pos_e), expected in second:
+        assert waypoint_reached(waypoints, 1, 0.0, 0.0, pos_n, pos_e, 5.0) is expected
