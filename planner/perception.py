@@ -29,7 +29,7 @@ from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 __all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
-           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL"]
+           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding"]
 
 N_SECTORS = 12
 SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
@@ -506,6 +506,28 @@ def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, o
     out[W_TN] = -normal_e * side_sign
     out[W_TE] = normal_n * side_sign
     out[W_DIST] = dist
+
+
+@jit
+def keep_rounding(end_n, end_e, pos_n, pos_e, side_sign, out):
+    """Fill ``out`` with the rounding of the end point ``end_n, end_e`` of the wall followed so far:
+    the wall through it square to the line from it to the vehicle, as ``_fit_line_within`` reports
+    an end being rounded."""
+    d_n = pos_n - end_n
+    d_e = pos_e - end_e
+    dist = math.hypot(d_n, d_e)
+    if dist < 1e-9:
+        return
+    out[:] = 0.0
+    out[W_FOUND] = 1.0
+    out[W_N] = end_n
+    out[W_E] = end_e
+    out[W_NN] = d_n / dist
+    out[W_NE] = d_e / dist
+    out[W_TN] = -out[W_NE] * side_sign
+    out[W_TE] = out[W_NN] * side_sign
+    out[W_DIST] = dist
+    out[W_ROUNDING] = 1.0
 
 
 @jit

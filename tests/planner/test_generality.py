@@ -104,6 +104,51 @@ def test_a_full_circle_sonar_does_not_take_the_unseen_bank_ahead_for_an_end() ->
     _assert_clean_runs(scenario, (0, 1, 2), 2.0)
 
 
+# a canal that turns 120 degrees to the right
+ACUTE_TURN_RAD = math.radians(120.0)
+ACUTE_RIGHT = np.array([[0.0, 0.0], [250.0, 0.0],
+                        [250.0 * (1.0 + math.cos(ACUTE_TURN_RAD)), 250.0 * math.sin(ACUTE_TURN_RAD)]])
+ROUNDING_CASES = ["acute corner, hand-written rules", "acute corner, bundled ACO-PSO rules",
+                  "90-degree corner, 120-degree sector", "90-degree corner left, port, 120-degree sector"]
+
+
+@pytest.mark.parametrize("case", ROUNDING_CASES)
+def test_rounding_an_end_the_far_bank_of_the_next_reach_does_not_take_over(case: str) -> None:
+    """Rounding the end of the followed wall (a corner turning towards the followed side), the bank
+    beyond the end can be out of sight: hidden behind the end at an acute corner (the canal turns
+    120 degrees), abeam and outside a 120-degree sector at a right angle. The nearest wall on the
+    followed side was then the far bank of the next reach, 15-19 m across the water, and the
+    reference jumped to it: the vehicle turned back along it and ran into it (bundled ACO-PSO on
+    the acute corner: 2 of 3 seeds, wall RMSE 19 m; every seed at the right angles). Now, while an
+    end is rounded, a line further off than ``ROUNDING_HANDOVER_STANDOFFS`` standoffs does not take
+    over: the end is rounded on until the bank beyond it shows."""
+    from missions.bundled_rules import bundled_rules
+    from planner.fuzzy import fixed_rules
+
+    rules = fixed_rules()
+    if case.startswith("acute"):
+        scenario = canal_scenario(ACUTE_RIGHT, 24.0, "starboard", current_mps=(0.2, -0.2),
+                                  gust_sigma_mps=0.05)
+        if "ACO-PSO" in case:
+            bundled = bundled_rules("aco_pso_fuzzy", "wall_following")
+            assert bundled is not None
+            rules = bundled
+    else:
+        side, corner = ("port", "corner_left") if "port" in case else ("starboard", "corner_right")
+        centre, width = UNSEEN_CANALS[corner]
+        current = (0.0, 0.3) if side == "port" else (0.2, -0.2)
+        scenario = canal_scenario(centre, width, side, current_mps=current, gust_sigma_mps=0.05)
+        narrow = replace(scenario.sonar, sector_rad=math.radians(120.0), range_m=40.0)
+        scenario = replace(scenario, sonar=narrow)
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds],
+                      rules=[rules] * len(seeds), record_pings=False)
+    for b in range(len(seeds)):
+        metrics = result.metrics(b)
+        assert metrics["reached_goal"] and metrics["collisions"] == 0
+        assert metrics["wall_distance_rmse_m"] <= 2.0
+
+
 def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
     """The 24 m canal's corner turning left, its outer (starboard) bank followed only 2.5 m off, 1 m
     more than the safety radius. Near the bank the grid takes back grazing returns, and 10 m

@@ -3,7 +3,8 @@
 A vehicle at (10, 20) m follows a starboard wall to the east; the last reference ran north (normal
 pointing west). The new fit turns it 10 degrees towards the wall. ``hold_unseen_turn`` keeps that
 turn when the grid has seen the water the turned reference leads into, and otherwise puts the last
-normal back (the line's point stays), with the distance recomputed on it.
+normal back (the line's point stays), with the distance recomputed on it. And the reference that
+rounds the end of a wall (``keep_rounding``).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from planner.perception import (
     N_WALL,
@@ -21,9 +23,11 @@ from planner.perception import (
     W_N,
     W_NE,
     W_NN,
+    W_ROUNDING,
     W_TE,
     W_TN,
     hold_unseen_turn,
+    keep_rounding,
 )
 
 CELL_M = 0.5
@@ -113,3 +117,19 @@ def test_the_water_short_of_the_claimed_wall_must_be_seen() -> None:
     from_line = (north - wall[W_N]) * wall[W_NN] + (east - wall[W_E]) * wall[W_NE]
     assert _hold(_wall(10.0), from_line > 2.8)
     assert not _hold(_wall(10.0), from_line > 1.4)
+
+
+@pytest.mark.parametrize(("side_sign", "tangent"), [(1.0, (-0.8, 0.6)), (-1.0, (0.8, -0.6))])
+def test_keep_rounding_puts_the_wall_through_the_end_square_to_the_vehicle(
+        side_sign: float, tangent: tuple[float, float]) -> None:
+    """End point (10, 20), vehicle at (13, 24): the wall runs through the end with its normal from
+    the end to the vehicle (0.6, 0.8), 5 m off, travelled along with the wall on the followed side
+    (starboard: tangent (-0.8, 0.6), heading west-north-west round the end), flagged as a rounding."""
+    wall = np.full(N_WALL, 7.0)  # stale values are cleared
+    keep_rounding(10.0, 20.0, 13.0, 24.0, side_sign, wall)
+    assert (wall[W_FOUND], wall[W_N], wall[W_E], wall[W_ROUNDING]) == (1.0, 10.0, 20.0, 1.0)
+    np.testing.assert_allclose([wall[W_NN], wall[W_NE], wall[W_DIST]], [0.6, 0.8, 5.0], atol=1e-12)
+    np.testing.assert_allclose([wall[W_TN], wall[W_TE]], tangent, atol=1e-12)
+    others = [i for i in range(N_WALL) if i not in (W_FOUND, W_N, W_E, W_NN, W_NE, W_TN, W_TE, W_DIST,
+                                                     W_ROUNDING)]
+    assert np.all(wall[others] == 0.0)
