@@ -56,6 +56,8 @@ from planner.perception import (
     W_NEXT,
     W_NN,
     W_ROUNDING,
+    W_TE,
+    W_TN,
     estimate_wall,
     hold_unseen_turn,
     keep_rounding,
@@ -90,7 +92,8 @@ A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 
 A_DETOUR_N, A_DETOUR_E, A_DETOUR_ON, A_DETOUR_SIDE = range(19, 23)
 N_AUX = 23
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
-# rounding an end, a new line further off than this many standoffs does not take over
+# rounding an end, a new line further off than this many standoffs, and leading back the way the
+# vehicle came, does not take over
 ROUNDING_HANDOVER_STANDOFFS = 2.5
 # looking for a target not yet acquired, or lost: at least this share of the cruise speed
 SEARCH_SPEED_FRACTION = 0.5
@@ -471,10 +474,13 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                           penalty, occ, emp, cfg[L.C_GRID_N0],
                           cfg[L.C_GRID_E0], cfg[L.C_CELL], wall, fit_member, ahead_line, front_dist, score)
             if (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5
-                    and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]):
-                # rounding an end, a wall far across the water is not the followed one going on (at
-                # an acute corner the inner bank beyond the end hides behind it, and the far bank of
-                # the next reach is the nearest wall on the followed side): round the end on
+                    and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
+                    and wall[W_TN] * course_n + wall[W_TE] * course_e < 0.0):
+                # rounding an end, a wall far across the water that would turn the vehicle back is
+                # not the followed one going on (at an acute corner the inner bank beyond the end
+                # hides behind it, and the far bank of the next reach is the nearest wall on the
+                # followed side; the bank behind a moored boat runs on the way the vehicle goes):
+                # round the end on
                 keep_rounding(ax[A_WALL_N], ax[A_WALL_E], pos_n, pos_e, side, wall)
             if wall[W_FOUND] > 0.5:
                 if has_prev:

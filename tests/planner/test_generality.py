@@ -120,8 +120,10 @@ def test_rounding_an_end_the_far_bank_of_the_next_reach_does_not_take_over(case:
     followed side was then the far bank of the next reach, 15-19 m across the water, and the
     reference jumped to it: the vehicle turned back along it and ran into it (bundled ACO-PSO on
     the acute corner: 2 of 3 seeds, wall RMSE 19 m; every seed at the right angles). Now, while an
-    end is rounded, a line further off than ``ROUNDING_HANDOVER_STANDOFFS`` standoffs does not take
-    over: the end is rounded on until the bank beyond it shows."""
+    end is rounded, a line further off than ``ROUNDING_HANDOVER_STANDOFFS`` standoffs that leads back
+    the way the vehicle came does not take over: the end is rounded on until the bank beyond it
+    shows. (The bank behind a boat moored along the followed one is far off too, but runs on the
+    way the vehicle goes: see the next test.)"""
     from missions.bundled_rules import bundled_rules
     from planner.fuzzy import fixed_rules
 
@@ -147,6 +149,16 @@ def test_rounding_an_end_the_far_bank_of_the_next_reach_does_not_take_over(case:
         metrics = result.metrics(b)
         assert metrics["reached_goal"] and metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= 2.0
+
+
+def test_past_a_moored_boat_the_bank_behind_it_takes_over_from_the_boat_s_end() -> None:
+    """The smaller-boats canal (bends towards the followed port bank first), seed 15: rounding the
+    barge's far end, the bank behind it lies 10 m off, past ``ROUNDING_HANDOVER_STANDOFFS``
+    standoffs, but runs on the way the vehicle goes, so it takes over. Kept from taking over by
+    distance alone, the vehicle went on rounding the barge's end for 20 s, round to heading west,
+    and ran into the bank (every planner)."""
+    scenario = moored_boats_scenario("port", "bend towards first")
+    _assert_clean_runs(scenario, (15,), 3.0)
 
 
 def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
