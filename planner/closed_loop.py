@@ -122,8 +122,8 @@ def target_position(times, positions, t_s):
 def waypoint_reached(waypoints, idx, start_n, start_e, pos_n, pos_e, accept_m):
     """True once the vehicle at ``(pos_n, pos_e)`` is within ``accept_m`` of waypoint ``idx`` of
     ``waypoints (W, 2)``, or has passed it: crossed the line through it square to the leg that ends
-    there (from the previous waypoint, or the start for the first), as ArduPilot and MOOS-IvP's
-    waypoint behaviour also count it. A vehicle that cannot turn inside the acceptance circle (a
+    there (from the previous waypoint, or the start for the first), as ArduPilot's waypoint
+    navigation also counts it. A vehicle that cannot turn inside the acceptance circle (a
     lawnmower's lanes closer than its turning diameter) would otherwise circle the waypoint."""
     b_n = waypoints[idx, 0]
     b_e = waypoints[idx, 1]

@@ -510,9 +510,11 @@ def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, o
 
 @jit
 def keep_rounding(end_n, end_e, pos_n, pos_e, side_sign, out):
-    """Fill ``out`` with the rounding of the end point ``end_n, end_e`` of the wall followed so far:
-    the wall through it square to the line from it to the vehicle, as ``_fit_line_within`` reports
-    an end being rounded."""
+    """Fill ``out (N_WALL,)`` with the rounding of the end point ``end_n, end_e`` of the wall
+    followed so far: the wall through it square to the line from it to the vehicle, flagged
+    ``W_ROUNDING``, the form ``_fit_line_within`` gives an end being rounded (without its cap on the
+    turn from the wall seen so far: the caller's ``limit_wall_turn`` limits the turn from the last
+    reference). The other fields are cleared."""
     d_n = pos_n - end_n
     d_e = pos_e - end_e
     dist = math.hypot(d_n, d_e)
