@@ -40,6 +40,7 @@ from planner.local_planner import (
     fire,
     goal_geometry,
     heading_for_course,
+    leg_start,
     sector_obstacles,
     step_reward,
     water_speed_for_ground_speed,
@@ -129,8 +130,7 @@ def waypoint_reached(waypoints, idx, start_n, start_e, pos_n, pos_e, accept_m):
     b_e = waypoints[idx, 1]
     if math.hypot(b_n - pos_n, b_e - pos_e) < accept_m:
         return True
-    a_n = start_n if idx == 0 else waypoints[idx - 1, 0]
-    a_e = start_e if idx == 0 else waypoints[idx - 1, 1]
+    a_n, a_e = leg_start(waypoints, idx, start_n, start_e)
     leg_n = b_n - a_n
     leg_e = b_e - a_e
     if leg_n * leg_n + leg_e * leg_e < 1e-12:

@@ -58,7 +58,7 @@ __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
            "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
-           "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION"]
+           "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
@@ -201,6 +201,15 @@ def search_heading(start_yaw_rad, search_s, rate_rad_s):
 
 
 @jit
+def leg_start(waypoints, idx, start_n, start_e):
+    """Where the route's leg to waypoint ``idx`` of ``waypoints (W, 2)`` starts: the previous
+    waypoint, or the start for the first."""
+    if idx == 0:
+        return start_n, start_e
+    return waypoints[idx - 1, 0], waypoints[idx - 1, 1]
+
+
+@jit
 def goal_geometry(cfg, t_s, pos_n, pos_e, wall, waypoints, aux_wp, start_n, start_e, track, sigma_int,
                   integral):
     """Goal point, target point and weight, and the ILOS cross-track error.
@@ -285,12 +294,7 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, wall, waypoints, aux_wp, start_n, star
     idx = int(aux_wp)
     b_n = waypoints[idx, 0]
     b_e = waypoints[idx, 1]
-    if idx == 0:
-        a_n = start_n
-        a_e = start_e
-    else:
-        a_n = waypoints[idx - 1, 0]
-        a_e = waypoints[idx - 1, 1]
+    a_n, a_e = leg_start(waypoints, idx, start_n, start_e)
     leg = math.hypot(b_n - a_n, b_e - a_e)
     to_b = math.hypot(b_n - pos_n, b_e - pos_e)
     if leg < 1e-6 or to_b < lookahead:

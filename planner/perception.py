@@ -521,14 +521,7 @@ def keep_rounding(end_n, end_e, pos_n, pos_e, side_sign, out):
     if dist < 1e-9:
         return
     out[:] = 0.0
-    out[W_FOUND] = 1.0
-    out[W_N] = end_n
-    out[W_E] = end_e
-    out[W_NN] = d_n / dist
-    out[W_NE] = d_e / dist
-    out[W_TN] = -out[W_NE] * side_sign
-    out[W_TE] = out[W_NN] * side_sign
-    out[W_DIST] = dist
+    remember_wall(end_n, end_e, d_n / dist, d_e / dist, pos_n, pos_e, side_sign, out)
     out[W_ROUNDING] = 1.0
 
 
