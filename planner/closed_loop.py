@@ -35,11 +35,14 @@ from planner.local_planner import (
     CORNER_RADIUS_FACTOR,
     FIELD_ROWS,
     ROUNDING_MIN_SPEED_FRACTION,
+    TARGET_SECTOR_SHARE,
+    bearing_ahead,
     corner_speed,
     decide,
     fire,
     goal_geometry,
     heading_for_course,
+    keep_in_sector,
     leg_start,
     sector_obstacles,
     step_reward,
@@ -598,6 +601,14 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
                 # too close to a target that is not drawing away: stop and drift (the vehicle cannot
                 # back off; stemming the current along a course at the target would close in on it)
                 speed_cmd = 0.0
+            if cfg[L.C_FULL_CIRCLE] < 0.5:
+                # a sector sonar sees the target only so far off the bow: crabbing into a cross
+                # current, or turning after a target that turns, must not take the bow away from it
+                # (by the time the bow has followed the heading: the heading loop's time constant)
+                bearing = bearing_ahead(trk[T.T_N] - pos_n, trk[T.T_E] - pos_e, trk[T.T_VN] - ax[A_VG_N],
+                                        trk[T.T_VE] - ax[A_VG_E], 1.0 / cfg[L.C_HEADING_GAIN])
+                course = keep_in_sector(course, speed_cmd, c_n, c_e, bearing,
+                                        TARGET_SECTOR_SHARE * cfg[L.C_HALF_SECTOR])
         if cfg[L.C_GUARD_CLEARANCE] > 0.0:
             # no turn onto a course that sweeps the bow through an obstacle seen (planner.collision_guard)
             course, speed_cmd = guard_course(vs, course, speed_cmd, c_n, c_e, cfg, use_n, use_e, use_d, n_use,

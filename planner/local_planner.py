@@ -20,7 +20,10 @@ estimate, so that the sonar's sector stays on it. The executive turns the desire
 course into a heading with the DVL-measured current (crab angle), and the target speed law is
 ``v = |v_target| + k (range - follow)`` over ground, turned into a speed through the water with the
 DVL current (none where ``v`` is 0: the vehicle cannot back off, so it stops and drifts; at least
-half the cruise speed while the track is lost; route and wall tasks fly at cruise speed through
+half the cruise speed while the track is lost), and the course is bent where the heading it needs
+would leave the target's estimate, as it will lie once the bow has come round (``bearing_ahead``),
+further off the bow than ``TARGET_SECTOR_SHARE`` of a sector sonar's half sector
+(``keep_in_sector``); route and wall tasks fly at cruise speed through
 the water, times the fuzzy rules' speed factor; rounding the end of a wall, no faster than the
 vehicle can turn on the standoff's arc, ``ROUNDING_MIN_SPEED_FRACTION``; at a corner ahead, no
 faster than flies its arc, ``corner_speed``).
@@ -32,6 +35,7 @@ import math
 
 from planner import config_layout as L
 from planner import target_tracker as T
+from planner.angles import wrap_pi
 from planner.fuzzy import fire_rules
 from planner.jit import jit
 from planner.perception import (
@@ -58,7 +62,8 @@ __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
            "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
-           "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start"]
+           "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start", "keep_in_sector",
+           "TARGET_SECTOR_SHARE", "bearing_ahead"]
 
 # the seven sectors of Figure 3 (l, sfl, fl, f, fr, sfr, r) among the 12 sectors around the bow
 FUZZY_SECTORS = (9, 10, 11, 0, 1, 2, 3)
@@ -76,6 +81,11 @@ TARGET_LEAD_YAW_TAUS = 2.0
 # before turning round, at this share of the maximum yaw rate
 SEARCH_SWING_RAD = math.radians(60.0)
 SEARCH_TURN_RATE_FRACTION = 0.8
+# a sector sonar looks within its half sector of the bow: following a target, the heading keeps the
+# target's estimate, where it will be when the bow has followed the heading (``bearing_ahead``),
+# within this share of it (the estimate's error takes the rest; docs/RESULTS.md section 3, slow
+# targets in a cross current)
+TARGET_SECTOR_SHARE = 0.75
 
 
 @jit
@@ -460,6 +470,33 @@ def heading_for_course(course_rad, speed_mps, current_n, current_e):
     cross = -current_n * math.sin(course_rad) + current_e * math.cos(course_rad)
     ratio = min(max(cross / u, -0.8), 0.8)
     return course_rad - math.asin(ratio)
+
+
+@jit
+def bearing_ahead(rel_n, rel_e, rel_vn, rel_ve, lead_s):
+    """Bearing (rad) of a point at ``rel`` from the vehicle, moving at ``rel_v`` relative to it over
+    ground, ``lead_s`` later: where a target will lie when the bow, which follows a heading command
+    about ``1 / heading_gain`` later, has come round to it."""
+    return math.atan2(rel_e + lead_s * rel_ve, rel_n + lead_s * rel_vn)
+
+
+@jit
+def keep_in_sector(course_rad, speed_mps, current_n, current_e, bearing_rad, limit_rad):
+    """The course nearest ``course_rad`` whose heading (``heading_for_course`` at the water speed
+    ``speed_mps``) has the bearing ``bearing_rad`` (from the vehicle) within ``limit_rad`` of the
+    bow: ``course_rad`` itself where it does, else the course made good through the current with
+    the bow ``limit_rad`` off that bearing, on the side the heading lay.
+
+    Crabbing into a cross current turns the bow away from the course; a slow target (little water
+    speed, a large crab angle) that turns towards the side the bow points away from leaves a sector
+    sonar's view, and the track is lost."""
+    heading = heading_for_course(course_rad, speed_mps, current_n, current_e)
+    off = wrap_pi(bearing_rad - heading)
+    if abs(off) <= limit_rad:
+        return course_rad
+    bow = bearing_rad - (limit_rad if off > 0.0 else -limit_rad)
+    u = max(speed_mps, 0.5)  # the water speed heading_for_course works with
+    return math.atan2(u * math.sin(bow) + current_e, u * math.cos(bow) + current_n)
 
 
 @jit

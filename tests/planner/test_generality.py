@@ -255,6 +255,33 @@ def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple
         assert acquired.size and hist[acquired[0], H_T] <= 40.0
 
 
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf", "los"])
+def test_a_slow_target_turning_in_a_strong_cross_current_is_kept_inside_the_sector(kind: str) -> None:
+    """A 0.59 m/s target that turns either way at about 3 deg/s, under a 0.47 m/s current from
+    north-west: to make good the target's course the bow points up to 50 degrees off it, into the
+    current, and a turn the other way takes the target past the edge of the 120-degree sector.
+    The course is bent where the heading it needs would leave the target's estimate, as it will
+    lie when the bow has come round (``local_planner.bearing_ahead``), more than
+    ``TARGET_SECTOR_SHARE`` of the half sector off the bow (``local_planner.keep_in_sector``): the
+    true target stays within 60 degrees of the bow, the track is never lost. (Before, every planner
+    lost it twice on each of 5 seeds, the bearing running round to astern.)"""
+    times, positions = curving_track(0.59, 440.0, [(150.0, -2.8), (220.0, 2.9), (337.0, 0.3), (395.0, 3.1)])
+    set_rad = math.radians(144.0)
+    scenario = target_scenario(times, positions, follow_m=9.9, kind=kind,
+                               current_mps=(0.47 * math.cos(set_rad), 0.47 * math.sin(set_rad)))
+    half_sector_deg = math.degrees(scenario.sonar.sector_rad) / 2.0
+    assert math.isclose(half_sector_deg, 60.0)
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        assert result.metrics(b)["track_losses"] == 0
+        hist = result.trajectory(b)
+        truth = scenario.task.target.position_at(hist[:, H_T])
+        bearing = np.arctan2(truth[:, 1] - hist[:, H_E], truth[:, 0] - hist[:, H_N]) - hist[:, H_YAW]
+        followed = hist[:, H_T] >= 20.0
+        assert np.degrees(np.abs(np.angle(np.exp(1j * bearing[followed])))).max() < half_sector_deg
+
+
 @pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
 @pytest.mark.parametrize("follow_m", [8.5, 15.0])
 def test_a_target_that_stops_is_kept_in_view_and_followed_again(follow_m: float,

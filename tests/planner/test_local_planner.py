@@ -19,11 +19,13 @@ from planner.local_planner import (
     ROUNDING_MIN_SPEED_FRACTION,
     SEARCH_SWING_RAD,
     TARGET_LEAD_YAW_TAUS,
+    bearing_ahead,
     corner_carrot,
     corner_radius,
     corner_speed,
     goal_geometry,
     heading_for_course,
+    keep_in_sector,
     search_heading,
     sector_obstacles,
     water_speed_for_ground_speed,
@@ -217,6 +219,55 @@ def test_water_speed_worked_examples(course_deg: float, ground: float, current: 
                                      max_speed: float, expected: float) -> None:
     speed = water_speed_for_ground_speed(math.radians(course_deg), ground, *current, max_speed)
     assert speed == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize(("rel", "rel_v", "lead_s", "expected_deg"),
+                         [((10.0, 0.0), (0.0, 1.0), 10.0, 45.0), ((10.0, 0.0), (0.0, 1.0), 0.0, 0.0),
+                          ((0.0, -5.0), (0.0, 0.0), 4.0, -90.0),
+                          ((-3.0, 4.0), (1.0, -1.0), 2.0, 116.56505117707799)])
+def test_bearing_ahead_is_the_bearing_of_the_point_lead_seconds_on(rel: tuple[float, float],
+                                                                    rel_v: tuple[float, float], lead_s: float,
+                                                                    expected_deg: float) -> None:
+    """10 m ahead, drawing right at 1 m/s: 10 s later 10 m right as well, 45 deg; a point still
+    relative to the vehicle keeps its bearing; (-3, 4) + 2 s x (1, -1) = (-1, 2): 180 deg less
+    atan(2) = 63.43 deg."""
+    assert math.degrees(bearing_ahead(*rel, *rel_v, lead_s)) == pytest.approx(expected_deg, abs=1e-12)
+
+
+@pytest.mark.parametrize(("course_deg", "bearing_deg", "expected_deg"),
+                         [(0.0, 30.0, 0.0), (0.0, 80.0, 41.0), (0.0, -80.0, -41.0), (170.0, -100.0, -139.0),
+                          (10.0, 49.0, 10.0)])
+def test_keep_in_sector_without_current_turns_the_course_to_the_limit(course_deg: float, bearing_deg: float,
+                                                                      expected_deg: float) -> None:
+    """Still water: heading = course, so a target 80 deg off the course with a 39-deg limit bends
+    the course to 41 deg (the bow 39 deg short of the target), on the side the target lies; across
+    +-180 deg too (course 170, target at -100: 90 deg to starboard, bow at -139)."""
+    course = keep_in_sector(math.radians(course_deg), 1.0, 0.0, 0.0, math.radians(bearing_deg),
+                            math.radians(39.0))
+    assert math.degrees(course) == pytest.approx(expected_deg, abs=1e-9)
+
+
+@FAST
+@given(st.floats(-math.pi, math.pi), st.floats(0.5, 2.0), st.floats(0.0, 0.39), st.floats(-math.pi, math.pi),
+       st.floats(-math.pi, math.pi), st.floats(0.2, 1.5))
+def test_keep_in_sector_puts_the_bow_at_the_limit_through_the_current(course: float, speed: float,
+                                                                      current: float, set_rad: float,
+                                                                      bearing: float, limit: float) -> None:
+    """With any current the autopilot's heading for the returned course (``heading_for_course``)
+    has the target within the limit of the bow: unchanged where it was, else exactly at the limit
+    (currents below the crab angle's limit, 0.8 of the 0.5 m/s floor)."""
+    c_n, c_e = current * math.cos(set_rad), current * math.sin(set_rad)
+    new_course = keep_in_sector(course, speed, c_n, c_e, bearing, limit)
+    before = heading_for_course(course, speed, c_n, c_e)
+    after = heading_for_course(new_course, speed, c_n, c_e)
+    off_before = math.remainder(bearing - before, 2.0 * math.pi)
+    off_after = math.remainder(bearing - after, 2.0 * math.pi)
+    assume(abs(abs(off_before) - limit) > 1e-9)  # on the limit itself, rounding decides
+    if abs(off_before) <= limit:
+        assert new_course == course
+    else:
+        assert abs(off_after) == pytest.approx(limit, abs=1e-9)
+        assert math.copysign(1.0, off_after) == math.copysign(1.0, off_before)
 
 
 def _example_config(name: str) -> np.ndarray:
