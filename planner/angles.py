@@ -20,8 +20,22 @@ _TWO_PI = 2.0 * math.pi
 
 @jit
 def wrap_pi(angle_rad: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    wrapped = (angle_rad + math.pi) % _TWO_PI
+    """Wrap an angle to [-pi, pi).
+
+    An angle at most one turn outside the range (every caller in the step loop: a sum or difference
+    of two wrapped angles) is wrapped by one addition or subtraction of 2 pi, which gives the same
+    number as Python's remainder does (the subtraction is exact there, the addition is the one the
+    remainder makes); others take the remainder (a library call, 1 % of the canal batch's time).
+    """
+    shifted = angle_rad + math.pi
+    if 0.0 <= shifted < _TWO_PI:
+        wrapped = shifted
+    elif _TWO_PI <= shifted < 2.0 * _TWO_PI:
+        wrapped = shifted - _TWO_PI
+    elif -_TWO_PI < shifted < 0.0:
+        wrapped = shifted + _TWO_PI
+    else:
+        wrapped = shifted % _TWO_PI
     if wrapped >= _TWO_PI:  # -1e-20 % 2pi == 2pi in floating point
         wrapped -= _TWO_PI
     return wrapped - math.pi
