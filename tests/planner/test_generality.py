@@ -255,6 +255,25 @@ def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple
         assert acquired.size and hist[acquired[0], H_T] <= 40.0
 
 
+HALF_SECTOR_DEG = 60.0  # target_scenario's sonar: a 120-degree sector
+
+
+def _tracks_never_lost(scenario: Scenario) -> list[np.ndarray]:
+    """The histories of seeds 0-2, each asserted to have kept its track throughout."""
+    assert math.isclose(math.degrees(scenario.sonar.sector_rad) / 2.0, HALF_SECTOR_DEG)
+    seeds = (0, 1, 2)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    assert all(result.metrics(b)["track_losses"] == 0 for b in range(len(seeds)))
+    return [result.trajectory(b) for b in range(len(seeds))]
+
+
+def _target_off_bow_deg(scenario: Scenario, hist: np.ndarray) -> np.ndarray:
+    """Bearing of the true target off the vehicle's bow ``(T,)``, degrees in (-180, 180]."""
+    truth = scenario.task.target.position_at(hist[:, H_T])
+    bearing = np.arctan2(truth[:, 1] - hist[:, H_E], truth[:, 0] - hist[:, H_N]) - hist[:, H_YAW]
+    return np.degrees(np.angle(np.exp(1j * bearing)))
+
+
 @pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf", "los"])
 def test_a_slow_target_turning_in_a_strong_cross_current_is_kept_inside_the_sector(kind: str) -> None:
     """A 0.59 m/s target that turns either way at about 3 deg/s, under a 0.47 m/s current from
@@ -269,17 +288,9 @@ def test_a_slow_target_turning_in_a_strong_cross_current_is_kept_inside_the_sect
     set_rad = math.radians(144.0)
     scenario = target_scenario(times, positions, follow_m=9.9, kind=kind,
                                current_mps=(0.47 * math.cos(set_rad), 0.47 * math.sin(set_rad)))
-    half_sector_deg = math.degrees(scenario.sonar.sector_rad) / 2.0
-    assert math.isclose(half_sector_deg, 60.0)
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        assert result.metrics(b)["track_losses"] == 0
-        hist = result.trajectory(b)
-        truth = scenario.task.target.position_at(hist[:, H_T])
-        bearing = np.arctan2(truth[:, 1] - hist[:, H_E], truth[:, 0] - hist[:, H_N]) - hist[:, H_YAW]
+    for hist in _tracks_never_lost(scenario):
         followed = hist[:, H_T] >= 20.0
-        assert np.degrees(np.abs(np.angle(np.exp(1j * bearing[followed])))).max() < half_sector_deg
+        assert np.abs(_target_off_bow_deg(scenario, hist)[followed]).max() < HALF_SECTOR_DEG
 
 
 @pytest.mark.parametrize("cross_current_mps", [0.0, 0.3])
@@ -297,19 +308,13 @@ def test_a_target_that_stops_is_kept_in_view_and_followed_again(follow_m: float,
     stops = [(times[1], times[2]), (times[3], times[4])]
     assert all(np.array_equal(positions[i], positions[i + 1]) for i in (1, 3))
     scenario = target_scenario(times, positions, follow_m=follow_m, current_mps=(0.0, cross_current_mps))
-    half_sector_deg = math.degrees(scenario.sonar.sector_rad) / 2.0
-    assert math.isclose(half_sector_deg, 60.0)
-    seeds = (0, 1, 2)
-    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    for b in range(len(seeds)):
-        assert result.metrics(b)["track_losses"] == 0
-        hist = result.trajectory(b)
+    for hist in _tracks_never_lost(scenario):
         truth = scenario.task.target.position_at(hist[:, H_T])
         to_n, to_e = truth[:, 0] - hist[:, H_N], truth[:, 1] - hist[:, H_E]
-        bearing_deg = np.degrees(np.angle(np.exp(1j * (np.arctan2(to_e, to_n) - hist[:, H_YAW]))))
+        bearing_deg = _target_off_bow_deg(scenario, hist)
         for start_s, end_s in stops:
             still = (hist[:, H_T] >= start_s + 20.0) & (hist[:, H_T] <= end_s)
-            assert np.abs(bearing_deg[still]).max() < half_sector_deg
+            assert np.abs(bearing_deg[still]).max() < HALF_SECTOR_DEG
         last_leg = hist[:, H_T] >= stops[-1][1] + 30.0
         range_m = np.hypot(to_n, to_e)[last_leg]
         in_band = (range_m >= follow_m - TARGET_BAND_BELOW_M) & (range_m <= follow_m + TARGET_BAND_ABOVE_M)
