@@ -4,7 +4,8 @@ Missions no check was built around: canals of 500-900 m with one to four bends (
 either way, over 50-200 m), 16-40 m wide, either wall, a standoff of 3-6 m (at most 0.3 of the
 width), a current of up to ``--current`` m/s from any direction with 0.05 m/s gusts; target tracks
 at 0.5-1.8 m/s for 250-450 s whose turn rate changes every 20-120 s (up to 5 deg/s either way, or
-straight), under the same kind of current, followed at 8.5 m (or 6-12 m with ``--vary-follow``).
+straight), under the same kind of current, followed at 8.5 m (or 6-12 m with ``--vary-follow``)
+with the shipped target mission's sonar (120 degrees, 30 m; ``--sector``, ``--range``).
 The draws come from ``--draw-seed`` (a stream each for canals and tracks); every rule set flies
 every mission on episode seeds 0-2 (paired). Prints per rule set the runs with a contact, the
 goals, track losses, the median error, the mean band and the pairs won against the hand-written
@@ -57,8 +58,10 @@ def draw_canal(rng: np.random.Generator, current_max_mps: float) -> Scenario:
                           gust_sigma_mps=0.05, kind="aco_pso_fuzzy")
 
 
-def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bool) -> Scenario:
-    """One random target track (see the module docstring)."""
+def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bool, sector_deg: float,
+               range_m: float) -> Scenario:
+    """One random target track (see the module docstring), followed with a sonar of ``sector_deg``
+    and ``range_m``."""
     speed_mps = rng.uniform(0.5, 1.8)
     duration_s = rng.uniform(250.0, 450.0)
     turns = []
@@ -71,8 +74,9 @@ def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bo
     set_rad = rng.uniform(0.0, 2.0 * math.pi)
     current = rng.uniform(0.0, current_max_mps)
     follow_m = rng.uniform(6.0, 12.0) if vary_follow else 8.5
-    return target_scenario(times, positions, follow_m=follow_m, kind="aco_pso_fuzzy",
-                           current_mps=(current * math.cos(set_rad), current * math.sin(set_rad)))
+    current_mps = (current * math.cos(set_rad), current * math.sin(set_rad))
+    return target_scenario(times, positions, follow_m=follow_m, kind="aco_pso_fuzzy", sector_deg=sector_deg,
+                           range_m=range_m, current_mps=current_mps)
 
 
 def fly(scenario: Scenario, rules: FuzzyRules) -> list[dict]:
@@ -104,16 +108,23 @@ def main() -> None:
     parser.add_argument("--draw-seed", type=int, default=1)
     parser.add_argument("--current", type=float, default=0.5, help="largest current drawn, m/s")
     parser.add_argument("--vary-follow", action="store_true", help="follow distances of 6-12 m")
+    parser.add_argument("--sector", type=float, default=120.0,
+                        help="the target missions' sonar sector, deg (the shipped mission's: 120)")
+    parser.add_argument("--range", type=float, default=30.0,
+                        help="the target missions' sonar range, m (the shipped mission's: 30)")
     args = parser.parse_args()
     if args.canals < 0 or args.tracks < 0 or not 0.0 <= args.current <= 1.0:
         parser.error("--canals and --tracks must be >= 0 and --current within [0, 1] m/s")
+    if not (0.0 < args.sector <= 360.0 and 1.0 <= args.range <= 300.0):
+        parser.error("--sector must be within (0, 360] deg and --range within [1, 300] m")
     # canals and tracks draw from streams of their own: the tracks do not depend on --canals
     canal_rng = np.random.default_rng((args.draw_seed, 0))
     track_rng = np.random.default_rng((args.draw_seed, 1))
     for task, count, draw, error_key in (
             ("wall_following", args.canals, lambda: draw_canal(canal_rng, args.current),
              "wall_distance_rmse_m"),
-            ("target_following", args.tracks, lambda: draw_track(track_rng, args.current, args.vary_follow),
+            ("target_following", args.tracks,
+             lambda: draw_track(track_rng, args.current, args.vary_follow, args.sector, args.range),
              "target_distance_rmse_m")):
         if count == 0:
             continue
