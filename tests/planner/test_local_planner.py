@@ -263,6 +263,7 @@ def test_keep_in_sector_puts_the_bow_at_the_limit_through_the_current(course: fl
     off_before = math.remainder(bearing - before, 2.0 * math.pi)
     off_after = math.remainder(bearing - after, 2.0 * math.pi)
     assume(abs(abs(off_before) - limit) > 1e-9)  # on the limit itself, rounding decides
+    assume(abs(abs(off_before) - math.pi) > 1e-9)  # dead astern, either side is the nearer one
     if abs(off_before) <= limit:
         assert new_course == course
     else:
