@@ -113,8 +113,8 @@ def main() -> None:
     parser.add_argument("--range", type=float, default=30.0,
                         help="the target missions' sonar range, m (the shipped mission's: 30)")
     args = parser.parse_args()
-    if args.canals < 0 or args.tracks < 0 or not 0.0 <= args.current <= 1.0:
-        parser.error("--canals and --tracks must be >= 0 and --current within [0, 1] m/s")
+    if args.canals < 0 or args.tracks < 0 or args.draw_seed < 0 or not 0.0 <= args.current <= 1.0:
+        parser.error("--canals, --tracks and --draw-seed must be >= 0 and --current within [0, 1] m/s")
     if not (0.0 < args.sector <= 360.0 and 1.0 <= args.range <= 300.0):
         parser.error("--sector must be within (0, 360] deg and --range within [1, 300] m")
     # canals and tracks draw from streams of their own: the tracks do not depend on --canals
