@@ -8,6 +8,7 @@ near the start or the goal. Helpers return planner Scenarios directly (no JSON).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -88,3 +89,28 @@ def clutter_scenario(field_seed: int, kind: str = "fixed_fuzzy", current_mps: fl
         sim=SimParams(dt_s=0.2, max_time_s=3.0 * length / 1.5 + 120.0),
         name=f"clutter-{field_seed}",
     )
+
+
+def crossing_scenario(field_seed: int, speed_mps: float, kind: str = "fixed_fuzzy", n_boats: int = 2,
+                      cruise_mps: float = 1.4) -> Scenario:
+    """``clutter_scenario(field_seed)`` with ``n_boats`` boats (circles of 1.5-4 m) crossing the
+    route at ``speed_mps``, each within 30 degrees of square to it, from either side, timed to
+    reach the route's line within 15 s of the vehicle arriving there at ``cruise_mps``. At
+    ``speed_mps = 0`` the same boats lie still on the line, where the moving ones would meet it."""
+    scenario = clutter_scenario(field_seed, kind=kind)
+    circles, polygons, goal = clutter_field(np.random.default_rng(field_seed))
+    rng = np.random.default_rng((field_seed, 1))  # a stream of its own: the field stays the same
+    length = float(np.linalg.norm(goal))
+    along_u = goal / length
+    across_u = np.array([-along_u[1], along_u[0]])
+    boats = []
+    for _ in range(n_boats):
+        along = rng.uniform(CLEAR_ENDS_M + 55.0, length - CLEAR_ENDS_M - 55.0)
+        side = rng.choice([-1.0, 1.0])
+        skew = rng.uniform(-math.pi / 6.0, math.pi / 6.0)
+        heading_u = -side * (math.cos(skew) * across_u + math.sin(skew) * along_u)
+        meet_s = along / cruise_mps + rng.uniform(-15.0, 15.0)
+        centre = along * along_u - heading_u * speed_mps * meet_s
+        boats.append((centre, rng.uniform(1.5, 4.0), tuple(speed_mps * heading_u)))
+    world = build_world([], circles=list(circles) + boats, polygons=polygons)
+    return dataclasses.replace(scenario, world=world, name=f"{scenario.name}-crossing-{speed_mps:g}")

@@ -22,7 +22,7 @@ from planner.simulator import SimResult, simulate
 from planner.target_tracker import STATUS_NONE
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
-from tests.planner.clutter_cases import clutter_scenario
+from tests.planner.clutter_cases import clutter_scenario, crossing_scenario
 from tests.planner.target_cases import UNSEEN_TRACKS, curving_track, stop_and_go_track, target_scenario
 
 RMSE_LIMIT_M = {"s_bends": 1.0, "corner_right": 4.0, "corner_left": 4.0, "narrowing": 2.0}
@@ -462,3 +462,26 @@ def test_without_the_guard_a_decider_turns_into_an_obstacle_field_s_rocks() -> N
     unguarded = replace(scenario, planner=replace(scenario.planner, guard=GuardParams(enabled=False)))
     result = simulate(unguarded, rngs=[np.random.default_rng(s) for s in (0, 1)], record_pings=False)
     assert sum(result.metrics(b)["collisions"] for b in range(2)) > 0
+
+
+@pytest.mark.parametrize("field_seed", range(4))
+def test_crossing_boats_meet_the_route_when_the_vehicle_gets_there(field_seed: int) -> None:
+    # bench/crossing_traffic.py's encounters: each boat's track crosses the route's line within
+    # 15 s of a vehicle at 1.4 m/s reaching that point, and the still baseline lies on the line there
+    still = crossing_scenario(field_seed, 0.0)
+    moving = crossing_scenario(field_seed, 0.8)
+    goal = moving.route.waypoints_m[-1]
+    along_u = goal / np.linalg.norm(goal)
+    across_u = np.array([-along_u[1], along_u[0]])
+    boats = moving.world.circles[-2:]
+    assert np.array_equal(still.world.circles[:-2], moving.world.circles[:-2])  # the same field
+    for boat, still_boat in zip(boats, still.world.circles[-2:], strict=True):
+        centre, velocity = boat[:2], boat[3:5]
+        assert np.linalg.norm(velocity) == pytest.approx(0.8)
+        # within 30 degrees of square to the route
+        assert abs(velocity @ along_u) <= 0.8 * math.sin(math.radians(30.0)) + 1e-12
+        meet_s = -(centre @ across_u) / (velocity @ across_u)
+        meet_along = (centre + meet_s * velocity) @ along_u
+        assert abs(meet_s - meet_along / 1.4) <= 15.0 + 1e-9
+        assert still_boat[:2] @ across_u == pytest.approx(0.0, abs=1e-9)
+        assert still_boat[3:5].tolist() == [0.0, 0.0] and still_boat[2] == boat[2]
