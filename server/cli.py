@@ -74,8 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")
     cmp_.add_argument("mission", help="mission JSON file")
     cmp_.add_argument("--seeds", type=_bounded(1, 200, "seeds"), default=10, help="paired seeds 0..N-1")
-    cmp_.add_argument("--planners", default="fixed_fuzzy,apf,los",
-                      help="comma-separated planner kinds (optimised kinds need --rules)")
+    cmp_.add_argument("--planners", default=None,
+                      help="comma-separated planner kinds (default: all five; an optimised kind flies the "
+                           "mission's rules, --rules, or the set bundled for the mission's task, and is left "
+                           "out of the default where there is none)")
     cmp_.add_argument("--rules", type=Path, action="append", default=[],
                       help="an auv-rules/1 file; flies as its planner kind (repeatable)")
     cmp_.add_argument("--json", action="store_true", help="print the comparison as JSON")
@@ -259,7 +261,8 @@ def _optimize(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     mission = load_mission(Path(args.mission))
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    named = args.planners is not None
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()] if named else list(PLANNER_KINDS)
     unknown = [p for p in planners if p not in PLANNER_KINDS]
     if unknown or not planners:
         return _error(f"--planners: unknown planner {', '.join(unknown) or '(none)'}; "
@@ -272,9 +275,13 @@ def _compare(args: argparse.Namespace) -> int:
             planners.append(document.provenance.planner_kind)
     missing = [p for p in planners if p in ("pso_fuzzy", "aco_pso_fuzzy") and p not in rules
                and mission.planner.rules is None and bundled_rules(p, mission.task.kind) is None]
-    if missing:
+    if missing and named:
         return _error(f"{', '.join(missing)} needs an optimised rule set (none ships for {mission.task.kind} "
                       "missions): give --rules RULES.json")
+    if missing:
+        planners = [p for p in planners if p not in missing]
+        sys.stderr.write(f"left out {', '.join(missing)}: no rule set ships for {mission.task.kind} missions "
+                         "(give --rules RULES.json)\n")
     seeds = list(range(args.seeds))
     summaries = compare_planners(mission, planners, seeds, rules)
     if args.plot is not None:
