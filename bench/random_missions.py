@@ -5,7 +5,8 @@ either way, over 50-200 m), 16-40 m wide, either wall, a standoff of 3-6 m (at m
 width), a current of up to ``--current`` m/s from any direction with 0.05 m/s gusts; target tracks
 at 0.5-1.8 m/s for 250-450 s whose turn rate changes every 20-120 s (up to 5 deg/s either way, or
 straight), under the same kind of current, followed at 8.5 m (or 6-12 m with ``--vary-follow``)
-with the shipped target mission's sonar (120 degrees, 30 m; ``--sector``, ``--range``).
+with the shipped target mission's sonar (120 degrees, 30 m; ``--sector``, ``--range``; its
+``target_scan`` with ``--target-scan``).
 The draws come from ``--draw-seed`` (a stream each for canals and tracks); every rule set flies
 every mission on episode seeds 0-2 (paired). Prints per rule set the runs with a contact, the
 goals, track losses, the median error, the mean band and the pairs won against the hand-written
@@ -17,6 +18,7 @@ rules.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -30,6 +32,7 @@ from missions.bundled_rules import bundled_rules  # noqa: E402
 from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
+from planner.sonar import TARGET_SCANS  # noqa: E402
 from tests.planner.canal_cases import canal_scenario, smooth_centre  # noqa: E402
 from tests.planner.target_cases import curving_track, target_scenario  # noqa: E402
 
@@ -59,9 +62,9 @@ def draw_canal(rng: np.random.Generator, current_max_mps: float) -> Scenario:
 
 
 def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bool, sector_deg: float,
-               range_m: float) -> Scenario:
+               range_m: float, target_scan: str = "auto") -> Scenario:
     """One random target track (see the module docstring), followed with a sonar of ``sector_deg``
-    and ``range_m``."""
+    and ``range_m`` (and ``SonarParams.target_scan``)."""
     speed_mps = rng.uniform(0.5, 1.8)
     duration_s = rng.uniform(250.0, 450.0)
     turns = []
@@ -75,8 +78,9 @@ def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bo
     current = rng.uniform(0.0, current_max_mps)
     follow_m = rng.uniform(6.0, 12.0) if vary_follow else 8.5
     current_mps = (current * math.cos(set_rad), current * math.sin(set_rad))
-    return target_scenario(times, positions, follow_m=follow_m, kind="aco_pso_fuzzy", sector_deg=sector_deg,
-                           range_m=range_m, current_mps=current_mps)
+    scenario = target_scenario(times, positions, follow_m=follow_m, kind="aco_pso_fuzzy",
+                               sector_deg=sector_deg, range_m=range_m, current_mps=current_mps)
+    return dataclasses.replace(scenario, sonar=dataclasses.replace(scenario.sonar, target_scan=target_scan))
 
 
 def fly(scenario: Scenario, rules: FuzzyRules) -> list[dict]:
@@ -108,6 +112,8 @@ def main() -> None:
     parser.add_argument("--draw-seed", type=int, default=1)
     parser.add_argument("--current", type=float, default=0.5, help="largest current drawn, m/s")
     parser.add_argument("--vary-follow", action="store_true", help="follow distances of 6-12 m")
+    parser.add_argument("--target-scan", choices=TARGET_SCANS, default="auto",
+                        help="the target missions' sonar.target_scan (auto: on where a sweep is slow)")
     parser.add_argument("--sector", type=float, default=120.0,
                         help="the target missions' sonar sector, deg (the shipped mission's: 120)")
     parser.add_argument("--range", type=float, default=30.0,
@@ -124,7 +130,8 @@ def main() -> None:
             ("wall_following", args.canals, lambda: draw_canal(canal_rng, args.current),
              "wall_distance_rmse_m"),
             ("target_following", args.tracks,
-             lambda: draw_track(track_rng, args.current, args.vary_follow, args.sector, args.range),
+             lambda: draw_track(track_rng, args.current, args.vary_follow, args.sector, args.range,
+                                args.target_scan),
              "target_distance_rmse_m")):
         if count == 0:
             continue

@@ -272,7 +272,7 @@ def compile_mission(mission: Mission, *, planner_kind: str | None = None, seed: 
             vertical_beam_rad=radians_from_degrees(sonar.vertical_beam_deg),
             sector_rad=radians_from_degrees(sonar.sector_deg), step_rad=radians_from_degrees(sonar.step_deg),
             range_noise_m=sonar.range_noise_m, dropout_prob=sonar.dropout_prob,
-            rays_per_beam=sonar.rays_per_beam)
+            rays_per_beam=sonar.rays_per_beam, target_scan=sonar.target_scan)
     with _at("grid"):
         grid = GridParams(cell_m=mission.grid.cell_m, discount=mission.grid.discount)
     with _at("environment.current"):

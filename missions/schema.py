@@ -87,6 +87,10 @@ class Sonar(MissionModel):
     range_noise_m: Annotated[FiniteFloat, Field(ge=0.0, le=10.0)] = 0.1
     dropout_prob: Annotated[FiniteFloat, Field(ge=0.0, lt=1.0)] = 0.02
     rays_per_beam: Annotated[int, Field(strict=True, ge=1, le=16)] = 3
+    target_scan: Annotated[Literal["auto", "always", "never"], Field(
+        description="following a target, sweep only the water between the bow and the tracked target "
+                    "(the whole sector while searching): always, never, or auto: where a sweep of the "
+                    "sector takes longer than 3.9 s")] = "auto"
 
     @model_validator(mode="after")
     def _step_within_sector(self) -> Sonar:

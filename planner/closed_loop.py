@@ -73,7 +73,7 @@ from planner.perception import (
     wall_ends_within,
 )
 from planner.q_learning import choose_candidates, td_update
-from planner.sonar import advance_head
+from planner.sonar import SCAN_MARGIN_M, advance_head, advance_head_within, target_scan_window
 from planner.vehicle import step_vehicle
 
 __all__ = ["advance", "advance_serial", "advance_parallel", "target_position", "H_T", "N_HISTORY", "N_AUX",
@@ -274,8 +274,24 @@ def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty
             pings[b, row, 5] = measured
             pings[b, row, 6] = flags
             ax[A_N_PINGS] += 1.0
-    ax[A_HEAD], ax[A_HEAD_DIR] = advance_head(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
-                                                      cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
+    focus = False
+    centre = 0.0
+    half = 0.0
+    if cfg[L.C_SCAN_TARGET] > 0.5 and trk[T.T_STATUS] == T.STATUS_TRACKING:
+        # a target tracked: sweep only the water between the bow and it (planner.sonar), unless that
+        # lies outside a sector sonar's sector
+        rel_n = trk[T.T_N] - s_n
+        rel_e = trk[T.T_E] - s_e
+        centre, half = target_scan_window(wrap_pi(math.atan2(rel_e, rel_n) - s_yaw), math.hypot(rel_n, rel_e),
+                                          cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(trk) + SCAN_MARGIN_M)
+        focus = cfg[L.C_FULL_CIRCLE] > 0.5 or abs(centre) - half < cfg[L.C_HALF_SECTOR]
+    if focus:
+        ax[A_HEAD], ax[A_HEAD_DIR] = advance_head_within(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                         cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5,
+                                                         centre, half)
+    else:
+        ax[A_HEAD], ax[A_HEAD_DIR] = advance_head(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                  cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
 
 
 @jit

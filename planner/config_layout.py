@@ -34,7 +34,9 @@ C_TARGET_SEARCH_S, C_START_YAW = range(69, 71)
 C_GUARD_CLEARANCE = 71
 # detours round obstacles seen across a route's leg: the search window's half side (m); 0: none
 C_DETOUR_HALF = 72
-N_CONFIG = 73
+# following a target, the sonar sweeps the bow and the tracked target only: 1, else 0
+C_SCAN_TARGET = 73
+N_CONFIG = 74
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -361,6 +361,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_GUARD_CLEARANCE] = p.guard.clearance_for(v.safety_radius_m) if guarded else 0.0
     routed = guarded and p.guard.detour and isinstance(task, WaypointsTask | CoverageTask)
     cfg[L.C_DETOUR_HALF] = min(s.range_m, WINDOW_LOOKAHEADS * p.los.lookahead_m) if routed else 0.0
+    cfg[L.C_SCAN_TARGET] = 1.0 if s.scans_target and isinstance(task, TargetFollowingTask) else 0.0
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
     return cfg

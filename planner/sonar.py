@@ -13,17 +13,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from planner.angles import wrap_pi
 from planner.errors import PlannerError
 from planner.jit import jit
 
-__all__ = ["SonarParams", "SOUND_SPEED_MPS", "advance_head", "beam_offsets"]
+__all__ = ["SonarParams", "SOUND_SPEED_MPS", "advance_head", "advance_head_within", "target_scan_window",
+           "SCAN_MARGIN_M", "SCAN_MIN_HALF_RAD", "SCAN_AUTO_SWEEP_S", "TARGET_SCANS", "beam_offsets"]
 
 SOUND_SPEED_MPS = 1500.0
 
 
 @dataclass(frozen=True)
 class SonarParams:
-    """Sonar geometry and noise (SI, radians)."""
+    """Sonar geometry and noise (SI, radians). ``target_scan``: following a target, whether the head
+    sweeps only the water between the bow and the target while a track is held
+    (``target_scan_window``; the whole sector while searching, and without a target): ``"always"``,
+    ``"never"``, or ``"auto"``, where a sweep of the sector takes longer than ``SCAN_AUTO_SWEEP_S``
+    (``scans_target``)."""
 
     range_m: float = 60.0
     horizontal_beam_rad: float = math.radians(3.0)
@@ -34,6 +40,7 @@ class SonarParams:
     dropout_prob: float = 0.02
     rays_per_beam: int = 3
     min_ping_period_s: float = 0.0
+    target_scan: str = "auto"
 
     def __post_init__(self) -> None:
         if not self.range_m > 0.0:
@@ -48,6 +55,15 @@ class SonarParams:
             raise PlannerError("sonar.range_noise_m must be >= 0 and the beam width > 0")
         if not 1 <= self.rays_per_beam <= 16:
             raise PlannerError("sonar.rays_per_beam must be in [1, 16]")
+        if self.target_scan not in TARGET_SCANS:
+            raise PlannerError(f"sonar.target_scan must be one of {', '.join(TARGET_SCANS)}")
+
+    @property
+    def scans_target(self) -> bool:
+        """Whether, following a target, the head sweeps only the bow and the tracked target."""
+        if self.target_scan == "auto":
+            return self.sweep_s > SCAN_AUTO_SWEEP_S
+        return self.target_scan == "always"
 
     @property
     def ping_period_s(self) -> float:
@@ -79,6 +95,63 @@ def advance_head(angle_rad, direction, step_rad, half_sector_rad, full_circle):
             nxt -= 2.0 * math.pi
         return nxt, direction
     nxt = angle_rad + direction * step_rad
+    if nxt > half_sector_rad + 1e-12:
+        return angle_rad - step_rad, -1.0
+    if nxt < -half_sector_rad - 1e-12:
+        return angle_rad + step_rad, 1.0
+    return nxt, direction
+
+
+# ``target_scan = "auto"`` holds the sweep to the target where a sweep of the sector takes longer than
+# this: a target turning at 5 deg/s at 1.5 m/s (0.13 m/s^2 off the straight line) runs 0.5 a t^2 = 1 m
+# (the band's margin below the follow distance) wide of a constant-velocity estimate in 3.9 s. A
+# faster sweep keeps the whole sector in view for the collision guard: the shipped target mission's
+# 120 degrees at 30 m take 2.7 s, the defaults' 180 degrees at 60 m 8 s.
+SCAN_AUTO_SWEEP_S = 3.9
+TARGET_SCANS = ("auto", "always", "never")
+# the scan window beyond the target: what the target and the estimate can move in one pass across
+# it (seconds at 0.04-0.08 s a ping), and at least this far either side of the bow
+SCAN_MARGIN_M = 3.0
+SCAN_MIN_HALF_RAD = math.radians(10.0)
+
+
+@jit
+def target_scan_window(bearing_rad, range_m, extent_m):
+    """``(centre_rad, half_width_rad)`` relative to the bow of the window the head sweeps while a
+    target is tracked ``bearing_rad`` off the bow at ``range_m``: the target's angular half-width
+    for ``extent_m`` (its radius, the estimate's uncertainty radius and ``SCAN_MARGIN_M``), and the
+    bow, at least ``SCAN_MIN_HALF_RAD`` either side (the water the vehicle is about to enter).
+
+    A mechanically scanned sonar revisits a bearing once per sweep: the default 180-degree sector
+    at 60 m takes 8 s each way, and a target 1.5 m/s fast moves 12 m between fixes; a window of
+    40-60 degrees is crossed in 2-3 s (docs/RESULTS.md section 3, "Scanning the target").
+    """
+    half_target = math.atan2(extent_m, max(range_m, 1e-6))
+    lo = min(bearing_rad - half_target, -SCAN_MIN_HALF_RAD)
+    hi = max(bearing_rad + half_target, SCAN_MIN_HALF_RAD)
+    return 0.5 * (lo + hi), min(0.5 * (hi - lo), math.pi)
+
+
+@jit
+def advance_head_within(angle_rad, direction, step_rad, half_sector_rad, full_circle, centre_rad,
+                        half_width_rad):
+    """``advance_head`` with the sweep held to ``centre_rad +- half_width_rad`` (relative to the bow;
+    a sector sonar's within its sector): from outside the window the head steps towards it the
+    shorter way round, inside it sweeps to and fro across it, one ``step_rad`` a ping."""
+    rel = wrap_pi(angle_rad - centre_rad)
+    if rel > half_width_rad + 1e-12:
+        direction = -1.0
+    elif rel < -half_width_rad - 1e-12:
+        direction = 1.0
+    else:
+        nxt_rel = rel + direction * step_rad
+        if nxt_rel > half_width_rad + 1e-12:
+            direction = -1.0
+        elif nxt_rel < -half_width_rad - 1e-12:
+            direction = 1.0
+    nxt = angle_rad + direction * step_rad
+    if full_circle:
+        return wrap_pi(nxt), direction
     if nxt > half_sector_rad + 1e-12:
         return angle_rad - step_rad, -1.0
     if nxt < -half_sector_rad - 1e-12:

@@ -249,7 +249,8 @@ def test_defaults_match_the_contract(minimal: dict[str, Any]) -> None:
     assert (mission.start.depth_m, mission.start.heading_deg, mission.start.speed_mps) == (5.0, 0.0, 1.0)
     assert mission.sonar.model_dump() == {
         "range_m": 60.0, "horizontal_beam_deg": 3.0, "vertical_beam_deg": 20.0, "sector_deg": 180.0,
-        "step_deg": 1.8, "range_noise_m": 0.1, "dropout_prob": 0.02, "rays_per_beam": 3}
+        "step_deg": 1.8, "range_noise_m": 0.1, "dropout_prob": 0.02, "rays_per_beam": 3,
+        "target_scan": "auto"}
     assert (mission.grid.cell_m, mission.grid.discount) == (1.0, 0.02)
     assert mission.environment.current.kind == "uniform"
     assert mission.environment.current.velocity_mps == (0.0, 0.0)

@@ -237,6 +237,26 @@ def test_target_following_under_a_slow_scan(track: str, sector_deg: float, range
     _assert_followed(scenario, (0, 1, 2), 0.9)
 
 
+@pytest.mark.parametrize("track", sorted(TRACKS))
+def test_with_the_default_sonar_the_head_sweeps_the_target_while_it_is_tracked(track: str) -> None:
+    """The sonar's defaults (180 degrees, 60 m: 8 s a sweep each way). Sweeping the whole sector, a
+    fix came every 8-16 s and the estimate ran wide between them: band 0.90 / 0.95 / 0.74 / 0.93 and
+    range RMSE 1.8 / 0.63 / 5.1 / 0.76 m (fast, S-curve, turn back at 1.5 m/s, turn back left; 3
+    seeds). Holding the sweep to the bow and the target (``sonar.target_scan_window``): 0.96 /
+    0.98-0.99 / 0.96 / 0.98 and 0.65 / 0.24 / 0.70 / 0.28 m."""
+    times, positions = UNSEEN_TRACKS[track]
+    scenario = target_scenario(times, positions, sector_deg=180.0, range_m=60.0)
+    assert scenario.sonar.target_scan == "auto" and scenario.sonar.scans_target  # the default: 8 s a sweep
+    seeds = (0, 1, 2)
+    focused = _assert_followed(scenario, seeds, 0.95)
+    whole = simulate(replace(scenario, sonar=replace(scenario.sonar, target_scan="never")),
+                     rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    for b in range(len(seeds)):
+        rmse = focused.metrics(b)["target_distance_rmse_m"]
+        assert rmse <= 0.8
+        assert whole.metrics(b)["target_distance_rmse_m"] >= 2.0 * rmse
+
+
 @pytest.mark.parametrize("start_m", [(0.0, 12.0), (0.0, -12.0), (-10.0, -5.0), (-5.0, 12.0)])
 def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple[float, float]) -> None:
     """The target starts abeam, either side, or on a quarter astern, outside the 120-degree sector

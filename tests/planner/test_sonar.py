@@ -1,5 +1,6 @@
 """Mechanically scanned sonar (planner.sonar): ping period from the sound speed, parameter
-validation, and the head's sweep (bounce within the sector, or round and round at 360 degrees)."""
+validation, the head's sweep (bounce within the sector, or round and round at 360 degrees) and the
+sweep held to a window on a tracked target."""
 
 from __future__ import annotations
 
@@ -9,7 +10,15 @@ import numpy as np
 import pytest
 
 from planner.errors import PlannerError
-from planner.sonar import SOUND_SPEED_MPS, SonarParams, advance_head, beam_offsets
+from planner.sonar import (
+    SCAN_MIN_HALF_RAD,
+    SOUND_SPEED_MPS,
+    SonarParams,
+    advance_head,
+    advance_head_within,
+    beam_offsets,
+    target_scan_window,
+)
 
 
 @pytest.mark.parametrize(("range_m", "min_period_s", "expected_s"),
@@ -124,3 +133,58 @@ def test_revisit_is_the_longest_gap_between_passes_over_a_bearing(sector_deg: fl
         pings = np.flatnonzero(np.abs(np.angle(np.exp(1j * (angles - bearing)))) < 1e-6)
         longest = max(longest, int(np.diff(pings).max()))
     assert abs(longest * params.ping_period_s - params.revisit_s) <= 2.0 * params.ping_period_s
+
+
+def test_the_target_scan_window_spans_the_target_and_the_bow() -> None:
+    # dead ahead at 8.5 m, 5 m of extent (radius, uncertainty and margin): +- atan(5 / 8.5)
+    centre, half = target_scan_window(0.0, 8.5, 5.0)
+    assert (centre, half) == pytest.approx((0.0, math.atan2(5.0, 8.5)))
+    # 60 degrees to starboard at 10 m: from 10 degrees to port of the bow to 60 + 26.57 degrees
+    centre, half = target_scan_window(math.radians(60.0), 10.0, 5.0)
+    lo, hi = -10.0, 60.0 + math.degrees(math.atan2(5.0, 10.0))
+    assert (math.degrees(centre), math.degrees(half)) == pytest.approx((0.5 * (lo + hi), 0.5 * (hi - lo)))
+    # far off and small: still the bow's +- 10 degrees, with the target inside
+    centre, half = target_scan_window(math.radians(-3.0), 200.0, 2.0)
+    assert (centre, half) == pytest.approx((0.0, SCAN_MIN_HALF_RAD))
+
+
+@pytest.mark.parametrize(("start_deg", "full_circle"), [(-90.0, False), (90.0, False), (0.0, False),
+                                                          (170.0, True), (-120.0, True)])
+def test_the_head_goes_to_the_window_and_sweeps_across_it(start_deg: float, full_circle: bool) -> None:
+    """From anywhere the head steps towards a window of +- 20 degrees round 30 degrees (the shorter
+    way round a circle), never more than a step a ping, then sweeps to and fro across it: every
+    later ping within the window (to a step), each pass from edge to edge, 40 / 1.8 steps (to a
+    step and a half: it turns at the last step within)."""
+    step = math.radians(1.8)
+    centre, half = math.radians(30.0), math.radians(20.0)
+    angle, direction = math.radians(start_deg), 1.0
+    angles = [angle]
+    for _ in range(300):
+        angle, direction = advance_head_within(angle, direction, step, math.radians(90.0), full_circle,
+                                               centre, half)
+        angles.append(angle)
+    moves = np.abs(np.angle(np.exp(1j * np.diff(angles))))
+    assert np.allclose(moves, step)
+    rel = np.angle(np.exp(1j * (np.array(angles) - centre)))
+    first_in = int(np.flatnonzero(np.abs(rel) <= half + 1e-9)[0])
+    # the shorter way: no more steps than the angle to the window's near edge, plus one
+    gap = max(abs(math.remainder(math.radians(start_deg) - centre, 2.0 * math.pi)) - half, 0.0)
+    assert first_in <= gap / step + 1
+    later = rel[first_in:]
+    assert np.all(np.abs(later) <= half + step + 1e-9)
+    turns = np.flatnonzero(np.diff(np.sign(np.diff(later))) != 0) + 1
+    assert len(turns) >= 10
+    assert np.all(np.abs(np.diff(turns) - 2.0 * half / step) <= 1.5)  # the head turns short of an edge
+
+
+def test_a_window_partly_outside_a_sector_sweeps_only_the_part_inside() -> None:
+    step, limit = math.radians(1.8), math.radians(60.0)
+    angle, direction = 0.0, 1.0
+    seen = []
+    for _ in range(400):
+        angle, direction = advance_head_within(angle, direction, step, limit, False, math.radians(55.0),
+                                               math.radians(20.0))
+        seen.append(angle)
+    later = np.degrees(seen[40:])
+    assert later.max() <= 60.0 + 1e-9 and later.min() >= 35.0 - 1.8 - 1e-9
+    assert later.max() > 60.0 - 1.8 and later.min() < 35.0 + 1.8
