@@ -35,6 +35,7 @@ from missions.types import (
     SpeedMps,
 )
 from planner.scenario import MAX_GRID_CELLS, MAX_STEPS, GridParams
+from planner.sonar import SCAN_AUTO_SWEEP_S
 
 __all__ = ["Mission", "Vehicle", "Start", "Sonar", "Grid", "AStar", "Route", "Sim", "Origin",
            "MissionError", "ErrorItem", "load_mission", "validation_errors", "estimated_grid_cells",
@@ -90,7 +91,7 @@ class Sonar(MissionModel):
     target_scan: Annotated[Literal["auto", "always", "never"], Field(
         description="following a target, sweep only the water between the bow and the tracked target "
                     "(the whole sector while searching): always, never, or auto: where a sweep of the "
-                    "sector takes longer than 3.9 s")] = "auto"
+                    f"sector takes longer than {SCAN_AUTO_SWEEP_S:g} s")] = "auto"
 
     @model_validator(mode="after")
     def _step_within_sector(self) -> Sonar:

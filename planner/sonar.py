@@ -123,8 +123,9 @@ def target_scan_window(bearing_rad, range_m, extent_m):
     bow, at least ``SCAN_MIN_HALF_RAD`` either side (the water the vehicle is about to enter).
 
     A mechanically scanned sonar revisits a bearing once per sweep: the default 180-degree sector
-    at 60 m takes 8 s each way, and a target 1.5 m/s fast moves 12 m between fixes; a window of
-    40-60 degrees is crossed in 2-3 s (docs/RESULTS.md section 3, "Scanning the target").
+    at 60 m takes 8 s each way, and a target 1.5 m/s fast moves 12 m between fixes; the window of a
+    target 8.5 m off (60-70 degrees) is crossed in 2-3 s (docs/RESULTS.md section 3, scanning the
+    target).
     """
     half_target = math.atan2(extent_m, max(range_m, 1e-6))
     lo = min(bearing_rad - half_target, -SCAN_MIN_HALF_RAD)
