@@ -257,6 +257,20 @@ def test_with_the_default_sonar_the_head_sweeps_the_target_while_it_is_tracked(t
         assert whole.metrics(b)["target_distance_rmse_m"] >= 2.0 * rmse
 
 
+def test_a_full_circle_sonar_sweeps_the_target_too() -> None:
+    """A full circle at 100 m: 27 s a turn. Going round, the S-curve was in band 0.15-0.19 of the
+    time with a track loss on every seed (RMSE 10-18 m); sweeping to and fro across the target and
+    the bow, 0.95 (0.86-0.87 m)."""
+    times, positions = UNSEEN_TRACKS["s_curve_1.0"]
+    scenario = target_scenario(times, positions, sector_deg=360.0, range_m=100.0)
+    assert scenario.sonar.full_circle and scenario.sonar.scans_target
+    seeds = (0, 1, 2)
+    _assert_followed(scenario, seeds, 0.9)
+    round_and_round = simulate(replace(scenario, sonar=replace(scenario.sonar, target_scan="never")),
+                               rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    assert all(round_and_round.metrics(b)["target_band_frac"] < 0.5 for b in range(len(seeds)))
+
+
 @pytest.mark.parametrize("start_m", [(0.0, 12.0), (0.0, -12.0), (-10.0, -5.0), (-5.0, 12.0)])
 def test_a_target_outside_the_sector_at_the_start_is_searched_for(start_m: tuple[float, float]) -> None:
     """The target starts abeam, either side, or on a quarter astern, outside the 120-degree sector
