@@ -86,6 +86,9 @@ SEARCH_TURN_RATE_FRACTION = 0.8
 # within this share of it (the estimate's error takes the rest; docs/RESULTS.md section 3, slow
 # targets in a cross current)
 TARGET_SECTOR_SHARE = 0.75
+# the crab angle is worked out for at least this water speed (the cross current over the water speed
+# grows without bound as the vehicle stops)
+MIN_CRAB_SPEED_MPS = 0.5
 
 
 @jit
@@ -466,7 +469,7 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
 @jit
 def heading_for_course(course_rad, speed_mps, current_n, current_e):
     """Heading that makes good ``course_rad`` through the current (crab angle from the DVL)."""
-    u = max(speed_mps, 0.5)
+    u = max(speed_mps, MIN_CRAB_SPEED_MPS)
     cross = -current_n * math.sin(course_rad) + current_e * math.cos(course_rad)
     ratio = min(max(cross / u, -0.8), 0.8)
     return course_rad - math.asin(ratio)
@@ -495,7 +498,7 @@ def keep_in_sector(course_rad, speed_mps, current_n, current_e, bearing_rad, lim
     if abs(off) <= limit_rad:
         return course_rad
     bow = bearing_rad - (limit_rad if off > 0.0 else -limit_rad)
-    u = max(speed_mps, 0.5)  # the water speed heading_for_course works with
+    u = max(speed_mps, MIN_CRAB_SPEED_MPS)  # the water speed heading_for_course works with
     return math.atan2(u * math.sin(bow) + current_e, u * math.cos(bow) + current_n)
 
 
