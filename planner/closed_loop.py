@@ -192,106 +192,116 @@ def _cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range, segments, seg_meta, seg_s
 
 
 @jit
-def _ping(b, tp, frac, k_step, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm,
-          segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
-          ray_offsets, noise, uniform, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs,
-          ray_hits):
-    """One sonar ping at time ``tp`` (fraction ``frac`` through step ``k_step`` of the call) of
-    vehicle ``b``. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
+def _pings(b, t, dt, k_step, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm,
+           segments, seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos,
+           ray_offsets, noise, uniform, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs,
+           ray_hits):
+    """The sonar pings during step ``k_step`` of the call (from ``t`` to ``t + dt``) of vehicle
+    ``b``, each with its own pose: ping slot ``slot`` at ``tp`` is a fraction ``frac`` through the
+    step. ``vs, ax, trk, occ, emp, stmp, dty, pts, pm`` are that vehicle's rows of the batch
     arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws, all borrowed (``_advance_vehicle``:
     an owned array costs reference counting on every call). ``starts, cells,
     masses``: ``fuse_ping``'s table and scratch space; ``ray_dirs (R, 2)``, ``ray_hits (R,)``:
-    ``_cast_beam``'s."""
-    s_n = prev[0] + frac * (vs[0] - prev[0])
-    s_e = prev[1] + frac * (vs[1] - prev[1])
-    s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vs[2] - prev[2]))
-    head = ax[A_HEAD]
-    axis = s_yaw + head
-    axis_n = math.cos(axis)
-    axis_e = math.sin(axis)
-    sonar_range = cfg[L.C_SONAR_RANGE]
-    tgt_n = 0.0
-    tgt_e = 0.0
-    if has_target:
-        tgt_n, tgt_e = target_position(tgt_times, tgt_pos, tp)
-    n_rays = ray_offsets.shape[0]
-    for k in range(n_rays):
-        if ray_offsets[k] == 0.0:
-            ray_dirs[k, 0] = axis_n
-            ray_dirs[k, 1] = axis_e
-        else:
-            ang = axis + ray_offsets[k]
-            ray_dirs[k, 0] = math.cos(ang)
-            ray_dirs[k, 1] = math.sin(ang)
-    best, best_target = _cast_beam(s_n, s_e, ray_dirs, n_rays, tp, sonar_range, segments, seg_meta,
-                                   seg_starts, seg_items, circles, has_target, tgt_n, tgt_e,
-                                   cfg[L.C_TARGET_RADIUS], ray_hits)
-    dropout = uniform[k_step, slot] < cfg[L.C_DROPOUT]
-    measured = math.nan
-    flags = 0.0
-    ax[A_PING_ID] += 1.0
-    ping_id = int(ax[A_PING_ID])  # from 1: a stamp of 0 means no ping yet
-    if dropout:
-        flags = PING_DROPOUT
-    else:
-        has_return = best < math.inf
-        if has_return:
-            measured = min(max(best + cfg[L.C_RANGE_NOISE] * noise[k_step, slot], 0.0), sonar_range)
-            if best_target:
-                flags = PING_TARGET
-        else:
-            flags = PING_NO_RETURN
-        if not best_target and trk[T.T_BURST_K] > 0.0:
-            # the beam has left the target (or something nearer hides it): the pass is one contact
-            T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
-        fuse_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], s_n, s_e, axis,
-                  axis_n, axis_e, measured if has_return else sonar_range, has_return, not best_target,
-                  sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT],
-                  dty, starts, cells, masses)
-        if has_return:
-            hit_n = s_n + measured * axis_n
-            hit_e = s_e + measured * axis_e
-            if best_target:
-                # the echo comes from the near side of a target of known radius: its centre, on this
-                # ping's axis, joins the burst of the beam's pass over the target
-                centre = measured + cfg[L.C_TARGET_RADIUS]
-                T.add_contact(trk, tp, s_n + centre * axis_n, s_e + centre * axis_e)
-                if trk[T.T_BURST_K] * cfg[L.C_HEAD_STEP] >= T.BURST_MAX_SWEEP_RAD:
-                    T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+    ``_cast_beam``'s. One call a step, not one a ping: a call hands over every array as its
+    pointer, shape, strides and owner (about 200 words here), and the defaults ping 2.5 times a step."""
+    slot = 0
+    t_end = t + dt
+    while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[1]:
+        tp = ax[A_NEXT_PING]
+        frac = (tp - t) / dt
+        s_n = prev[0] + frac * (vs[0] - prev[0])
+        s_e = prev[1] + frac * (vs[1] - prev[1])
+        s_yaw = wrap_pi(prev[2] + frac * wrap_pi(vs[2] - prev[2]))
+        head = ax[A_HEAD]
+        axis = s_yaw + head
+        axis_n = math.cos(axis)
+        axis_e = math.sin(axis)
+        sonar_range = cfg[L.C_SONAR_RANGE]
+        tgt_n = 0.0
+        tgt_e = 0.0
+        if has_target:
+            tgt_n, tgt_e = target_position(tgt_times, tgt_pos, tp)
+        n_rays = ray_offsets.shape[0]
+        for k in range(n_rays):
+            if ray_offsets[k] == 0.0:
+                ray_dirs[k, 0] = axis_n
+                ray_dirs[k, 1] = axis_e
             else:
-                if occupied_near(occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
-                                 hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
-                    grid_ok[int(pm[0])] = True  # the slot push_point fills
-                    push_point(pts, pm, hit_n, hit_e, tp)
-    if record_pings:
-        row = int(ax[A_N_PINGS])
-        if row < pings.shape[1]:
-            pings[b, row, 0] = tp
-            pings[b, row, 1] = s_n
-            pings[b, row, 2] = s_e
-            pings[b, row, 3] = s_yaw
-            pings[b, row, 4] = head
-            pings[b, row, 5] = measured
-            pings[b, row, 6] = flags
-            ax[A_N_PINGS] += 1.0
-    focus = False
-    centre = 0.0
-    half = 0.0
-    if cfg[L.C_SCAN_TARGET] > 0.5 and trk[T.T_STATUS] == T.STATUS_TRACKING:
-        # a target tracked: sweep only the water between the bow and it (planner.sonar), unless that
-        # lies outside a sector sonar's sector
-        rel_n = trk[T.T_N] - s_n
-        rel_e = trk[T.T_E] - s_e
-        centre, half = target_scan_window(wrap_pi(math.atan2(rel_e, rel_n) - s_yaw), math.hypot(rel_n, rel_e),
-                                          cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(trk) + SCAN_MARGIN_M)
-        focus = cfg[L.C_FULL_CIRCLE] > 0.5 or abs(centre) - half < cfg[L.C_HALF_SECTOR]
-    if focus:
-        ax[A_HEAD], ax[A_HEAD_DIR] = advance_head_within(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
-                                                         cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5,
-                                                         centre, half)
-    else:
-        ax[A_HEAD], ax[A_HEAD_DIR] = advance_head(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
-                                                  cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
+                ang = axis + ray_offsets[k]
+                ray_dirs[k, 0] = math.cos(ang)
+                ray_dirs[k, 1] = math.sin(ang)
+        best, best_target = _cast_beam(s_n, s_e, ray_dirs, n_rays, tp, sonar_range, segments, seg_meta,
+                                       seg_starts, seg_items, circles, has_target, tgt_n, tgt_e,
+                                       cfg[L.C_TARGET_RADIUS], ray_hits)
+        dropout = uniform[k_step, slot] < cfg[L.C_DROPOUT]
+        measured = math.nan
+        flags = 0.0
+        ax[A_PING_ID] += 1.0
+        ping_id = int(ax[A_PING_ID])  # from 1: a stamp of 0 means no ping yet
+        if dropout:
+            flags = PING_DROPOUT
+        else:
+            has_return = best < math.inf
+            if has_return:
+                measured = min(max(best + cfg[L.C_RANGE_NOISE] * noise[k_step, slot], 0.0), sonar_range)
+                if best_target:
+                    flags = PING_TARGET
+            else:
+                flags = PING_NO_RETURN
+            if not best_target and trk[T.T_BURST_K] > 0.0:
+                # the beam has left the target (or something nearer hides it): the pass is one contact
+                T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+            fuse_ping(occ, emp, stmp, ping_id, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], s_n, s_e,
+                      axis, axis_n, axis_e, measured if has_return else sonar_range, has_return,
+                      not best_target, sonar_range, cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC],
+                      cfg[L.C_DISCOUNT], dty, starts, cells, masses)
+            if has_return:
+                hit_n = s_n + measured * axis_n
+                hit_e = s_e + measured * axis_e
+                if best_target:
+                    # the echo comes from the near side of a target of known radius: its centre, on this
+                    # ping's axis, joins the burst of the beam's pass over the target
+                    centre = measured + cfg[L.C_TARGET_RADIUS]
+                    T.add_contact(trk, tp, s_n + centre * axis_n, s_e + centre * axis_e)
+                    if trk[T.T_BURST_K] * cfg[L.C_HEAD_STEP] >= T.BURST_MAX_SWEEP_RAD:
+                        T.end_contact_burst(trk, tp, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+                else:
+                    if occupied_near(occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                     hit_n, hit_e, cfg[L.C_OCC_BELIEF]):
+                        grid_ok[int(pm[0])] = True  # the slot push_point fills
+                        push_point(pts, pm, hit_n, hit_e, tp)
+        if record_pings:
+            row = int(ax[A_N_PINGS])
+            if row < pings.shape[1]:
+                pings[b, row, 0] = tp
+                pings[b, row, 1] = s_n
+                pings[b, row, 2] = s_e
+                pings[b, row, 3] = s_yaw
+                pings[b, row, 4] = head
+                pings[b, row, 5] = measured
+                pings[b, row, 6] = flags
+                ax[A_N_PINGS] += 1.0
+        focus = False
+        centre = 0.0
+        half = 0.0
+        if cfg[L.C_SCAN_TARGET] > 0.5 and trk[T.T_STATUS] == T.STATUS_TRACKING:
+            # a target tracked: sweep only the water between the bow and it (planner.sonar), unless that
+            # lies outside a sector sonar's sector
+            rel_n = trk[T.T_N] - s_n
+            rel_e = trk[T.T_E] - s_e
+            extent = cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(trk) + SCAN_MARGIN_M
+            bearing = wrap_pi(math.atan2(rel_e, rel_n) - s_yaw)
+            centre, half = target_scan_window(bearing, math.hypot(rel_n, rel_e), extent)
+            focus = cfg[L.C_FULL_CIRCLE] > 0.5 or abs(centre) - half < cfg[L.C_HALF_SECTOR]
+        if focus:
+            ax[A_HEAD], ax[A_HEAD_DIR] = advance_head_within(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                             cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5,
+                                                             centre, half)
+        else:
+            ax[A_HEAD], ax[A_HEAD_DIR] = advance_head(head, ax[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                      cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)
+        ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
+        slot += 1
 
 
 @jit
@@ -645,16 +655,11 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         ax[A_VG_N] = (vs[0] - prev[0]) / dt
         ax[A_VG_E] = (vs[1] - prev[1]) / dt
         # --- sonar pings during the step, each with its own pose ---
-        slot = 0
         t_end = t + dt
-        while ax[A_NEXT_PING] < t_end - 1e-12 and slot < nz.shape[1]:
-            tp = ax[A_NEXT_PING]
-            frac = (tp - t) / dt
-            _ping(b, tp, frac, k, slot, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
-                  seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
-                  nz, un, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs, ray_hits)
-            ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
-            slot += 1
+        if ax[A_NEXT_PING] < t_end - 1e-12:
+            _pings(b, t, dt, k, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
+                   seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
+                   nz, un, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs, ray_hits)
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
