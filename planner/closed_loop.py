@@ -48,7 +48,14 @@ from planner.local_planner import (
     step_reward,
     water_speed_for_ground_speed,
 )
-from planner.occupancy_grid import MAX_RAYS_PER_PING, PING_BLOCK_CELLS, fuse_ping, occupied_near, ray_starts
+from planner.occupancy_grid import (
+    MAX_RAYS_PER_PING,
+    PING_BLOCK_CELLS,
+    PING_MASS_ROWS,
+    fuse_ping,
+    occupied_near,
+    ray_starts,
+)
 from planner.perception import (
     N_SECTORS,
     N_WALL,
@@ -380,7 +387,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     # clearance and two search cells (the search's blocked cells reach half a cell beyond it)
     detour_near_m = cfg[L.C_GUARD_CLEARANCE] + 2.0 * plan_cell_m(cfg[L.C_DETOUR_HALF], cfg[L.C_CELL])
     # fuse_ping's scratch is written before it is read: not zeroed (it is most of the memory)
-    block_own = np.empty(6 * PING_BLOCK_CELLS)
+    block_own = np.empty(PING_MASS_ROWS * PING_BLOCK_CELLS)
     cells_own = np.empty(2 * PING_BLOCK_CELLS, dtype=np.int64)
     fs = borrowed(float_own)
     ints = borrowed(int_own)
@@ -408,7 +415,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     starts_flat, o = _carve(fs, o, MAX_RAYS_PER_PING * MAX_RAYS_PER_PING)
     starts = starts_flat.reshape((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
     ray_starts(cfg[L.C_HALF_BEAM], cfg[L.C_CELL], starts)
-    masses = borrowed(block_own).reshape((6, PING_BLOCK_CELLS))
+    masses = borrowed(block_own).reshape((PING_MASS_ROWS, PING_BLOCK_CELLS))
     cells = borrowed(cells_own).reshape((2, PING_BLOCK_CELLS))
     # the small per-vehicle state, copied in and out: rows of neighbouring vehicles share cache lines,
     # and the two threads fly neighbouring vehicles at the same time

@@ -27,11 +27,12 @@ from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
 __all__ = ["GridLayout", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts", "MAX_RAYS_PER_PING",
-           "PING_BLOCK_CELLS", "cell_of", "believed_occupied", "seen_empty", "SEEN_EMPTY_MASS",
-           "occupied_near", "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
+           "PING_BLOCK_CELLS", "PING_MASS_ROWS", "cell_of", "believed_occupied", "seen_empty",
+           "SEEN_EMPTY_MASS", "occupied_near", "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
 PING_BLOCK_CELLS = 1024  # fuse_ping's scratch: cells collected before their evidence is computed
+PING_MASS_ROWS = 8  # the rows of fuse_ping's float scratch (see _fuse_cells)
 TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cells
 SEEN_EMPTY_MASS = 0.3  # m(E) from which a cell counts as water the sonar has seen (``seen_empty``)
 
@@ -145,7 +146,7 @@ def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
     starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
     ray_starts(half_beam_rad, cell_m, starts)
     cells = np.empty((2, PING_BLOCK_CELLS), dtype=np.int64)
-    masses = np.empty((6, PING_BLOCK_CELLS))
+    masses = np.empty((PING_MASS_ROWS, PING_BLOCK_CELLS))
     return fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, sensor_n, sensor_e,
                      axis_rad, math.cos(axis_rad), math.sin(axis_rad), measured_m, has_return,
                      occupied_evidence, sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount,
@@ -157,7 +158,8 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
               axis_n, axis_e, measured_m, has_return, occupied_evidence, sonar_range_m, half_beam_rad,
               tolerance_m, max_occupied, discount, dirty, starts, cells, masses):
     """``update_ping`` given ``axis_n, axis_e`` (cos and sin of the axis), the ``ray_starts`` table
-    ``starts`` and scratch space ``cells (2, C)`` int, ``masses (6, C)``.
+    ``starts`` and scratch space ``cells (2, C)`` int, ``masses (PING_MASS_ROWS, C)`` (other shapes are
+    refused: compiled code does not check its indices).
 
     The rays are walked first, collecting the cells new to this ping (the stamp); their evidence is
     then computed in one branch-free pass (vectorised: the square root and divisions of every cell
@@ -165,6 +167,8 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
     found it, so this is the cell-by-cell fusion in another order: the same numbers. More than ``C``
     cells are fused ``C`` at a time.
     """
+    if masses.shape[0] != PING_MASS_ROWS or cells.shape[0] != 2 or cells.shape[1] != masses.shape[1]:
+        raise ValueError("fuse_ping: scratch space of the wrong shape")
     n_i, n_j = grid_occ.shape
     u_n_i = np.uint64(n_i)
     u_n_j = np.uint64(n_j)
@@ -220,13 +224,16 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
                 masses[0, slot] = grid_occ[ui, uj]
                 masses[1, slot] = grid_emp[ui, uj]
                 masses[5, slot] = stamp[ui, uj]
+                # the cell's centre from the sensor, here in the scalar walk: the evidence pass below
+                # is vectorised, and AVX2 has no packed conversion of 64-bit integers to floats
+                masses[6, slot] = origin_n + (i + 0.5) * cell_m - sensor_n
+                masses[7, slot] = origin_e + (j + 0.5) * cell_m - sensor_e
                 stamp[ui, uj] = ping_id  # collected (_fuse_cells restores the old stamp if it writes nothing)
                 n_new += 1
                 if n_new == capacity:
-                    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses,
-                                           origin_n, origin_e, cell_m, sensor_n, sensor_e, axis_n, axis_e,
-                                           measured_m, has_return, occupied_evidence, sonar_range_m,
-                                           half_beam_rad, tolerance_m, max_occupied, discount)
+                    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, cell_m,
+                                           axis_n, axis_e, measured_m, has_return, occupied_evidence,
+                                           sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount)
                     n_new = 0
             if t_max_i < t_max_j:
                 t_cell = t_max_i
@@ -236,18 +243,19 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
                 t_cell = t_max_j
                 t_max_j += t_delta_j
                 j += step_j
-    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, origin_n, origin_e, cell_m,
-                           sensor_n, sensor_e, axis_n, axis_e, measured_m, has_return, occupied_evidence,
-                           sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount)
+    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, cell_m, axis_n, axis_e,
+                           measured_m, has_return, occupied_evidence, sonar_range_m, half_beam_rad,
+                           tolerance_m, max_occupied, discount)
     return updated
 
 
 @jit
-def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, origin_n, origin_e, cell_m, sensor_n,
-                sensor_e, axis_n, axis_e, measured_m, has_return, occupied_evidence, sonar_range_m,
-                half_beam_rad, tolerance_m, max_occupied, discount):
+def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, cell_m, axis_n, axis_e, measured_m,
+                has_return, occupied_evidence, sonar_range_m, half_beam_rad, tolerance_m, max_occupied,
+                discount):
     """Fuse the ping's evidence into the ``n`` cells ``cells[:, :n]`` whose masses ``m(O), m(E)``
-    are ``masses[0:2, :n]`` and stamps before this ping ``masses[5, :n]`` (rows 2-4 are scratch);
+    are ``masses[0:2, :n]``, stamps before this ping ``masses[5, :n]`` and centres from the sensor
+(north, east) ``masses[6:8, :n]`` (rows 2-4 are scratch);
     returns how many were written. Cells past the return get nothing, nor do region-I cells without
     ``occupied_evidence``: their stamps are put back, as if the ping had not seen them."""
     keep = 1.0 - discount
@@ -258,9 +266,11 @@ def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, origin_n, or
     occ_new = masses[2]
     emp_new = masses[3]
     write = masses[4]
+    rel_n = masses[6]
+    rel_e = masses[7]
     for m in range(n):
-        c_n = origin_n + (ci[m] + 0.5) * cell_m - sensor_n
-        c_e = origin_e + (cj[m] + 0.5) * cell_m - sensor_e
+        c_n = rel_n[m]
+        c_e = rel_e[m]
         r = math.sqrt(c_n * c_n + c_e * c_e)
         # angle off the axis of the cell's nearest part (cells are wider than the beam):
         # (distance of the centre from the axis - half a cell) / range, small-angle form

@@ -15,6 +15,7 @@ from planner.evidence import combine
 from planner.occupancy_grid import (
     MAX_RAYS_PER_PING,
     PING_BLOCK_CELLS,
+    PING_MASS_ROWS,
     TILE_CELLS,
     cell_of,
     dirty_map_shape,
@@ -308,6 +309,21 @@ def _reference_update_ping(occ: np.ndarray, emp: np.ndarray, stamp: np.ndarray, 
     return updated
 
 
+@pytest.mark.parametrize("rows, cell_rows, cell_cols", [(PING_MASS_ROWS - 2, 2, 16), (PING_MASS_ROWS, 2, 15),
+                                                     (PING_MASS_ROWS, 1, 16)])
+def test_fuse_ping_refuses_scratch_space_of_another_shape(rows: int, cell_rows: int, cell_cols: int) -> None:
+    """The compiled walk writes its scratch without index checks: a buffer of too few rows (the
+    layout before the cell centres joined it) or mismatched columns is an error, not memory overrun."""
+    starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
+    ray_starts(math.radians(1.5), 1.0, starts)
+    grids = [np.zeros((40, 40)), np.zeros((40, 40)), np.zeros((40, 40)), np.zeros((3, 3), dtype=np.uint8)]
+    with pytest.raises(ValueError, match="scratch space of the wrong shape"):
+        fuse_ping(grids[0], grids[1], grids[2], 1, 0.0, 0.0, 1.0, 20.0, 20.0, 0.0, 1.0, 0.0, 10.0, True, True,
+                  SONAR_RANGE_M, math.radians(1.5), TOLERANCE_M, MAX_OCC, 0.0, grids[3], starts,
+                  np.empty((cell_rows, cell_cols), dtype=np.int64), np.empty((rows, 16)))
+    assert not grids[2].any()  # nothing walked
+
+
 @pytest.mark.parametrize("block_cells", [PING_BLOCK_CELLS, 7])
 def test_fuse_ping_matches_the_cell_by_cell_update(block_cells: int) -> None:
     """Walking the rays first and computing the evidence of all new cells together gives the very
@@ -318,7 +334,7 @@ def test_fuse_ping_matches_the_cell_by_cell_update(block_cells: int) -> None:
     starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
     ray_starts(half_beam, cell_m, starts)
     cells = np.empty((2, block_cells), dtype=np.int64)
-    masses = np.empty((6, block_cells))
+    masses = np.empty((PING_MASS_ROWS, block_cells))
     ours = [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((5, 5), dtype=np.uint8)]
     theirs = [a.copy() for a in ours]
     for ping_id in range(1, 121):
