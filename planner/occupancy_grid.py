@@ -255,9 +255,9 @@ def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, cell_m, axis
                 discount):
     """Fuse the ping's evidence into the ``n`` cells ``cells[:, :n]`` whose masses ``m(O), m(E)``
     are ``masses[0:2, :n]``, stamps before this ping ``masses[5, :n]`` and centres from the sensor
-(north, east) ``masses[6:8, :n]`` (rows 2-4 are scratch);
-    returns how many were written. Cells past the return get nothing, nor do region-I cells without
-    ``occupied_evidence``: their stamps are put back, as if the ping had not seen them."""
+    (north, east) ``masses[6:8, :n]`` (rows 2-4 are scratch); returns how many were written. Cells
+    past the return get nothing, nor do region-I cells without ``occupied_evidence``: their stamps
+    are put back, as if the ping had not seen them."""
     keep = 1.0 - discount
     ci = cells[0]
     cj = cells[1]
