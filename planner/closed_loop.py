@@ -313,6 +313,31 @@ def _pings(b, t, dt, k_step, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, p
 
 
 @jit
+def _recheck_points(pts, count, t, cfg, occ, emp, grid_ok):
+    """``grid_ok (K,)``: 1 for each of the ``count`` buffered points ``pts`` the grid ``occ, emp``
+    still confirms at time ``t`` (``point_is_valid``), 0 for the rest and for expired ones."""
+    for q in range(count):
+        if t - pts[q, 2] > cfg[L.C_MAX_AGE]:
+            grid_ok[q] = False  # expired for good (until its slot is refilled): skip the grid
+            continue
+        grid_ok[q] = point_is_valid(pts, q, t, math.inf, occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
+                                    cfg[L.C_CELL], cfg[L.C_OCC_BELIEF] * 0.75)
+
+
+@jit
+def _usable_points(pts, count, t, max_age_s, grid_ok, use_n, use_e):
+    """The usable points of the step (confirmed by the grid, younger than ``max_age_s``) into
+    ``use_n, use_e``, in buffer order; returns how many."""
+    n_use = 0
+    for q in range(count):
+        if grid_ok[q] and t - pts[q, 2] <= max_age_s:
+            use_n[n_use] = pts[q, 0]
+            use_e[n_use] = pts[q, 1]
+            n_use += 1
+    return n_use
+
+
+@jit
 def _record(hist, row, t_s, vs, ax, course, speed_cmd, heading_cmd, wall_sensed, trk, cur_n, cur_e,
             ref_radius):
     """Write history row ``row`` of one vehicle (``hist (T+1, N_HISTORY)``)."""
@@ -473,19 +498,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         count = int(pm[1])
         if step % VALIDITY_EVERY_STEPS == 0:
             # the grid's verdict on old points changes slowly: re-check it once a second
-            for q in range(count):
-                if t - pts[q, 2] > cfg[L.C_MAX_AGE]:
-                    grid_ok[q] = False  # expired for good (until its slot is refilled): skip the grid
-                    continue
-                grid_ok[q] = point_is_valid(pts, q, t, math.inf, occ, emp,
-                                            cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
-                                            cfg[L.C_OCC_BELIEF] * 0.75)
-        n_use = 0
-        for q in range(count):
-            if grid_ok[q] and t - pts[q, 2] <= cfg[L.C_MAX_AGE]:
-                use_n[n_use] = pts[q, 0]
-                use_e[n_use] = pts[q, 1]
-                n_use += 1
+            _recheck_points(pts, count, t, cfg, occ, emp, grid_ok)
+        n_use = _usable_points(pts, count, t, cfg[L.C_MAX_AGE], grid_ok, use_n, use_e)
         point_distances(use_n, use_e, n_use, pos_n, pos_e, use_d)
         vg_n = ax[A_VG_N]
         vg_e = ax[A_VG_E]
