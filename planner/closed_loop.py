@@ -209,9 +209,9 @@ def _pings(b, t, dt, k_step, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, p
     arrays, ``noise, uniform`` its ``(n_steps, slots)`` draws, all borrowed (``_advance_vehicle``:
     an owned array costs reference counting on every call). ``starts, cells,
     masses``: ``fuse_ping``'s table and scratch space; ``ray_dirs (R, 2)``, ``ray_hits (R,)``:
-    ``_cast_beam``'s. One call a step instead of one a ping (the defaults ping 2.5 times a step)
-    takes 0.92 of the batch's time (docs/RESULTS.md section 7; inlining other calls of the loop did
-    not help, so it is not the passing of the 28 arrays alone)."""
+    ``_cast_beam``'s. The loop over the pings runs here rather than in the step loop's body, where
+    it took longer: 0.92 of the batch's time (docs/RESULTS.md section 7; likewise the loops over
+    the point buffer, ``_recheck_points`` and ``_usable_points``)."""
     slot = 0
     t_end = t + dt
     while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[1]:
