@@ -678,10 +678,9 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
         ax[A_VG_E] = (vs[1] - prev[1]) / dt
         # --- sonar pings during the step, each with its own pose ---
         t_end = t + dt
-        if ax[A_NEXT_PING] < t_end - 1e-12:
-            _pings(b, t, dt, k, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments,
-                   seg_meta, seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets,
-                   nz, un, pings, record_pings, grid_ok, starts, cells, masses, ray_dirs, ray_hits)
+        _pings(b, t, dt, k, cfg, prev, vs, ax, trk, occ, emp, stmp, dty, pts, pm, segments, seg_meta,
+               seg_starts, seg_items, circles, has_target, tgt_times, tgt_pos, ray_offsets, nz, un, pings,
+               record_pings, grid_ok, starts, cells, masses, ray_dirs, ray_hits)
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
