@@ -379,8 +379,8 @@ def _hold(*owned):
 def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
                      pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                      has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east,
-                     centres, widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
-                     qstate, explore, scales):
+                     centres, widths, consequents, streams, noise, uniform, gust_noise, history, pings,
+                     record_pings, qstate, explore, scales):
     """Advance vehicle ``b`` by ``n_steps`` steps from global step ``step0`` (see ``advance``)."""
     dt = cfg[L.C_DT]
     task = int(cfg[L.C_TASK])
@@ -467,8 +467,10 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     hist = borrowed(history[b])
     occ, emp, stmp, dty = borrowed(grid_occ[b]), borrowed(grid_emp[b]), borrowed(stamp[b]), borrowed(dirty[b])
     cen, wid, con = borrowed(centres[b]), borrowed(widths[b]), borrowed(consequents[b])
-    qs, ex = borrowed(qstate[b]), borrowed(explore[b])
-    nz, un, gn = borrowed(noise[b]), borrowed(uniform[b]), borrowed(gust_noise[b])
+    # the random draws: vehicles whose Generators were in one state share one stream's rows
+    src = streams[b]
+    qs, ex = borrowed(qstate[b]), borrowed(explore[src])
+    nz, un, gn = borrowed(noise[src]), borrowed(uniform[src]), borrowed(gust_noise[src])
     cfg, waypoints, start_pos = borrowed(cfg), borrowed(waypoints), borrowed(start_pos)
     segments, seg_meta, seg_starts = borrowed(segments), borrowed(seg_meta), borrowed(seg_starts)
     seg_items, circles, tgt_times, tgt_pos = borrowed(seg_items), borrowed(circles), borrowed(tgt_times), \
@@ -732,23 +734,23 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
 def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
                    waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                    tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
-                   consequents, noise, uniform, gust_noise, history, pings, record_pings,
+                   consequents, streams, noise, uniform, gust_noise, history, pings, record_pings,
                      qstate, explore, scales):
     """``advance`` one vehicle after the other (no thread pool: compiles faster for a single run)."""
     for b in range(vstate.shape[0]):
         _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
                          pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                          has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north,
-                         cur_east, centres, widths, consequents, noise, uniform, gust_noise, history, pings,
-                         record_pings, qstate, explore, scales)
+                         cur_east, centres, widths, consequents, streams, noise, uniform, gust_noise, history,
+                         pings, record_pings, qstate, explore, scales)
 
 
 @jit_parallel
 def advance_parallel(n_workers, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty,
                      points, pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles,
                      has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east,
-                     centres, widths, consequents, noise, uniform, gust_noise, history, pings, record_pings,
-                     qstate, explore, scales):
+                     centres, widths, consequents, streams, noise, uniform, gust_noise, history, pings,
+                     record_pings, qstate, explore, scales):
     """``advance`` with the vehicles spread over ``n_workers`` threads (at most one per vehicle):
     one loop iteration per thread, each taking the next vehicle nobody has taken until none is left
     (``claim_next``), so a thread whose vehicles were quick (finished, flew fewer steps) or whose
@@ -763,16 +765,18 @@ def advance_parallel(n_workers, step0, n_steps, cfg, vstate, aux, track, grid_oc
             _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty,
                              points, pmeta, waypoints, start_pos, segments, seg_meta, seg_starts, seg_items,
                              circles, has_target, tgt_times, tgt_pos, cur_times, cur_origin, cur_cell,
-                             cur_north, cur_east, centres, widths, consequents, noise, uniform, gust_noise,
-                             history, pings, record_pings, qstate, explore, scales)
+                             cur_north, cur_east, centres, widths, consequents, streams, noise, uniform,
+                             gust_noise, history, pings, record_pings, qstate, explore, scales)
             b = claim_next(next_vehicle)
 
 
 def advance(*args) -> None:
     """Advance every vehicle ``n_steps`` steps from global step ``step0``.
 
-    Arguments as ``advance_serial``. ``noise``/``uniform`` are ``(B, n_steps, P)`` per ping slot,
-    ``gust_noise`` ``(B, n_steps, 2)``; ``history`` rows ``step0 + 1 ... step0 + n_steps`` are
+    Arguments as ``advance_serial``. ``noise``/``uniform`` are ``(S, n_steps, P)`` per ping slot,
+    ``gust_noise`` ``(S, n_steps, 2)`` and ``explore`` ``(S, n_steps or 1, E)``, one row per random
+    stream; ``streams (B,)`` int gives each vehicle's row (vehicles whose Generators were in one
+    state share one: ``planner.simulator``); ``history`` rows ``step0 + 1 ... step0 + n_steps`` are
     written (row 0 is the initial state); ``dirty (B, TI, TJ)`` marks the grid tiles written
     (``planner.occupancy_grid.update_ping``). A batch of one runs serially, larger ones in parallel;
     the results are the same (vehicles are independent).

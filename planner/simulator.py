@@ -121,12 +121,34 @@ class SimWorkspace:
     into every 2 MB of a sparsely touched grid makes the kernel zero the whole page (on this 2-core
     VM that was a third of an optimisation's time). A caller that flies batch after batch (the rule
     optimiser) keeps one workspace: the arrays of a result are views into it and stay valid only
-    until the next call with the same workspace.
+    until the next call with the same workspace. Each buffer is reset only where the last run wrote
+    (the grids' dirty tiles, the history's leading rows).
     """
 
     def __init__(self) -> None:
         self._buffers: dict[str, NDArray[np.float64]] = {}
         self._grid: tuple[NDArray[np.float64], NDArray[np.uint8]] | None = None
+        # the last history handed out and how many of its leading rows (per vehicle) may be written
+        self._history: NDArray[np.float64] | None = None
+        self._history_rows = 0
+
+    def take_history(self, shape: tuple[int, int, int]) -> NDArray[np.float64]:
+        """A history ``shape (B, T, N)`` all NaN. After a call of the same shape that reported its
+        rows (``note_history_rows``) only those leading rows are refilled: an episode that ends
+        early leaves the rest as they were, NaN (an optimiser's canal episodes fill under half)."""
+        history = self._history
+        if history is not None and history.shape == shape:
+            _fill_rows(history.reshape(shape[0], -1)[:, : self._history_rows * shape[2]], np.nan)
+        else:
+            history = self.take("history", shape, np.nan)
+            self._history = history
+        self._history_rows = shape[1]  # until the caller says how far its run wrote
+        return history
+
+    def note_history_rows(self, rows: int) -> None:
+        """The run given the last ``take_history`` wrote only its first ``rows`` rows."""
+        if self._history is not None:
+            self._history_rows = min(max(rows, 0), self._history.shape[1])
 
     def take_grid(self, shape: tuple[int, int, int, int]) -> tuple[NDArray[np.float64], NDArray[np.uint8]]:
         """Zeroed grids ``shape (B, H, W, 3)`` and their dirty-tile maps ``(B, TI, TJ)``, all zero. The
@@ -193,28 +215,34 @@ def _share_final_states(rngs: Sequence[np.random.Generator], sources: NDArray[np
             rngs[b].bit_generator.state = rngs[source].bit_generator.state
 
 
-def _draw_block(rngs: Sequence[np.random.Generator], sources: NDArray[np.int64], steps: int, slots: int,
+def _stream_rows(sources: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The Generators that draw (``sources[b] == b``, in order) and each vehicle's row among them:
+    the kernel reads vehicle ``b``'s random numbers from row ``rows[b]`` of the drawn blocks."""
+    drawing = np.flatnonzero(sources == np.arange(sources.shape[0]))
+    rank = np.full(sources.shape[0], -1, dtype=np.int64)
+    rank[drawing] = np.arange(drawing.shape[0])
+    return drawing, rank[sources]
+
+
+def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64], steps: int, slots: int,
                 n_explore: int, learning: bool) -> tuple[NDArray[np.float64], ...]:
-    """One block of every vehicle's random numbers: sonar range noise and dropout draws
-    ``(B, steps, slots)``, gust noise ``(B, steps, 2)`` and, when learning, exploration draws
-    ``(B, steps, n_explore)``, each vehicle's drawn from its own stream in that order (a stream in
-    the same state as an earlier one's, ``_stream_sources``, gets a copy of that one's)."""
-    n = len(rngs)
+    """One block of random numbers per drawing Generator (``_stream_rows``): sonar range noise and
+    dropout draws ``(S, steps, slots)``, gust noise ``(S, steps, 2)`` and, when learning,
+    exploration draws ``(S, steps, n_explore)``, each row drawn from its own stream in that order.
+    The vehicles whose Generators were in the same state read that row: no copy per vehicle (for an
+    optimiser's 60 candidates on common random numbers one row is drawn, not 60 copied)."""
+    n = drawing.shape[0]
     noise = np.empty((n, steps, slots))
     uniform = np.empty((n, steps, slots))
     gust_noise = np.empty((n, steps, 2))
     explore = np.zeros((n, steps if learning else 1, n_explore))
-    for b, rng in enumerate(rngs):
-        if sources[b] != b:
-            continue
-        noise[b] = rng.standard_normal((steps, slots))
-        uniform[b] = rng.random((steps, slots))
-        gust_noise[b] = rng.standard_normal((steps, 2))
+    for row, b in enumerate(drawing):
+        rng = rngs[b]
+        noise[row] = rng.standard_normal((steps, slots))
+        uniform[row] = rng.random((steps, slots))
+        gust_noise[row] = rng.standard_normal((steps, 2))
         if learning:  # drawn only when learning: runs without it keep their random streams
-            explore[b] = rng.random((steps, n_explore))
-    twins = np.flatnonzero(sources != np.arange(n))
-    for block in (noise, uniform, gust_noise, explore):
-        block[twins] = block[sources[twins]]
+            explore[row] = rng.random((steps, n_explore))
     return noise, uniform, gust_noise, explore
 
 
@@ -438,7 +466,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     points = np.zeros((n_vehicles, capacity, 3))
     pmeta = np.zeros((n_vehicles, 2), dtype=np.int64)
     history_shape = (n_vehicles, n_steps + 1, N_HISTORY)
-    history = (workspace.take("history", history_shape, np.nan) if workspace is not None
+    history = (workspace.take_history(history_shape) if workspace is not None
                else np.full(history_shape, np.nan))
     history[:, 0, 0] = 0.0
     history[:, 0, 1:6] = vstate
@@ -455,6 +483,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     cur = scenario.current
     start_pos = np.asarray(start.position_m, dtype=np.float64)
     sources = _stream_sources(rngs)
+    drawing, streams = _stream_rows(sources)
     for b, rng in enumerate(rngs):  # stationary start of the gust
         aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2) if sources[b] == b else aux[sources[b], 0:2]
 
@@ -469,19 +498,19 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     # only from a step on that schedule: frames come every chunk_steps rounded up to a multiple of it.
     chunk_steps = max(VALIDITY_EVERY_STEPS, -(-chunk_steps // VALIDITY_EVERY_STEPS) * VALIDITY_EVERY_STEPS)
     block_start, block_len = 0, 0
-    noise = uniform = gust_noise = explore = np.empty((n_vehicles, 0, 0))
-    no_explore = np.zeros((n_vehicles, 1, 2 * n_rules))
+    noise = uniform = gust_noise = explore = np.empty((drawing.shape[0], 0, 0))
+    no_explore = np.zeros((drawing.shape[0], 1, 2 * n_rules))
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore = _draw_block(rngs, sources, block_len, slots, 2 * n_rules,
+            noise, uniform, gust_noise, explore = _draw_block(rngs, drawing, block_len, slots, 2 * n_rules,
                                                               learning)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
                 scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
                 index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
-                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents,
+                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents, streams,
                 np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
                 np.ascontiguousarray(gust_noise[:, lo:hi]), history, pings, record_pings, qstate,
                 np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore, CANDIDATE_SCALES)
@@ -499,6 +528,8 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     done = aux[:, A_DONE] > 0.5
     last_row = np.where(done, aux[:, A_DONE_STEP], float(step)).astype(np.int64)
     n_rows = last_row + 1
+    if workspace is not None:
+        workspace.note_history_rows(int(n_rows.max()))
     n_pings = aux[:, 12].astype(np.int64)
     if isinstance(task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)

@@ -12,7 +12,7 @@ import pytest
 from planner.errors import PlannerError
 from planner.fuzzy import fixed_rules
 from planner.metrics import METRIC_KEYS
-from planner.scenario import PlannerConfig
+from planner.scenario import PlannerConfig, QLearningParams
 from planner.simulator import SimWorkspace, simulate
 from tests.planner.canal_cases import canal_scenario, smooth_centre
 from tests.planner.target_cases import curving_track, target_scenario
@@ -86,6 +86,19 @@ def test_generators_in_one_state_share_their_draws_and_end_as_if_each_drew(short
     shared = np.random.default_rng(6)
     twice = simulate(short_canal, rngs=[shared, shared])
     assert not np.array_equal(twice.trajectory(0), twice.trajectory(1))
+
+
+def test_twins_share_their_exploration_draws_when_learning(short_canal):
+    """With fuzzy Q-learning on, the exploration draws come from the shared stream too: twins (seed 3
+    twice, seed 5 between them) each fly the run their Generator flies alone."""
+    learning = replace(short_canal, planner=replace(short_canal.planner,
+                                                    q_learning=QLearningParams(enabled=True, epsilon=0.3)))
+    batch = simulate(learning, rngs=[np.random.default_rng(s) for s in (3, 5, 3)])
+    for b, seed in enumerate((3, 5, 3)):
+        alone = simulate(learning, rngs=[np.random.default_rng(seed)])
+        np.testing.assert_array_equal(batch.trajectory(b), alone.trajectory(0))
+        np.testing.assert_array_equal(batch.final_state["q_learning"][b], alone.final_state["q_learning"][0])
+    assert not np.array_equal(batch.trajectory(0), batch.trajectory(1))
 
 
 def test_metrics_have_every_key_and_are_json_safe(short_canal):
@@ -171,6 +184,36 @@ def test_a_reused_workspace_gives_the_runs_of_fresh_memory(short_canal):
         np.testing.assert_array_equal(reused.history, fresh.history)
         np.testing.assert_array_equal(reused.grid_occupied, fresh.grid_occupied)
         np.testing.assert_array_equal(reused.grid_empty, fresh.grid_empty)
+
+
+def test_a_reused_workspace_refills_the_rows_a_longer_run_wrote(short_canal):
+    """The history is refilled only as far as the last run of its shape wrote. Runs stopped after 40
+    and 10 steps, one that raised in its frame callback after 60, one stopped after 10 again and one
+    left to its end: each equals a run in fresh memory (NaN past its rows)."""
+    workspace = SimWorkspace()
+
+    def stop_after(steps):
+        return lambda progress: progress.step < steps
+
+    def fail_after(progress):
+        if progress.step >= 60:
+            raise RuntimeError("viewer gone")
+        return True
+
+    def compare(on_frame):
+        fresh = simulate(short_canal, rngs=[np.random.default_rng(1)], on_frame=on_frame, chunk_steps=5)
+        reused = simulate(short_canal, rngs=[np.random.default_rng(1)], on_frame=on_frame, chunk_steps=5,
+                          workspace=workspace)
+        np.testing.assert_array_equal(reused.n_rows, fresh.n_rows)
+        np.testing.assert_array_equal(reused.history, fresh.history)
+
+    compare(stop_after(40))
+    compare(stop_after(10))
+    with pytest.raises(RuntimeError):
+        simulate(short_canal, rngs=[np.random.default_rng(2)], workspace=workspace, on_frame=fail_after,
+                 chunk_steps=5)
+    compare(stop_after(10))
+    compare(None)
 
 
 def test_a_waypoint_is_reached_inside_its_circle_or_once_passed() -> None:
