@@ -8,6 +8,7 @@ kernel itself is deterministic. Array layouts are documented in ``planner.simula
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numba
@@ -468,7 +469,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_
     occ, emp, stmp, dty = borrowed(grid_occ[b]), borrowed(grid_emp[b]), borrowed(stamp[b]), borrowed(dirty[b])
     cen, wid, con = borrowed(centres[b]), borrowed(widths[b]), borrowed(consequents[b])
     # the random draws: vehicles whose Generators were in one state share one stream's rows
-    src = streams[b]
+    src = streams[b]  # checked by ``advance``: compiled code checks no index
     qs, ex = borrowed(qstate[b]), borrowed(explore[src])
     nz, un, gn = borrowed(noise[src]), borrowed(uniform[src]), borrowed(gust_noise[src])
     cfg, waypoints, start_pos = borrowed(cfg), borrowed(waypoints), borrowed(start_pos)
@@ -770,6 +771,9 @@ def advance_parallel(n_workers, step0, n_steps, cfg, vstate, aux, track, grid_oc
             b = claim_next(next_vehicle)
 
 
+_ARG_INDEX = {name: k for k, name in enumerate(inspect.signature(advance_serial).parameters)}
+
+
 def advance(*args) -> None:
     """Advance every vehicle ``n_steps`` steps from global step ``step0``.
 
@@ -782,6 +786,10 @@ def advance(*args) -> None:
     the results are the same (vehicles are independent).
     """
     vstate = args[3]
+    streams = args[_ARG_INDEX["streams"]]
+    rows = min(args[_ARG_INDEX[name]].shape[0] for name in ("noise", "uniform", "gust_noise", "explore"))
+    if streams.shape != vstate.shape[:1] or not 0 <= streams.min() <= streams.max() < rows:
+        raise ValueError("advance: streams must give each vehicle a row of the drawn blocks")
     if vstate.shape[0] == 1:
         advance_serial(*args)
     else:

@@ -216,8 +216,9 @@ def _share_final_states(rngs: Sequence[np.random.Generator], sources: NDArray[np
 
 
 def _stream_rows(sources: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """The Generators that draw (``sources[b] == b``, in order) and each vehicle's row among them:
-    the kernel reads vehicle ``b``'s random numbers from row ``rows[b]`` of the drawn blocks."""
+    """The Generators that draw (``sources[b] == b``, in order) and each vehicle's row among them
+    ``streams (B,)``: the kernel reads vehicle ``b``'s random numbers from row ``streams[b]`` of the
+    drawn blocks."""
     drawing = np.flatnonzero(sources == np.arange(sources.shape[0]))
     rank = np.full(sources.shape[0], -1, dtype=np.int64)
     rank[drawing] = np.arange(drawing.shape[0])

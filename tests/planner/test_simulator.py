@@ -88,6 +88,22 @@ def test_generators_in_one_state_share_their_draws_and_end_as_if_each_drew(short
     assert not np.array_equal(twice.trajectory(0), twice.trajectory(1))
 
 
+def test_a_stream_outside_the_draws_is_refused(short_canal, monkeypatch):
+    """The kernel reads each vehicle's draws from its stream's row, and compiled code checks no
+    index: a row past the drawn blocks is refused with an error rather than read (a batch of two
+    runs on the thread pool, one alone)."""
+    import planner.simulator as simulator
+
+    def past_the_end(sources):
+        drawing = np.flatnonzero(sources == np.arange(sources.shape[0]))
+        return drawing, np.full(sources.shape[0], drawing.shape[0], dtype=np.int64)
+
+    monkeypatch.setattr(simulator, "_stream_rows", past_the_end)
+    for n_vehicles in (1, 2):
+        with pytest.raises(ValueError, match="streams must give each vehicle a row"):
+            simulate(short_canal, rngs=[np.random.default_rng(0) for _ in range(n_vehicles)])
+
+
 def test_twins_share_their_exploration_draws_when_learning(short_canal):
     """With fuzzy Q-learning on, the exploration draws come from the shared stream too: twins (seed 3
     twice, seed 5 between them) each fly the run their Generator flies alone."""
