@@ -26,7 +26,7 @@ import math
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
-__all__ = ["push_point", "point_is_valid", "point_distances", "estimate_wall", "remember_wall",
+__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding"]
@@ -82,16 +82,6 @@ def point_is_valid(points, k, t_s, max_age_s, grid_occ, grid_emp, origin_n, orig
         return False
     return occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, points[k, 0], points[k, 1],
                          threshold)
-
-
-@jit
-def point_distances(pts_n, pts_e, count, pos_n, pos_e, out):
-    """Distances ``out (count,)`` of the points ``pts_n, pts_e`` from ``(pos_n, pos_e)``: one
-    branch-free (vectorised) pass per step, which the wall fit and the planner's sectors share."""
-    for k in range(count):
-        rel_n = pts_n[k] - pos_n
-        rel_e = pts_e[k] - pos_e
-        out[k] = math.sqrt(rel_n * rel_n + rel_e * rel_e)
 
 
 @jit
@@ -367,8 +357,9 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
                   reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
                   grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line, front_dist, score):
     """Fit the followed wall to the usable obstacle points ``pts_n, pts_e (count,)`` (in buffer
-    order, ``pts_d`` their distances from the vehicle: ``point_distances``); fills ``out (N_WALL,)``;
-    ``member (K,)`` int, ``ahead_line (N_WALL,)``, ``front_dist, score (K,)`` are scratch space.
+    order, ``pts_d`` their distances from the vehicle: ``closed_loop._usable_points``); fills
+    ``out (N_WALL,)``; ``member (K,)`` int, ``ahead_line (N_WALL,)``, ``front_dist, score (K,)``
+    are scratch space.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
