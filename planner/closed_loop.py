@@ -317,11 +317,9 @@ def _recheck_points(pts, count, t, cfg, occ, emp, grid_ok):
     """``grid_ok (K,)``: 1 for each of the ``count`` buffered points ``pts`` the grid ``occ, emp``
     still confirms at time ``t`` (``point_is_valid``), 0 for the rest and for expired ones."""
     for q in range(count):
-        if t - pts[q, 2] > cfg[L.C_MAX_AGE]:
-            grid_ok[q] = False  # expired for good (until its slot is refilled): skip the grid
-            continue
-        grid_ok[q] = point_is_valid(pts, q, t, math.inf, occ, emp, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
-                                    cfg[L.C_CELL], cfg[L.C_OCC_BELIEF] * 0.75)
+        # an expired point is refused without a look at the grid (until its slot is refilled)
+        grid_ok[q] = point_is_valid(pts, q, t, cfg[L.C_MAX_AGE], occ, emp, cfg[L.C_GRID_N0],
+                                    cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF] * 0.75)
 
 
 @jit
@@ -739,7 +737,7 @@ def advance_serial(step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, 
                    waypoints, start_pos, segments, seg_meta, seg_starts, seg_items, circles, has_target,
                    tgt_times, tgt_pos, cur_times, cur_origin, cur_cell, cur_north, cur_east, centres, widths,
                    consequents, streams, noise, uniform, gust_noise, history, pings, record_pings,
-                     qstate, explore, scales):
+                   qstate, explore, scales):
     """``advance`` one vehicle after the other (no thread pool: compiles faster for a single run)."""
     for b in range(vstate.shape[0]):
         _advance_vehicle(b, step0, n_steps, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points,
