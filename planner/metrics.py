@@ -133,7 +133,7 @@ def batch_series(times: NDArray[np.float64], north: NDArray[np.float64], east: N
     index = _segment_index(segments)
     clearance = np.full(times.shape, math.inf)
     if wall_segments is None:
-        wall_distance = np.empty((0, 0))
+        wall_distance: NDArray[np.float64] = np.empty((0, 0))
         wall_index = index
         walls = np.zeros((0, 4))
     else:
