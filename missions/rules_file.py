@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import Field, ValidationError
 
 from missions.errors import MissionError, validation_errors
+from missions.limits import MAX_TRAINING_MISSIONS
 from missions.loading import parse_mission_source
 from missions.planner_settings import InlineRules
 from missions.schema import Mission
@@ -27,8 +28,6 @@ __all__ = ["RuleSetFile", "Provenance", "TrainingMission", "MAX_TRAINING_MISSION
 
 MAX_HISTORY = 10_000
 
-
-MAX_TRAINING_MISSIONS = 8
 
 
 class TrainingMission(MissionModel):

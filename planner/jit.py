@@ -18,7 +18,8 @@ import numba
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_parallel", "prange", "borrowed", "claim_next"]
+__all__ = ["jit", "jit_parallel", "prange", "borrowed", "claim_next", "kernels_compiled",
+           "mark_kernels_compiled", "COMPILE_NOTE"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -49,6 +50,33 @@ except OSError:  # read-only home: compile every time rather than fail
     _CACHE = False
 
 prange = numba.prange
+
+# How long a first run waits for the compiler (all kernels, measured on a 2-core laptop-class VM)
+COMPILE_NOTE = ("compiling the simulator's kernels: the first run after an install or upgrade waits "
+                "about 1-2 minutes for numba; later runs load them from the cache")
+# the closed loop's two kernels: one vehicle runs the serial one, a batch the parallel one
+CLOSED_LOOP_KERNELS = ("serial", "parallel")
+_marked: set[str] = set()
+
+
+def kernels_compiled() -> bool:
+    """Whether runs in this install load the closed loop's kernels from the cache (else: compile).
+
+    A kernel is marked once a closed-loop batch has run it from this cache folder
+    (``mark_kernels_compiled``); without a writable cache every process compiles.
+    """
+    return _CACHE and all((_dir / f"compiled-{kernel}").exists() for kernel in CLOSED_LOOP_KERNELS)
+
+
+def mark_kernels_compiled(kernel: str) -> None:
+    """Record that closed-loop kernel ``kernel`` (serial/parallel) is in the cache (cheap, idempotent)."""
+    if kernel in _marked or not _CACHE:
+        return
+    try:
+        (_dir / f"compiled-{kernel}").touch()
+    except OSError:
+        return
+    _marked.add(kernel)
 
 
 def jit(func: _F) -> _F:
@@ -114,3 +142,22 @@ def claim_next(_typingctx: Any, counter: Any) -> Any:
         return builder.atomic_rmw("add", array.data, one, "monotonic")
 
     return types.int64(counter), codegen
+
+
+def _borrowed_python(array: Any) -> Any:
+    """The uncompiled ``borrowed``: Python counts references itself, so the array as it is."""
+    return array
+
+
+def _claim_next_python(counter: Any) -> int:
+    """The uncompiled ``claim_next``: one thread runs the loop, so a plain read-and-increment."""
+    claimed = int(counter[0])
+    counter[0] = claimed + 1
+    return claimed
+
+
+if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+    # NUMBA_DISABLE_JIT=1 runs the kernels as Python (bench/closed_loop.py's baseline, tests of the
+    # uncompiled path); an intrinsic has no Python body, so it gets these stand-ins
+    borrowed = _borrowed_python  # type: ignore[assignment]  # noqa: F811
+    claim_next = _claim_next_python  # type: ignore[assignment]  # noqa: F811

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.errors import PlannerError
 from planner.fuzzy import DONT_CARE_WIDTH, N_CONSEQUENTS, FuzzyRules, fixed_rules
+from planner.kinds import TUNING_SCOPES
 
 __all__ = ["RuleEncoding", "CONSEQUENT_BOUNDS", "WIDTH_BOUNDS", "TUNING_SCOPES", "OPEN_WATER_RULES"]
 
@@ -29,7 +30,6 @@ WIDTH_BOUNDS = (0.05, 1.0)
 CONSEQUENT_BOUNDS = ((0.1, 3.0), (0.0, 150.0), (2.0, 25.0), (0.0, 2.0), (0.0, 1.0), (0.2, 1.2))
 
 
-TUNING_SCOPES = ("all", "open_water", "cautious")
 OPEN_WATER_RULES = (0, 6, 7)  # cruise, goal near, fast and clear ahead (see ``fixed_rules``)
 
 

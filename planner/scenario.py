@@ -15,6 +15,7 @@ from planner.collision_guard import GuardParams
 from planner.current import CurrentField
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyParams, FuzzyRules
+from planner.kinds import PLANNER_KINDS
 from planner.potential_field import ApfParams
 from planner.sonar import SonarParams
 from planner.tasks import Task
@@ -24,7 +25,6 @@ from planner.world import World
 __all__ = ["GridParams", "Route", "LosParams", "TrackerParams", "QLearningParams", "PlannerConfig",
            "SimParams", "Scenario", "PLANNER_KINDS", "MAX_STEPS", "MAX_GRID_CELLS"]
 
-PLANNER_KINDS = ("fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los")
 MAX_STEPS = 200_000
 MAX_GRID_CELLS = 4_000_000
 

@@ -56,7 +56,7 @@ from planner.detour import WINDOW_LOOKAHEADS
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
-from planner.jit import jit_parallel, prange
+from planner.jit import jit_parallel, mark_kernels_compiled, prange
 from planner.occupancy_grid import GridLayout, clear_dirty_tiles, dirty_map_shape, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
@@ -525,6 +525,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         if np.all(done):
             break
 
+    mark_kernels_compiled("serial" if n_vehicles == 1 else "parallel")
     _share_final_states(rngs, sources)
     done = aux[:, A_DONE] > 0.5
     last_row = np.where(done, aux[:, A_DONE_STEP], float(step)).astype(np.int64)

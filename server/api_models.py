@@ -165,6 +165,8 @@ class RunRecord(BaseModel):
     steps: int | None
     wall_time_s: float | None
     error: str | None
+    note: str | None = Field(None, description="what a queued or running run waits for, e.g. the compiler "
+                                               "on the first run after an install")
     created_at: str
     started_at: str | None
     finished_at: str | None
@@ -264,6 +266,8 @@ class JobRecord(BaseModel):
     progress: JobProgress
     result: dict[str, Any] | None
     error: str | None
+    note: str | None = Field(None, description="what a queued or running job waits for, e.g. the compiler "
+                                               "on the first run after an install")
     created_at: str
     started_at: str | None
     finished_at: str | None

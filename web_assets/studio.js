@@ -342,7 +342,7 @@ async function run() {
   while (status.status === "queued" || status.status === "running") {
     await new Promise((ok) => setTimeout(ok, 300));
     status = (await api("GET", `/api/runs/${r.data.id}`)).data;
-    $("run-status").textContent = status.status;
+    $("run-status").textContent = status.note ? `${status.status}: ${status.note}` : status.status;
   }
   if (status.status !== "succeeded") { $("run-status").textContent = `${status.status}: ${status.error || ""}`; return; }
   const m = status.metrics;
@@ -447,7 +447,7 @@ async function optimise() {
     const job = JSON.parse(ev.data);
     const p = job.progress;
     $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +
-      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "");
+      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "") + (job.note ? ` (${job.note})` : "");
     drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }]);
     if (ev.type === "status") { source.close(); loadLibrary(); }
   };

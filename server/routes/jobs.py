@@ -31,6 +31,7 @@ from server.api_models import (
     OptimizeJobRequest,
     SweepJobRequest,
 )
+from server.compile_state import waiting_note
 from server.dependencies import Studio, StudioDep, get_studio, refuse_if_busy
 from server.job_runner import sweep_progress
 from server.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
@@ -51,6 +52,7 @@ def job_record(row: dict[str, Any]) -> JobRecord:
         progress=JobProgress(**row["progress"]),
         result=row["result"],
         error=row["error"],
+        note=waiting_note(row["status"]),
         created_at=row["created_at"],
         started_at=row["started_at"],
         finished_at=row["finished_at"],

@@ -16,6 +16,7 @@ from fastapi import APIRouter, Query, Response
 from missions.trajectory_export import TRAJECTORY_COLUMNS, table_csv
 from server.api_errors import ApiError, error_responses, problem
 from server.api_models import Id, RunPage, RunRecord, RunRequest
+from server.compile_state import waiting_note
 from server.dependencies import StudioDep, refuse_if_busy
 from server.mission_refs import check_compiles, resolve_mission, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
@@ -39,6 +40,7 @@ def run_record(row: dict[str, Any]) -> RunRecord:
         steps=summary.get("steps"),
         wall_time_s=summary.get("wall_time_s"),
         error=row["error"],
+        note=waiting_note(row["status"]),
         created_at=row["created_at"],
         started_at=row["started_at"],
         finished_at=row["finished_at"],

@@ -53,3 +53,19 @@ def test_claim_next_hands_every_item_to_one_worker_and_counts_the_claims() -> No
     _claim_items(n_workers, counter, taken_by, work)
     assert set(taken_by.tolist()) <= {1 << w for w in range(n_workers)}  # each item once, by one worker
     assert counter[0] == n_items + n_workers  # every worker's last claim found nothing left
+
+
+def test_the_compile_marks_live_in_the_cache_folder_and_need_both_kernels(tmp_path, monkeypatch) -> None:
+    import planner.jit as jit_module
+
+    monkeypatch.setattr(jit_module, "_dir", tmp_path)
+    monkeypatch.setattr(jit_module, "_CACHE", True)
+    monkeypatch.setattr(jit_module, "_marked", set())
+    assert not jit_module.kernels_compiled()
+    jit_module.mark_kernels_compiled("serial")
+    assert not jit_module.kernels_compiled()  # a batch would still compile the parallel kernel
+    jit_module.mark_kernels_compiled("parallel")
+    assert jit_module.kernels_compiled()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["compiled-parallel", "compiled-serial"]
+    monkeypatch.setattr(jit_module, "_CACHE", False)
+    assert not jit_module.kernels_compiled()  # no cache folder: every process compiles

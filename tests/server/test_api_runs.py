@@ -38,6 +38,7 @@ def test_a_run_gets_the_headless_metrics_and_trajectory(client: TestClient) -> N
     assert submitted.json()["status"] in ("queued", "running")
     run = wait_until_over(client, f"/api/runs/{run_id}")
     assert run["status"] == "succeeded", run["error"]
+    assert run["note"] is None  # over: waits for nothing
     metrics, table = _headless(doc, 3)
     assert run["metrics"] == metrics
     assert run["steps"] == table.shape[0] - 1 and run["planner"] == "fixed_fuzzy" and run["seed"] == 3
@@ -145,3 +146,21 @@ def test_the_runner_survives_a_store_that_fails_for_a_moment(client: TestClient)
         assert failures["left"] == 0
     finally:
         store.queued = real_queued
+
+
+def test_a_waiting_run_says_when_it_waits_for_the_compiler(make_client: Callable[..., TestClient],
+                                                            tmp_path, monkeypatch) -> None:
+    """The note follows the kernel cache: set while the kernels are not compiled, gone once they are."""
+    import planner.jit as jit_module
+
+    client = make_client(inject=IdleExecutor(), workers=1)
+    run_id = client.post("/api/runs", json={"mission": short_target()}).json()["id"]
+    monkeypatch.setattr(jit_module, "_dir", tmp_path)  # an empty cache folder: a fresh install
+    monkeypatch.setattr(jit_module, "_marked", set())
+    waiting = client.get(f"/api/runs/{run_id}").json()
+    assert waiting["status"] in ("queued", "running") and waiting["note"] == jit_module.COMPILE_NOTE
+    jit_module.mark_kernels_compiled("serial")
+    jit_module.mark_kernels_compiled("parallel")
+    assert client.get(f"/api/runs/{run_id}").json()["note"] is None
+    client.delete(f"/api/runs/{run_id}")
+    assert client.get(f"/api/runs/{run_id}").json()["note"] is None  # cancelled: waits for nothing

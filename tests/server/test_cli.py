@@ -254,3 +254,33 @@ def test_bench_reports_vehicle_steps_per_second(tmp_path: Path, capsys: pytest.C
     lines = capsys.readouterr().out.splitlines()
     assert "batch    1: 200 vehicle-steps" in lines[1]
     assert "batch    3: 600 vehicle-steps" in lines[2]
+
+
+def test_bench_json_gives_steps_per_second_by_batch(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    mission = str(_short_target(tmp_path))
+    assert main(["bench", mission, "--batch", "1", "--batch", "3", "--repeats", "1", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert sorted(payload["steps_per_s"]) == ["1", "3"]
+    for batch, steps in (("1", 200), ("3", 600)):  # 40 s of mission at 0.2 s steps, per vehicle
+        assert payload["steps_per_s"][batch] == pytest.approx(steps / payload["wall_s"][batch])
+
+
+def test_help_loads_neither_numpy_nor_the_planner() -> None:
+    """``--help`` answers from the parser alone: the heavy modules load only for a command."""
+    probe = ("import sys\nfrom server.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n"
+             "    pass\nheavy = ('numpy', 'numba', 'pydantic', 'planner.simulator')\n"
+             "print(sorted(m for m in heavy if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60,
+                          check=True)
+    assert "usage: auv-studio" in done.stdout
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_compile_finds_the_kernels_a_bench_compiled(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    # bench flies one vehicle (the serial kernel) and a batch of two (the parallel one)
+    assert main(["bench", str(_short_target(tmp_path)), "--batch", "2", "--repeats", "1"]) == 0
+    capsys.readouterr()
+    assert main(["compile"]) == 0
+    assert capsys.readouterr().out == "auv-studio: the simulator's kernels are compiled (cached)\n"
