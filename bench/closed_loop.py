@@ -54,6 +54,7 @@ def _time_simulate(sc: Any, batch: int, repeats: int, warmup: bool) -> dict[str,
     import numpy as np
 
     from planner.simulator import simulate
+    from planner.state import H_E, H_N
 
     def once() -> tuple[float, Any]:
         rngs = [np.random.default_rng(seed) for seed in range(batch)]
@@ -71,7 +72,7 @@ def _time_simulate(sc: Any, batch: int, repeats: int, warmup: bool) -> dict[str,
         raise ValueError("repeats must be >= 1")
     steps = int((res.n_rows - 1).sum())
     wall = statistics.median(times)
-    final = [res.history[b, res.n_rows[b] - 1, 1:3].tolist() for b in range(batch)]
+    final = [res.history[b, res.n_rows[b] - 1, [H_N, H_E]].tolist() for b in range(batch)]
     return {"batch": batch, "steps": steps, "wall_s": wall, "times_s": times, "rate": steps / wall,
             "n_rows": res.n_rows.tolist(), "final_ne": final}
 

@@ -20,6 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from planner.run_metrics import compute_metrics
 from planner.simulator import simulate  # noqa: E402
 from tests.planner.clutter_cases import crossing_scenario  # noqa: E402
 
@@ -34,7 +35,7 @@ def fly(speed_mps: float, kind: str, fields: int, seeds: int) -> tuple[int, int,
         result = simulate(crossing_scenario(field_seed, speed_mps, kind=kind),
                           rngs=[np.random.default_rng(s) for s in range(seeds)], record_pings=False)
         for b in range(seeds):
-            metrics = result.metrics(b)
+            metrics = compute_metrics(result, b)
             runs += 1
             contacts += int(metrics["collisions"] > 0)
             goals += int(bool(metrics["reached_goal"]))

@@ -22,6 +22,7 @@ from missions import load_mission
 from missions.compile import compile_mission
 from planner.collision_guard import GuardParams
 from planner.detour import HEAP_PER_CELL, MAX_SIDE, WINDOW_LOOKAHEADS, plan_detour
+from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
 
 CLUTTERED = Path(__file__).resolve().parents[1] / "missions" / "examples" / "cluttered_transit.json"
@@ -68,7 +69,7 @@ def main() -> None:
             result = simulate(scenario, rngs=[np.random.default_rng(s) for s in range(args.seeds)],
                               record_pings=False)
             elapsed = time.perf_counter() - started
-            metrics = [result.metrics(b) for b in range(args.seeds)]
+            metrics = [compute_metrics(result, b) for b in range(args.seeds)]
             steps = sum(round(m["duration_s"] / scenario.sim.dt_s) for m in metrics)
             rates[name].append(steps / elapsed)
             outcome[name] = (sum(int(m["collisions"]) for m in metrics),

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))  # the mission builders are the test suite's
 
 from missions.bundled_rules import bundled_rules  # noqa: E402
 from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
+from planner.run_metrics import compute_metrics  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from planner.sonar import TARGET_SCANS  # noqa: E402
@@ -86,7 +87,7 @@ def draw_track(rng: np.random.Generator, current_max_mps: float, vary_follow: bo
 def fly(scenario: Scenario, rules: FuzzyRules) -> list[dict]:
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in EPISODE_SEEDS],
                       rules=[rules] * len(EPISODE_SEEDS), record_pings=False)
-    return [result.metrics(b) for b in range(len(EPISODE_SEEDS))]
+    return [compute_metrics(result, b) for b in range(len(EPISODE_SEEDS))]
 
 
 def report(title: str, runs: dict[str, list[dict]], error_key: str, band: bool) -> None:

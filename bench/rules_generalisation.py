@@ -29,6 +29,7 @@ from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from missions.rules_file import load_rules  # noqa: E402
 from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
+from planner.run_metrics import compute_metrics  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from planner.tasks import WallFollowingTask  # noqa: E402
@@ -68,7 +69,7 @@ def fly(case: Case, rules: FuzzyRules) -> list[dict]:
     scenario = replace(case.scenario, planner=replace(case.scenario.planner, kind="fixed_fuzzy", rules=None))
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in case.seeds],
                       rules=[rules] * len(case.seeds), record_pings=False)
-    return [result.metrics(b) for b in range(len(case.seeds))]
+    return [compute_metrics(result, b) for b in range(len(case.seeds))]
 
 
 def error_of(metrics: dict, wall: bool) -> float:

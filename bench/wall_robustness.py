@@ -26,6 +26,7 @@ sys.path.insert(0, str(ROOT))  # the canal builders are the test suite's
 
 from missions.bundled_rules import bundled_rules  # noqa: E402
 from planner.fuzzy import FuzzyRules, fixed_rules  # noqa: E402
+from planner.run_metrics import compute_metrics  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.simulator import simulate  # noqa: E402
 from tests.planner.canal_cases import canal_scenario, smooth_centre, unseen_canal_scenarios  # noqa: E402
@@ -63,7 +64,7 @@ SHAPES = {
 def _fly(scenario: Scenario, rules: FuzzyRules, seeds: tuple[int, ...]) -> list[dict]:
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], rules=[rules] * len(seeds),
                       record_pings=False)
-    return [result.metrics(b) for b in range(len(seeds))]
+    return [compute_metrics(result, b) for b in range(len(seeds))]
 
 
 def _rule_sets() -> dict[str, FuzzyRules]:

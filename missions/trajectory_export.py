@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from planner.angles import heading_deg_from_yaw_rad
 from planner.simulator import SimResult
-from planner.trajectory import HISTORY_COLUMNS
+from planner.state import HISTORY_COLUMNS
 
 __all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records", "table_csv"]
 

@@ -18,10 +18,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner import config_layout as L
 from planner.errors import PlannerError
-from planner.jit import jit
+from planner.jit import jit, jit_phase
+from planner.state import A_GUST_E, A_GUST_N
 
-__all__ = ["GustParams", "CurrentField", "sample_current", "sample_current_batch", "gust_decay"]
+__all__ = ["GustParams", "CurrentField", "sample_current", "sample_current_batch", "gust_decay",
+           "current_at_vehicle", "step_gust"]
 
 
 @dataclass(frozen=True)
@@ -148,3 +151,20 @@ def gust_decay(gust: GustParams, dt_s: float) -> tuple[float, float]:
     """Discrete Gauss-Markov coefficients ``(a, b)``: ``g_next = a g + b w``."""
     a = math.exp(-dt_s / gust.time_constant_s)
     return a, gust.sigma_mps * math.sqrt(max(0.0, 1.0 - a * a))
+
+
+@jit_phase
+def current_at_vehicle(current, loop, t_s, north_m, east_m):
+    """The true current at the vehicle: the field (``CurrentArrays``) plus the gust in the loop state."""
+    c_n, c_e = sample_current(current.times_s, current.origin_m, current.cell_m, current.north_mps,
+                              current.east_mps, t_s, north_m, east_m)
+    c_n += loop[A_GUST_N]
+    c_e += loop[A_GUST_E]
+    return c_n, c_e
+
+
+@jit_phase
+def step_gust(cfg, loop, draws, k_step):
+    """Advance the gust one step (first-order Gauss-Markov, ``gust_decay``) by the step's draws."""
+    loop[A_GUST_N] = cfg[L.C_GUST_A] * loop[A_GUST_N] + cfg[L.C_GUST_B] * draws.gust_noise[k_step, 0]
+    loop[A_GUST_E] = cfg[L.C_GUST_A] * loop[A_GUST_E] + cfg[L.C_GUST_B] * draws.gust_noise[k_step, 1]

@@ -29,12 +29,14 @@ import math
 
 import numpy as np
 
-from planner.jit import jit
+from planner import config_layout as L
+from planner.jit import jit, jit_phase
 from planner.occupancy_grid import believed_occupied
+from planner.state import A_DETOUR_E, A_DETOUR_N, A_DETOUR_ON, A_DETOUR_SIDE, A_WAYPOINT, V_E, V_N
 
 __all__ = ["MAX_SIDE", "WINDOW_LOOKAHEADS", "REACH_LOOKAHEADS", "HEAP_PER_CELL", "SIDE_PENALTY",
            "HEURISTIC_WEIGHT", "plan_detour", "plan_cell_m", "run_is_clear", "DETOUR_NONE", "DETOUR_CLEAR",
-           "DETOUR_FOUND"]
+           "DETOUR_FOUND", "update_detour"]
 
 MAX_SIDE = 160  # plan cells a side of the window
 # the window reaches this many (route) lookaheads either side of the vehicle, or the sonar's range
@@ -289,3 +291,31 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
     carrot_side = 1.0 if cross < 0.0 else (-1.0 if cross > 0.0 else 0.0)
     return (DETOUR_FOUND, win_n + (best // side + 0.5) * plan_m, win_e + (best % side + 0.5) * plan_m,
             carrot_side)
+
+
+@jit_phase
+def update_detour(cfg, consts, vs, ax, grid, pts, n_use, ds, waypoints, step):
+    """Re-plan the detour to the waypoint aimed at every ``consts.detour_every_steps`` steps, where
+    the usable points come near the straight run to it (``run_is_clear``); the carrot, its side and
+    whether it is in use are kept in the loop state ``ax`` (``A_DETOUR_*``); ``pts`` the usable
+    points, ``ds`` the search's scratch (``DetourScratch``)."""
+    if step % consts.detour_every_steps != 0:
+        return
+    pos_n = vs[V_N]
+    pos_e = vs[V_E]
+    wp = int(ax[A_WAYPOINT])
+    status, d_n, d_e, d_side = DETOUR_CLEAR, 0.0, 0.0, 0.0
+    if not run_is_clear(pts.north_m, pts.east_m, n_use, pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1],
+                        cfg[L.C_DETOUR_HALF], consts.detour_near_m):
+        status, d_n, d_e, d_side = plan_detour(
+            grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF],
+            pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1], cfg[L.C_GUARD_CLEARANCE], cfg[L.C_DETOUR_HALF],
+            consts.detour_reach_m, ax[A_DETOUR_SIDE], ds.blocked, ds.cost, ds.parent, ds.heap_key,
+            ds.heap_item)
+    ax[A_DETOUR_ON] = 1.0 if status == DETOUR_FOUND else 0.0
+    if status == DETOUR_FOUND:
+        ax[A_DETOUR_SIDE] = d_side
+    elif status == DETOUR_CLEAR:
+        ax[A_DETOUR_SIDE] = 0.0
+    ax[A_DETOUR_N] = d_n
+    ax[A_DETOUR_E] = d_e

@@ -18,7 +18,7 @@ import numba
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_parallel", "prange", "borrowed", "claim_next", "kernels_compiled",
+__all__ = ["jit", "jit_phase", "jit_parallel", "prange", "borrowed", "claim_next", "kernels_compiled",
            "mark_kernels_compiled", "COMPILE_NOTE"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
@@ -87,6 +87,19 @@ def jit(func: _F) -> _F:
     guard their divisors themselves; about 15 % faster, results unchanged).
     """
     return cast(_F, numba.njit(cache=_CACHE, fastmath=False, nogil=True, error_model="numpy")(func))
+
+
+def jit_phase(func: _F) -> _F:
+    """Compile a phase of the closed loop's step, inlined into its caller (numba IR inlining).
+
+    A phase takes the step's state as named tuples of arrays (``planner.state``); numba passes a
+    named tuple as all its arrays' fields, a few hundred arguments for the step's scratch, so a
+    phase called as a function costs more than it does (a third of the loop's time, measured).
+    Inlined, each field access is a local variable again. Called on its own (a test), it compiles as
+    any ``jit`` function.
+    """
+    return cast(_F, numba.njit(cache=_CACHE, fastmath=False, nogil=True, error_model="numpy",
+                               inline="always")(func))
 
 
 def jit_parallel(func: _F) -> _F:

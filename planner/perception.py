@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import math
 
+from planner import config_layout as L
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
-__all__ = ["push_point", "point_is_valid", "estimate_wall", "remember_wall",
+__all__ = ["push_point", "point_is_valid", "recheck_points", "usable_points", "estimate_wall",
+           "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding"]
@@ -82,6 +84,36 @@ def point_is_valid(points, k, t_s, max_age_s, grid_occ, grid_emp, origin_n, orig
         return False
     return occupied_near(grid_occ, grid_emp, origin_n, origin_e, cell_m, points[k, 0], points[k, 1],
                          threshold)
+
+
+@jit
+def recheck_points(pts, count, t_s, cfg, grid_occ, grid_emp, grid_ok):
+    """``grid_ok (K,)``: 1 for each of the ``count`` buffered points ``pts`` the grid ``grid_occ,
+    grid_emp`` still confirms at ``t_s`` (``point_is_valid``), 0 for the rest and for expired ones.
+    A function of its own, not inlined into the step: the loops over the point buffer run faster so
+    (docs/RESULTS.md section 7)."""
+    for q in range(count):
+        # an expired point is refused without a look at the grid (until its slot is refilled)
+        grid_ok[q] = point_is_valid(pts, q, t_s, cfg[L.C_MAX_AGE], grid_occ, grid_emp, cfg[L.C_GRID_N0],
+                                    cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF] * 0.75)
+
+
+@jit
+def usable_points(pts, count, t_s, max_age_s, grid_ok, pos_n, pos_e, use_n, use_e, use_d):
+    """The usable points of the step (confirmed by the grid, younger than ``max_age_s``) into
+    ``use_n, use_e``, in buffer order, with their distances from ``(pos_n, pos_e)`` in ``use_d``
+    (which the wall fit and the planner's sectors share); returns how many. The distances in this
+    loop rather than a pass of their own over the copy: 0.963-0.976 of the batch's time."""
+    n_use = 0
+    for q in range(count):
+        if grid_ok[q] and t_s - pts[q, 2] <= max_age_s:
+            use_n[n_use] = pts[q, 0]
+            use_e[n_use] = pts[q, 1]
+            rel_n = pts[q, 0] - pos_n
+            rel_e = pts[q, 1] - pos_e
+            use_d[n_use] = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+            n_use += 1
+    return n_use
 
 
 @jit

@@ -1,15 +1,14 @@
-"""SPEC section 3 metrics of one vehicle of a :class:`planner.simulator.SimResult`."""
+"""SPEC section 3 metrics of one vehicle of a :class:`planner.sim_result.SimResult`."""
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner import target_tracker as T
-from planner.closed_loop import H_E, H_N, H_RATE, H_T, H_TRACK
 from planner.evidence import evidence_layers
 from planner.metrics import (
     batch_series,
@@ -22,10 +21,9 @@ from planner.metrics import (
     summary_dict,
     true_occupancy,
 )
+from planner.sim_result import SimResult
+from planner.state import H_E, H_N, H_RATE, H_T, H_TRACK
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M, TargetFollowingTask, WallFollowingTask
-
-if TYPE_CHECKING:
-    from planner.simulator import SimResult
 
 __all__ = ["compute_metrics", "compute_batch_metrics", "WALL_BAND_M", "TARGET_BAND_BELOW_M",
            "TARGET_BAND_ABOVE_M"]

@@ -14,14 +14,7 @@ ground-truth ``World``; the metrics (``planner.metrics``) only read it.
 Episode end: the goal (last route waypoint) within ``goal_tolerance_m`` for route and wall tasks,
 the end of the target's track for target tasks, or ``sim.max_time_s``.
 
-History columns (``SimResult.history (B, T+1, 19)``), one row per step, row 0 the start:
-``t_s, north_m, east_m, yaw_rad, speed_mps, yaw_rate_rad_s, course_cmd_rad, speed_cmd_mps,
-heading_cmd_rad, wall_sensed_m, target_est_north_m, target_est_east_m, theta_ur, track_status,
-current_north_mps, current_east_mps, ground_velocity_north_mps, ground_velocity_east_mps,
-wall_mode`` (0 no wall, 1 following a line, 2 rounding an end, 3 a corner ahead, 4 the end of the
-wall ahead while faster than the rounding speed: slowing to round it).
-Ping columns (``SimResult.pings[b] (P, 7)``): ``t_s, sensor_north_m, sensor_east_m, yaw_rad,
-beam_rad (relative to the bow), range_m (nan: none), flags (1 target, 2 dropout, 4 no return)``.
+History and ping columns: ``planner.state`` (``HISTORY_COLUMNS``, ``PING_COLUMNS``).
 """
 
 from __future__ import annotations
@@ -29,28 +22,13 @@ from __future__ import annotations
 import math
 import pickle
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner import config_layout as L
 from planner import target_tracker as T
-from planner.closed_loop import (
-    A_DONE,
-    A_DONE_STEP,
-    A_HEAD_DIR,
-    A_NEXT_PING,
-    A_VG_E,
-    A_VG_N,
-    A_WALL_T,
-    N_AUX,
-    N_HISTORY,
-    N_PING,
-    VALIDITY_EVERY_STEPS,
-    advance,
-)
+from planner.closed_loop import VALIDITY_EVERY_STEPS, advance
 from planner.current import gust_decay
 from planner.detour import WINDOW_LOOKAHEADS
 from planner.errors import PlannerError
@@ -60,6 +38,37 @@ from planner.jit import jit_parallel, mark_kernels_compiled, prange
 from planner.occupancy_grid import GridLayout, clear_dirty_tiles, dirty_map_shape, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
+from planner.sim_result import SimProgress, SimResult
+from planner.state import (
+    A_DONE,
+    A_DONE_STEP,
+    A_HEAD_DIR,
+    A_N_PINGS,
+    A_NEXT_PING,
+    A_VG_E,
+    A_VG_N,
+    A_WALL_T,
+    H_N,
+    H_T,
+    H_TRACK,
+    H_WALL_MODE,
+    N_HISTORY,
+    N_LOOP,
+    N_PING,
+    N_VEHICLE,
+    V_E,
+    V_N,
+    V_SPEED,
+    V_YAW,
+    BatchGrid,
+    BatchState,
+    CurrentArrays,
+    Draws,
+    Environment,
+    Records,
+    RouteArrays,
+    RuleArrays,
+)
 from planner.tasks import CoverageTask, TargetFollowingTask, WallFollowingTask, WaypointsTask
 from planner.vehicle import heading_gain_per_s
 from planner.world import World
@@ -69,49 +78,6 @@ __all__ = ["simulate", "SimResult", "SimProgress", "FrameCallback", "followed_wa
 
 CHUNK_STEPS = 250
 FrameCallback = Callable[["SimProgress"], bool | None]
-
-
-@dataclass(frozen=True)
-class SimProgress:
-    """What ``on_frame`` sees after each chunk: return False from the callback to stop the run."""
-
-    step: int
-    n_steps: int
-    history: NDArray[np.float64]
-    grid_occupied: NDArray[np.float64]
-    grid_empty: NDArray[np.float64]
-    done: NDArray[np.bool_]
-
-
-@dataclass(frozen=True, eq=False)
-class SimResult:
-    """Outcome of a batch: ``history (B, T+1, 19)`` valid up to ``n_rows[b]`` rows per vehicle."""
-
-    scenario: Scenario
-    history: NDArray[np.float64]
-    n_rows: NDArray[np.int64]
-    pings: list[NDArray[np.float64]] | None
-    grid_layout: GridLayout
-    grid_occupied: NDArray[np.float64]
-    grid_empty: NDArray[np.float64]
-    track_losses: NDArray[np.int64]
-    reached_goal: NDArray[np.bool_]
-    stopped: bool
-    final_state: dict[str, NDArray[Any]]
-
-    @property
-    def batch_size(self) -> int:
-        return int(self.history.shape[0])
-
-    def trajectory(self, b: int = 0) -> NDArray[np.float64]:
-        """History rows ``(n_rows[b], 18)`` of vehicle ``b``."""
-        return self.history[b, : self.n_rows[b]]
-
-    def metrics(self, b: int = 0) -> dict[str, Any]:
-        """SPEC section 3 metrics of vehicle ``b`` (see ``planner.run_metrics``)."""
-        from planner.run_metrics import compute_metrics
-
-        return compute_metrics(self, b)
 
 
 class SimWorkspace:
@@ -441,16 +407,16 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     capacity = int(min(max(math.ceil(2.5 * sonar.sector_rad / sonar.step_rad), 64), 512))
 
     start = scenario.start
-    vstate = np.zeros((n_vehicles, 5))
-    vstate[:, 0], vstate[:, 1] = start.position_m
-    vstate[:, 2] = start.yaw_rad
-    vstate[:, 3] = min(start.speed_mps, scenario.vehicle.max_speed_mps)
-    aux = np.zeros((n_vehicles, N_AUX))
+    vstate = np.zeros((n_vehicles, N_VEHICLE))
+    vstate[:, V_N], vstate[:, V_E] = start.position_m
+    vstate[:, V_YAW] = start.yaw_rad
+    vstate[:, V_SPEED] = min(start.speed_mps, scenario.vehicle.max_speed_mps)
+    aux = np.zeros((n_vehicles, N_LOOP))
     aux[:, A_HEAD_DIR] = 1.0
     aux[:, A_WALL_T] = -math.inf
     aux[:, A_NEXT_PING] = 0.0
-    aux[:, A_VG_N] = vstate[:, 3] * math.cos(start.yaw_rad)
-    aux[:, A_VG_E] = vstate[:, 3] * math.sin(start.yaw_rad)
+    aux[:, A_VG_N] = vstate[:, V_SPEED] * math.cos(start.yaw_rad)
+    aux[:, A_VG_E] = vstate[:, V_SPEED] * math.sin(start.yaw_rad)
     gust = scenario.current.gust
     track = np.zeros((n_vehicles, T.N_TRACK))
     # m(O), m(E) and the last ping that touched a cell, side by side: one cache line per cell visit
@@ -469,10 +435,10 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     history_shape = (n_vehicles, n_steps + 1, N_HISTORY)
     history = (workspace.take_history(history_shape) if workspace is not None
                else np.full(history_shape, np.nan))
-    history[:, 0, 0] = 0.0
-    history[:, 0, 1:6] = vstate
-    history[:, 0, 13] = 0.0
-    history[:, 0, 18] = 0.0
+    history[:, 0, H_T] = 0.0
+    history[:, 0, H_N:H_N + N_VEHICLE] = vstate  # north, east, yaw, speed, yaw rate: as the vehicle state
+    history[:, 0, H_TRACK] = 0.0  # track status: none
+    history[:, 0, H_WALL_MODE] = 0.0
     pings = np.full((n_vehicles, (n_steps * slots) if record_pings else 0, N_PING), np.nan)
     task = scenario.task
     if isinstance(task, TargetFollowingTask):
@@ -498,6 +464,14 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     # Each call of the kernel re-checks its obstacle points on the grid's once-a-second schedule
     # only from a step on that schedule: frames come every chunk_steps rounded up to a multiple of it.
     chunk_steps = max(VALIDITY_EVERY_STEPS, -(-chunk_steps // VALIDITY_EVERY_STEPS) * VALIDITY_EVERY_STEPS)
+    batch = BatchState(vstate, aux, track, points, pmeta, qstate)
+    batch_grid = BatchGrid(grid_occ, grid_emp, stamp, dirty)
+    route = RouteArrays(scenario.route.waypoints_m, start_pos)
+    env = Environment(world.segments, index.meta, index.starts, index.items, world.circles, has_target,
+                      tgt_times, tgt_pos)
+    current = CurrentArrays(cur.times_s, cur.origin_m, cur.cell_m, cur.north_mps, cur.east_mps)
+    rule_arrays = RuleArrays(centres, widths, consequents, CANDIDATE_SCALES)
+    records = Records(history, pings, record_pings)
     block_start, block_len = 0, 0
     noise = uniform = gust_noise = explore = np.empty((drawing.shape[0], 0, 0))
     no_explore = np.zeros((drawing.shape[0], 1, 2 * n_rules))
@@ -508,13 +482,10 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
                                                               learning)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
-        advance(step, chunk, cfg, vstate, aux, track, grid_occ, grid_emp, stamp, dirty, points, pmeta,
-                scenario.route.waypoints_m, start_pos, world.segments, index.meta, index.starts,
-                index.items, world.circles, has_target, tgt_times, tgt_pos, cur.times_s, cur.origin_m,
-                cur.cell_m, cur.north_mps, cur.east_mps, centres, widths, consequents, streams,
-                np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
-                np.ascontiguousarray(gust_noise[:, lo:hi]), history, pings, record_pings, qstate,
-                np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore, CANDIDATE_SCALES)
+        draws = Draws(streams, np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
+                      np.ascontiguousarray(gust_noise[:, lo:hi]),
+                      np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore)
+        advance(step, chunk, cfg, batch, batch_grid, route, env, current, rule_arrays, draws, records)
         step += chunk
         done = aux[:, A_DONE] > 0.5
         if on_frame is not None:
@@ -532,7 +503,7 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     n_rows = last_row + 1
     if workspace is not None:
         workspace.note_history_rows(int(n_rows.max()))
-    n_pings = aux[:, 12].astype(np.int64)
+    n_pings = aux[:, A_N_PINGS].astype(np.int64)
     if isinstance(task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
     else:

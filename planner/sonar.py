@@ -13,12 +13,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from planner import config_layout as L
+from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.errors import PlannerError
 from planner.jit import jit
+from planner.state import A_HEAD, A_HEAD_DIR
 
 __all__ = ["SonarParams", "SOUND_SPEED_MPS", "advance_head", "advance_head_within", "target_scan_window",
-           "SCAN_MARGIN_M", "SCAN_MIN_HALF_RAD", "SCAN_AUTO_SWEEP_S", "TARGET_SCANS", "beam_offsets"]
+           "SCAN_MARGIN_M", "SCAN_MIN_HALF_RAD", "SCAN_AUTO_SWEEP_S", "TARGET_SCANS", "beam_offsets",
+           "steer_head"]
 
 SOUND_SPEED_MPS = 1500.0
 
@@ -168,3 +172,28 @@ def beam_offsets(beam_width_rad, rays_per_beam, out):
         return
     for k in range(rays_per_beam):
         out[k] = beam_width_rad * (k / (rays_per_beam - 1) - 0.5)
+
+
+@jit
+def steer_head(cfg, loop, trk, s_n, s_e, s_yaw, head_rad):
+    """Step the head after a ping at pose ``(s_n, s_e, s_yaw)`` with the head at ``head_rad``:
+    across the sector (``advance_head``), or, following a tracked target where ``cfg`` asks for it,
+    across only the water between the bow and the target (``target_scan_window``) unless that lies
+    outside a sector sonar's sector. Writes ``loop[A_HEAD]`` and ``loop[A_HEAD_DIR]``."""
+    focus = False
+    centre = 0.0
+    half = 0.0
+    if cfg[L.C_SCAN_TARGET] > 0.5 and trk[T.T_STATUS] == T.STATUS_TRACKING:
+        rel_n = trk[T.T_N] - s_n
+        rel_e = trk[T.T_E] - s_e
+        extent = cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(trk) + SCAN_MARGIN_M
+        bearing = wrap_pi(math.atan2(rel_e, rel_n) - s_yaw)
+        centre, half = target_scan_window(bearing, math.hypot(rel_n, rel_e), extent)
+        focus = cfg[L.C_FULL_CIRCLE] > 0.5 or abs(centre) - half < cfg[L.C_HALF_SECTOR]
+    if focus:
+        loop[A_HEAD], loop[A_HEAD_DIR] = advance_head_within(head_rad, loop[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                             cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5,
+                                                             centre, half)
+    else:
+        loop[A_HEAD], loop[A_HEAD_DIR] = advance_head(head_rad, loop[A_HEAD_DIR], cfg[L.C_HEAD_STEP],
+                                                      cfg[L.C_HALF_SECTOR], cfg[L.C_FULL_CIRCLE] > 0.5)

@@ -19,13 +19,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from planner import config_layout as L
 from planner.angles import wrap_pi
 from planner.errors import PlannerError
-from planner.jit import jit
+from planner.jit import jit, jit_phase
+from planner.state import A_VG_E, A_VG_N, N_VEHICLE, V_E, V_N, V_RATE, V_SPEED, V_YAW
 
-__all__ = ["VehicleParams", "StartState", "N_VEHICLE_STATE", "step_vehicle", "heading_gain_per_s"]
+__all__ = ["VehicleParams", "StartState", "N_VEHICLE_STATE", "step_vehicle", "heading_gain_per_s",
+           "move_vehicle", "course_over_ground"]
 
-N_VEHICLE_STATE = 5
+N_VEHICLE_STATE = N_VEHICLE  # north, east, yaw, speed, yaw rate (planner.state.V_*)
 YAW_DAMPING_RATIO = 0.8
 
 
@@ -73,25 +76,50 @@ class StartState:
 def step_vehicle(state, speed_cmd_mps, yaw_cmd_rad, current_north_mps, current_east_mps,
                  max_speed_mps, max_yaw_rate_rad_s, speed_time_constant_s, yaw_time_constant_s,
                  heading_gain, dt_s):
-    """Advance one vehicle's state row ``(5,)`` in place by ``dt_s`` seconds."""
-    yaw_rate_cmd = heading_gain * wrap_pi(yaw_cmd_rad - state[2])
+    """Advance one vehicle's state row ``(5,)`` (``planner.state.V_*``) in place by ``dt_s``
+    seconds."""
+    yaw_rate_cmd = heading_gain * wrap_pi(yaw_cmd_rad - state[V_YAW])
     if yaw_rate_cmd > max_yaw_rate_rad_s:
         yaw_rate_cmd = max_yaw_rate_rad_s
     elif yaw_rate_cmd < -max_yaw_rate_rad_s:
         yaw_rate_cmd = -max_yaw_rate_rad_s
     speed_cmd = min(max(speed_cmd_mps, 0.0), max_speed_mps)
-    speed_old = state[3]
-    rate_old = state[4]
+    speed_old = state[V_SPEED]
+    rate_old = state[V_RATE]
     a_u = 1.0 - math.exp(-dt_s / speed_time_constant_s)
     a_r = 1.0 - math.exp(-dt_s / yaw_time_constant_s)
     speed_new = speed_old + a_u * (speed_cmd - speed_old)
     rate_new = rate_old + a_r * (yaw_rate_cmd - rate_old)
     # exact integral of the first-order yaw rate over the step
     yaw_change = yaw_rate_cmd * dt_s - (yaw_rate_cmd - rate_old) * yaw_time_constant_s * a_r
-    yaw_mid = state[2] + 0.5 * yaw_change
+    yaw_mid = state[V_YAW] + 0.5 * yaw_change
     speed_mid = 0.5 * (speed_old + speed_new)
-    state[0] += (speed_mid * math.cos(yaw_mid) + current_north_mps) * dt_s
-    state[1] += (speed_mid * math.sin(yaw_mid) + current_east_mps) * dt_s
-    state[2] = wrap_pi(state[2] + yaw_change)
-    state[3] = speed_new
-    state[4] = rate_new
+    state[V_N] += (speed_mid * math.cos(yaw_mid) + current_north_mps) * dt_s
+    state[V_E] += (speed_mid * math.sin(yaw_mid) + current_east_mps) * dt_s
+    state[V_YAW] = wrap_pi(state[V_YAW] + yaw_change)
+    state[V_SPEED] = speed_new
+    state[V_RATE] = rate_new
+
+
+@jit_phase
+def move_vehicle(cfg, vs, prev, loop, speed_cmd_mps, heading_cmd_rad, current_north_mps, current_east_mps,
+                 dt_s):
+    """Move: the vehicle ``vs`` under its autopilot's commands through the true current over one
+    step; keeps the state before in ``prev`` and the ground velocity over the step in ``loop``."""
+    for q in range(vs.shape[0]):
+        prev[q] = vs[q]
+    step_vehicle(vs, speed_cmd_mps, heading_cmd_rad, current_north_mps, current_east_mps, cfg[L.C_MAX_SPEED],
+                 cfg[L.C_MAX_YAW_RATE], cfg[L.C_SPEED_TAU], cfg[L.C_YAW_TAU], cfg[L.C_HEADING_GAIN], dt_s)
+    loop[A_VG_N] = (vs[V_N] - prev[V_N]) / dt_s
+    loop[A_VG_E] = (vs[V_E] - prev[V_E]) / dt_s
+
+
+@jit
+def course_over_ground(loop, vs):
+    """Unit vector of the course made good over the last step, or of the heading below 0.2 m/s."""
+    vg_n = loop[A_VG_N]
+    vg_e = loop[A_VG_E]
+    vg = math.hypot(vg_n, vg_e)
+    if vg > 0.2:
+        return vg_n / vg, vg_e / vg
+    return math.cos(vs[V_YAW]), math.sin(vs[V_YAW])

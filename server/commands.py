@@ -27,6 +27,7 @@ from planner.kinds import PLANNER_KINDS
 from planner.optimise import OptimiseProgress
 from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import optimise_rules, training_seeds
+from planner.run_metrics import compute_metrics
 from planner.simulator import SimProgress, simulate
 from server.comparison import compare_planners, headline_metrics
 from server.kernel_warm_up import warm_up_kernels
@@ -102,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
     result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], on_frame=progress)
     progress.finish()
     wall_s = time.perf_counter() - started
-    metrics = result.metrics(0)
+    metrics = compute_metrics(result, 0)
     payload: dict[str, Any] = {
         "status": "succeeded",
         "mission": mission.name,

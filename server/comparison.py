@@ -18,6 +18,7 @@ from scipy.stats import wilcoxon
 from missions.compile import compile_mission
 from missions.schema import Mission
 from planner.fuzzy import FuzzyRules
+from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
 
 __all__ = ["PlannerSummary", "compare_planners", "fly_seeds", "summarise_planners", "headline_metrics"]
@@ -58,7 +59,7 @@ def fly_seeds(mission: Mission, planner: str, seeds: Sequence[int],
     """Metrics of ``planner`` on ``mission`` for each of ``seeds``, flown as one batch."""
     scenario = compile_mission(mission, planner_kind=planner, rules=rules)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    return [result.metrics(b) for b in range(len(seeds))]
+    return [compute_metrics(result, b) for b in range(len(seeds))]
 
 
 def compare_planners(mission: Mission, planners: Sequence[str], seeds: Sequence[int],

@@ -16,7 +16,7 @@ import numpy as np
 
 from missions import load_mission
 from missions.compile import compile_mission
-from planner.run_metrics import compute_batch_metrics
+from planner.run_metrics import compute_batch_metrics, compute_metrics
 from planner.simulator import simulate
 
 __all__ = ["warm_up_kernels"]
@@ -35,6 +35,6 @@ def warm_up_kernels() -> float:
         for batch, record_pings in ((1, True), (2, False)):
             result = simulate(short, rngs=[np.random.default_rng(seed) for seed in range(batch)],
                               record_pings=record_pings)
-            result.metrics(0)
+            compute_metrics(result, 0)
             compute_batch_metrics(result, with_grid=False)  # as the optimiser scores a batch
     return time.perf_counter() - started

@@ -35,6 +35,7 @@ from missions.schema import Mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS
 from planner.current import sample_current_batch
 from planner.scenario import Scenario
+from planner.state import P_T
 from planner.tasks import TargetFollowingTask
 from server.replay import GridPlayer, Replay
 from server.scene_geometry import (
@@ -615,7 +616,7 @@ class LiveView:
 
     def _render_pings(self, p: _Playback) -> None:
         pings = p.replay.pings
-        upto = int(np.searchsorted(pings[:, 0], p.t_s, side="right"))
+        upto = int(np.searchsorted(pings[:, P_T], p.t_s, side="right"))
         if upto == p.pings_shown:
             return
         p.pings_shown = upto

@@ -18,8 +18,8 @@ from planner.angles import heading_deg_from_yaw_rad
 from planner.fuzzy import FuzzyRules
 from planner.metrics import polyline_distance_series
 from planner.simulator import SimResult, followed_wall_index, simulate
+from planner.state import HISTORY_COLUMNS
 from planner.tasks import TargetFollowingTask, WallFollowingTask
-from planner.trajectory import HISTORY_COLUMNS
 
 __all__ = ["plot_comparison", "PLOT_FILES"]
 

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.state import P_BEAM, P_E, P_FLAGS, P_N, P_RANGE, P_YAW, PING_TARGET
+
 __all__ = [
     "enu",
     "yaw_quaternion",
@@ -113,12 +115,12 @@ def fan_mesh(range_m: float, sector_rad: float, n: int = 24) -> tuple[NDArray[np
 def ping_returns(pings: NDArray[np.float32]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """North/east ``(P, 2)`` of the pings' echoes (rows without a return dropped) and which came
     from the target. ``pings`` columns as ``SimResult.pings``."""
-    rng = pings[:, 5]
-    hit = np.isfinite(rng)
+    hit = np.isfinite(pings[:, P_RANGE])
     p = pings[hit].astype(np.float64)
-    bearing = p[:, 3] + p[:, 4]
-    points = np.column_stack([p[:, 1] + p[:, 5] * np.cos(bearing), p[:, 2] + p[:, 5] * np.sin(bearing)])
-    return points, (p[:, 6].astype(np.int64) & 1) == 1
+    bearing = p[:, P_YAW] + p[:, P_BEAM]
+    points = np.column_stack([p[:, P_N] + p[:, P_RANGE] * np.cos(bearing),
+                              p[:, P_E] + p[:, P_RANGE] * np.sin(bearing)])
+    return points, (p[:, P_FLAGS].astype(np.int64) & int(PING_TARGET)) != 0
 
 
 def grid_tile_rgba(occupied: NDArray[np.float32], empty: NDArray[np.float32]) -> NDArray[np.uint8]:

@@ -32,6 +32,7 @@ from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseResult, OptimiseState
 from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, training_seeds
+from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import simulate
 from server.comparison import fly_seeds
@@ -117,7 +118,7 @@ def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None) 
                       on_frame=recorder, chunk_steps=GRID_EVERY_STEPS)
     wall_s = time.perf_counter() - started
     return {
-        "metrics": result.metrics(0),
+        "metrics": compute_metrics(result, 0),
         "summary": {"steps": int(result.n_rows[0] - 1), "wall_time_s": round(wall_s, 3)},
         "trajectory": encode_table(trajectory_table(result, 0)),
         "replay": encode_replay(result, recorder),

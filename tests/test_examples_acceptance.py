@@ -10,6 +10,7 @@ import pytest
 
 from missions import load_mission
 from missions.compile import compile_mission
+from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "missions" / "examples"
@@ -18,7 +19,7 @@ SEEDS = (0, 1, 2)
 
 def _metrics(name: str, planner: str, seed: int) -> dict:
     scenario = compile_mission(load_mission(EXAMPLES / name), planner_kind=planner, seed=seed)
-    return simulate(scenario, rngs=[np.random.default_rng(seed)]).metrics()
+    return compute_metrics(simulate(scenario, rngs=[np.random.default_rng(seed)]))
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -58,7 +59,7 @@ def test_a_reef_across_the_route_is_gone_round_not_circled_in_front_of(planner: 
     data["vehicle"] = {"cruise_speed_mps": 1.0}
     for seed in (0, 1):
         scenario = compile_mission(load_mission(data), planner_kind=planner, seed=seed)
-        metrics = simulate(scenario, rngs=[np.random.default_rng(seed)]).metrics()
+        metrics = compute_metrics(simulate(scenario, rngs=[np.random.default_rng(seed)]))
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
 
@@ -66,7 +67,7 @@ def test_a_reef_across_the_route_is_gone_round_not_circled_in_front_of(planner: 
 @pytest.mark.parametrize("name", ["cluttered_transit.json", "coverage_survey.json"])
 def test_route_examples_reach_their_goal(name: str) -> None:
     scenario = compile_mission(load_mission(EXAMPLES / name))
-    metrics = simulate(scenario).metrics()
+    metrics = compute_metrics(simulate(scenario))
     assert metrics["reached_goal"]
     if name == "coverage_survey.json":  # the lawnmower is flown: every lane's length is covered
         lanes = scenario.route.waypoints_m
@@ -85,7 +86,7 @@ def test_a_lawnmower_with_lanes_closer_than_the_turning_diameter_is_flown_to_its
     data.setdefault("vehicle", {})["max_yaw_rate_dps"] = 5.0
     scenario = compile_mission(load_mission(data), planner_kind=planner)
     assert 2.0 * scenario.vehicle.cruise_speed_mps / scenario.vehicle.max_yaw_rate_rad_s > 30.0
-    metrics = simulate(scenario).metrics()
+    metrics = compute_metrics(simulate(scenario))
     assert metrics["reached_goal"]
     lanes = scenario.route.waypoints_m
     lane_length = float(np.sum(np.linalg.norm(np.diff(lanes, axis=0), axis=1)))

@@ -35,6 +35,9 @@ ARTIFACTS = Path(
 )
 
 
+# a real browser against a real service process: about 2.5 minutes (./scripts/test --quick skips it)
+pytestmark = pytest.mark.slow
+
 @pytest.fixture
 def service(tmp_path: Path) -> Iterator[Service]:
     started = Service(tmp_path / "data", tmp_path / "service.log")

@@ -19,6 +19,7 @@ from missions.compile import compile_mission
 from missions.rules_file import load_rules, mission_sha256
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
+from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import rules_for, simulate
 from tests.planner.canal_cases import MOORED_BOAT_LAYOUTS, moored_boats_scenario, unseen_canal_scenarios
@@ -93,7 +94,7 @@ def test_missions_without_rules_fly_the_bundled_set(kind: str) -> None:
 def _metrics(scenario: Scenario, rules: FuzzyRules, seeds: tuple[int, ...]) -> list[dict]:
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], rules=[rules] * len(seeds),
                       record_pings=False)
-    return [result.metrics(b) for b in range(len(seeds))]
+    return [compute_metrics(result, b) for b in range(len(seeds))]
 
 
 def _paired(scenarios: list[Scenario], rules: FuzzyRules, seeds: tuple[int, ...]

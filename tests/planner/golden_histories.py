@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from planner.run_metrics import compute_metrics
+
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "missions" / "examples"
 GOLDEN_FILE = Path(__file__).with_name("golden_histories.json")
 SEEDS = (0, 1)
@@ -48,7 +50,7 @@ def run_digests(result: Any, b: int) -> dict[str, str]:
         "history": _sha256(result.trajectory(b)),
         "pings": _sha256(pings),
         "grid": _sha256(result.grid_occupied[b], result.grid_empty[b]),
-        "metrics": hashlib.sha256(_metrics_json(result.metrics(b)).encode()).hexdigest(),
+        "metrics": hashlib.sha256(_metrics_json(compute_metrics(result, b)).encode()).hexdigest(),
         "rows": str(int(result.n_rows[b])),
     }
 

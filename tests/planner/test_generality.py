@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner.closed_loop import H_E, H_N, H_T, H_TRACK, H_YAW
 from planner.collision_guard import GuardParams
+from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
+from planner.state import H_E, H_N, H_T, H_TRACK, H_YAW
 from planner.target_tracker import STATUS_NONE
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
@@ -33,7 +34,7 @@ def _assert_clean_runs(scenario: Scenario, seeds: tuple[int, ...], rmse_limit_m:
     """Every seed reaches the goal without a collision, within ``rmse_limit_m`` of the standoff."""
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     for b in range(len(seeds)):
-        metrics = result.metrics(b)
+        metrics = compute_metrics(result, b)
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= rmse_limit_m
@@ -146,7 +147,7 @@ def test_rounding_an_end_the_far_bank_of_the_next_reach_does_not_take_over(case:
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds],
                       rules=[rules] * len(seeds), record_pings=False)
     for b in range(len(seeds)):
-        metrics = result.metrics(b)
+        metrics = compute_metrics(result, b)
         assert metrics["reached_goal"] and metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= 2.0
 
@@ -201,7 +202,7 @@ def _assert_followed(scenario: Scenario, seeds: tuple[int, ...], min_band: float
     """Every seed keeps the track (no loss) and the follow band at least ``min_band`` of the time."""
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     for b in range(len(seeds)):
-        metrics = result.metrics(b)
+        metrics = compute_metrics(result, b)
         assert metrics["track_losses"] == 0
         assert metrics["target_band_frac"] >= min_band
     return result
@@ -217,7 +218,7 @@ def test_target_following_on_unseen_tracks(track: str, cross_current_mps: float)
     times, positions = TRACKS[track]
     scenario = target_scenario(times, positions, current_mps=(0.0, cross_current_mps))
     result = _assert_followed(scenario, (0, 1, 2), 0.8)
-    assert all(result.metrics(b)["reached_goal"] for b in range(3))
+    assert all(compute_metrics(result, b)["reached_goal"] for b in range(3))
 
 
 @pytest.mark.parametrize(("track", "sector_deg", "range_m"), [("s_curve_1.0", 180.0, 60.0),
@@ -252,9 +253,9 @@ def test_with_the_default_sonar_the_head_sweeps_the_target_while_it_is_tracked(t
     whole = simulate(replace(scenario, sonar=replace(scenario.sonar, target_scan="never")),
                      rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     for b in range(len(seeds)):
-        rmse = focused.metrics(b)["target_distance_rmse_m"]
+        rmse = compute_metrics(focused, b)["target_distance_rmse_m"]
         assert rmse <= 0.8
-        assert whole.metrics(b)["target_distance_rmse_m"] >= 2.0 * rmse
+        assert compute_metrics(whole, b)["target_distance_rmse_m"] >= 2.0 * rmse
 
 
 def test_a_full_circle_sonar_sweeps_the_target_too() -> None:
@@ -268,7 +269,7 @@ def test_a_full_circle_sonar_sweeps_the_target_too() -> None:
     _assert_followed(scenario, seeds, 0.9)
     round_and_round = simulate(replace(scenario, sonar=replace(scenario.sonar, target_scan="never")),
                                rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    assert all(round_and_round.metrics(b)["target_band_frac"] < 0.5 for b in range(len(seeds)))
+    assert all(compute_metrics(round_and_round, b)["target_band_frac"] < 0.5 for b in range(len(seeds)))
 
 
 @pytest.mark.parametrize("start_m", [(0.0, 12.0), (0.0, -12.0), (-10.0, -5.0), (-5.0, 12.0)])
@@ -297,7 +298,7 @@ def _tracks_never_lost(scenario: Scenario) -> list[np.ndarray]:
     assert math.isclose(math.degrees(scenario.sonar.sector_rad) / 2.0, HALF_SECTOR_DEG)
     seeds = (0, 1, 2)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
-    assert all(result.metrics(b)["track_losses"] == 0 for b in range(len(seeds)))
+    assert all(compute_metrics(result, b)["track_losses"] == 0 for b in range(len(seeds)))
     return [result.trajectory(b) for b in range(len(seeds))]
 
 
@@ -359,8 +360,8 @@ def test_the_vehicle_slows_to_round_the_end_of_a_wall() -> None:
     """Rounding the end of the followed bank (a 90-degree corner turning towards it), the commanded
     speed is at most the speed of the standoff's arc at full yaw rate, or half the cruise speed if
     that is more; elsewhere the rules fly faster."""
-    from planner.closed_loop import H_SPEED_CMD, H_WALL_MODE
     from planner.local_planner import ROUNDING_MIN_SPEED_FRACTION
+    from planner.state import H_SPEED_CMD, H_WALL_MODE
 
     centre, width = UNSEEN_CANALS["corner_right"]
     scenario = canal_scenario(centre, width, "starboard", current_mps=(0.2, -0.2), gust_sigma_mps=0.05)
@@ -382,8 +383,8 @@ def test_the_vehicle_is_slow_by_the_time_it_rounds_the_end_of_a_wall() -> None:
     speeds), so when the rounding begins it has shed most of the difference between the cruise and
     the rounding speed (with the first-order speed lag, e^-1 of it is left after one time constant);
     slowing only from there it would enter the rounding at cruise speed."""
-    from planner.closed_loop import H_SPEED, H_WALL_MODE
     from planner.local_planner import ROUNDING_MIN_SPEED_FRACTION
+    from planner.state import H_SPEED, H_WALL_MODE
 
     centre, width = UNSEEN_CANALS["corner_right"]
     scenario = canal_scenario(centre, width, "starboard", current_mps=(0.2, -0.2), gust_sigma_mps=0.05)
@@ -421,7 +422,7 @@ def test_a_narrow_canal_s_far_bank_is_not_taken_for_the_followed_wall_going_on()
                                      ("corner_right", "starboard", (0.0, -0.3))):
         result = _fly_narrow_corner(canal, side, current_mps)
         for b in range(result.batch_size):
-            metrics = result.metrics(b)
+            metrics = compute_metrics(result, b)
             assert metrics["reached_goal"]
             assert metrics["wall_distance_rmse_m"] <= 1.0
 
@@ -438,11 +439,11 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
     Sized to the room (``local_planner.corner_radius``: 17.6 m, flown at 1.23 m/s), and with the
     start of the narrow canal mended (below), no run over seeds 0-7 touches, and every one keeps at
     least 3.3 m of clearance (docs/RESULTS.md section 3)."""
-    from planner.closed_loop import H_SPEED_CMD, H_WALL_MODE
+    from planner.state import H_SPEED_CMD, H_WALL_MODE
 
     result = _fly_narrow_corner(canal, side, current_mps)
     for b in range(result.batch_size):
-        metrics = result.metrics(b)
+        metrics = compute_metrics(result, b)
         assert metrics["reached_goal"]
         assert metrics["collisions"] == 0
         assert metrics["wall_distance_rmse_m"] <= 1.0
@@ -468,7 +469,7 @@ def test_the_start_in_a_narrow_canal_finds_the_followed_bank_not_the_far_one(sid
                                   gust_sigma_mps=0.05)
         result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
         for b in range(len(seeds)):
-            metrics = result.metrics(b)
+            metrics = compute_metrics(result, b)
             assert metrics["reached_goal"] and metrics["collisions"] == 0
             assert metrics["min_clearance_m"] >= 3.0
             assert metrics["wall_distance_rmse_m"] <= 0.6
@@ -484,7 +485,7 @@ def test_obstacle_fields_never_seen_are_crossed_without_a_collision(field_seed: 
     seeds = (0, 1)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     for b in range(len(seeds)):
-        metrics = result.metrics(b)
+        metrics = compute_metrics(result, b)
         assert metrics["collisions"] == 0
         assert metrics["min_clearance_m"] >= scenario.vehicle.safety_radius_m
         assert metrics["reached_goal"]
@@ -495,7 +496,7 @@ def test_without_the_guard_a_decider_turns_into_an_obstacle_field_s_rocks() -> N
     scenario = clutter_scenario(1, "apf")
     unguarded = replace(scenario, planner=replace(scenario.planner, guard=GuardParams(enabled=False)))
     result = simulate(unguarded, rngs=[np.random.default_rng(s) for s in (0, 1)], record_pings=False)
-    assert sum(result.metrics(b)["collisions"] for b in range(2)) > 0
+    assert sum(compute_metrics(result, b)["collisions"] for b in range(2)) > 0
 
 
 @pytest.mark.parametrize("field_seed", range(4))

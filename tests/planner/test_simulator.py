@@ -12,6 +12,7 @@ import pytest
 from planner.errors import PlannerError
 from planner.fuzzy import fixed_rules
 from planner.metrics import METRIC_KEYS
+from planner.run_metrics import compute_metrics
 from planner.scenario import PlannerConfig, QLearningParams
 from planner.simulator import SimWorkspace, simulate
 from tests.planner.canal_cases import canal_scenario, smooth_centre
@@ -30,7 +31,7 @@ def test_same_seed_gives_identical_history_and_metrics(short_canal):
     second = simulate(short_canal, rngs=[np.random.default_rng(7)])
     np.testing.assert_array_equal(first.history, second.history)
     np.testing.assert_array_equal(first.grid_occupied, second.grid_occupied)
-    assert first.metrics() == second.metrics()
+    assert compute_metrics(first) == compute_metrics(second)
 
 
 def test_different_seeds_give_different_noise(short_canal):
@@ -43,7 +44,7 @@ def test_a_vehicle_does_not_depend_on_the_rest_of_its_batch(short_canal):
     alone = simulate(short_canal, rngs=[np.random.default_rng(5)])
     batch = simulate(short_canal, rngs=[np.random.default_rng(s) for s in (3, 5, 9)])
     np.testing.assert_array_equal(alone.trajectory(0), batch.trajectory(1))
-    assert alone.metrics(0) == batch.metrics(1)
+    assert compute_metrics(alone, 0) == compute_metrics(batch, 1)
 
 
 @pytest.mark.parametrize("chunk_steps", [1, 7, 5, 260])
@@ -118,7 +119,7 @@ def test_twins_share_their_exploration_draws_when_learning(short_canal):
 
 
 def test_metrics_have_every_key_and_are_json_safe(short_canal):
-    metrics = simulate(short_canal).metrics()
+    metrics = compute_metrics(simulate(short_canal))
     assert tuple(metrics) == METRIC_KEYS
     text = json.dumps(metrics, allow_nan=False)
     assert json.loads(text) == metrics
@@ -157,7 +158,7 @@ def test_wall_run_ends_at_the_goal():
     centre = np.array([[0.0, 0.0], [150.0, 0.0]])
     scenario = canal_scenario(centre, 20.0, "port")
     result = simulate(scenario)
-    metrics = result.metrics()
+    metrics = compute_metrics(result)
     assert metrics["reached_goal"]
     final = result.trajectory()[-1]
     goal = scenario.route.goal_m
@@ -168,7 +169,7 @@ def test_wall_run_ends_at_the_goal():
 def test_target_run_ends_with_the_track():
     times, positions = curving_track(1.0, 120.0, [(40.0, 2.0)])
     scenario = target_scenario(times, positions)
-    metrics = simulate(scenario).metrics()
+    metrics = compute_metrics(simulate(scenario))
     assert metrics["duration_s"] == pytest.approx(120.0)
     assert metrics["track_losses"] == 0
     assert metrics["reached_goal"]
@@ -237,7 +238,7 @@ def test_a_waypoint_is_reached_inside_its_circle_or_once_passed() -> None:
     inside the circle counts; so does any point past the line x = 100 square to the first leg (30 m
     to the side too), or past y = 30 on the second leg; short of those lines, outside the circle,
     does not."""
-    from planner.closed_loop import waypoint_reached
+    from planner.task_progress import waypoint_reached
 
     waypoints = np.array([[100.0, 0.0], [100.0, 30.0], [0.0, 30.0]])
     first = [((96.0, 2.0), True), ((99.9, 30.0), False), ((100.0, 30.0), True), ((120.0, -10.0), True),

@@ -16,6 +16,7 @@ from missions.bundled_rules import bundled_rules
 from missions.compile import compile_mission
 from missions.schema import load_mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS, trajectory_table
+from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
 from tests.server.api_helpers import FailingExecutor, IdleExecutor, example, short_target, wait_until_over
 
@@ -25,7 +26,7 @@ def _headless(
 ) -> tuple[dict[str, Any], np.ndarray]:
     scenario = compile_mission(load_mission(doc), planner_kind=planner, seed=seed)
     result = simulate(scenario, rngs=[np.random.default_rng(seed)], record_pings=False)
-    return result.metrics(0), trajectory_table(result, 0)
+    return compute_metrics(result, 0), trajectory_table(result, 0)
 
 
 def test_a_run_gets_the_headless_metrics_and_trajectory(client: TestClient) -> None:
@@ -76,7 +77,7 @@ def test_an_optimised_planner_without_rules_flies_the_bundled_set(client: TestCl
     assert bundled is not None
     scenario = compile_mission(load_mission(doc), seed=2)
     headless = simulate(scenario, rngs=[np.random.default_rng(2)], rules=[bundled], record_pings=False)
-    assert run["metrics"] == headless.metrics(0)
+    assert run["metrics"] == compute_metrics(headless, 0)
     assert run["metrics"] != _headless(doc, 2)[0]  # not the hand-written rules
 
 

@@ -42,6 +42,7 @@ def _stop_the_app() -> Iterator[None]:
     shutil.rmtree(_DATA, ignore_errors=True)
 
 
+@pytest.mark.slow
 @schema.parametrize()
 @settings(
     max_examples=40,

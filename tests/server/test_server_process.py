@@ -37,6 +37,7 @@ def services() -> Iterator[list[Service]]:
         service.kill_group()
 
 
+@pytest.mark.slow
 def test_kill_9_mid_job_then_restart_and_resume(tmp_path: Path, services: list[Service]) -> None:
     data, log = tmp_path / "data", tmp_path / "service.log"
     first = Service(data, log)

@@ -1,0 +1,128 @@
+"""Decide: the course and speed commanded each step, by the mission's planner kind.
+
+``reference_speed`` is the speed the task asks for (cruise; behind a tracked target, the range
+controller's). ``choose_course`` then steers by line-of-sight (ILOS on route legs) or by the local
+planner's APF/fuzzy decision (eqs 5-13, ``planner.local_planner.decide``), learning on the way with
+fuzzy Q-learning where the mission asks (eqs 21-25). ``keep_target_in_view`` turns the command into a
+water speed through the current and keeps a target inside a sector sonar's view.
+"""
+
+from __future__ import annotations
+
+import math
+
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.jit import jit, jit_phase
+from planner.local_planner import (
+    TARGET_SECTOR_SHARE,
+    bearing_ahead,
+    decide,
+    fire,
+    keep_in_sector,
+    step_reward,
+    water_speed_for_ground_speed,
+)
+from planner.q_learning import choose_candidates, td_update
+from planner.state import A_INTEGRAL, A_VG_E, A_VG_N, V_E, V_N, V_RATE, V_SPEED, V_YAW
+
+__all__ = ["reference_speed", "choose_course", "los_course", "keep_target_in_view", "SEARCH_SPEED_FRACTION"]
+
+# looking for a target not yet acquired, or lost: at least this share of the cruise speed
+SEARCH_SPEED_FRACTION = 0.5
+
+
+@jit
+def reference_speed(cfg, task, trk, vs):
+    """The speed the task asks for: cruise, or, following a target, the range controller's."""
+    v_ref = cfg[L.C_CRUISE]
+    if task != L.TASK_TARGET:
+        return v_ref
+    if trk[T.T_STATUS] == T.STATUS_NONE:
+        return SEARCH_SPEED_FRACTION * cfg[L.C_CRUISE]
+    rng_t = math.hypot(trk[T.T_N] - vs[V_N], trk[T.T_E] - vs[V_E])
+    v_t = math.hypot(trk[T.T_VN], trk[T.T_VE])
+    v_ref = v_t + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
+    if trk[T.T_STATUS] == T.STATUS_LOST:
+        # search: never park beside an estimate where nothing is seen
+        v_ref = max(v_ref, SEARCH_SPEED_FRACTION * cfg[L.C_CRUISE])
+    elif not T.velocity_known(trk):
+        # a new track's velocity is the prior's 0 until the beam's next pass, and its estimate
+        # stands still meanwhile: close in as if the target kept the vehicle's own speed (no range
+        # rate), not as if it were still (stopping short of an estimate the vehicle is drawing
+        # level with)
+        v_ref = vs[V_SPEED] + cfg[L.C_RANGE_GAIN] * (rng_t - cfg[L.C_FOLLOW_DISTANCE])
+    return min(max(v_ref, 0.0), cfg[L.C_MAX_SPEED])
+
+
+@jit_phase
+def los_course(cfg, task, vs, loop, goal, v_ref, sigma, dt_s):
+    """Line-of-sight guidance: the course at the aim point, the integral of ILOS updated on a route
+    leg (``loop[A_INTEGRAL]``)."""
+    goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal
+    aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
+    aim_e = tgt_e if task == L.TASK_TARGET and tgt_w > 0.0 else goal_e
+    course = math.atan2(aim_e - vs[V_E], aim_n - vs[V_N])
+    if has_path and sigma > 0.0:
+        look = cfg[L.C_LOOKAHEAD]
+        shifted = cross + sigma * loop[A_INTEGRAL]
+        loop[A_INTEGRAL] += dt_s * look * cross / (shifted * shifted + look * look)
+        lim = cfg[L.C_LOS_LIMIT]
+        loop[A_INTEGRAL] = min(max(loop[A_INTEGRAL], -lim), lim)
+    return course, v_ref
+
+
+@jit_phase
+def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_step, goal, waypoints, v_ref,
+                  sigma, dt_s):
+    """Course (rad) and speed (m/s) commanded by the planner ``kind`` toward ``goal`` (the tuple of
+    ``planner.local_planner.goal_geometry``) given the obstacles per sector (``SectorScratch``) and
+    the ``wall`` estimate; ``rules`` this vehicle's rule base (``RuleArrays``), ``fuzzy`` the
+    decider's scratch (``RuleScratch``), ``draws.explore[k_step]`` the step's exploration draws."""
+    vs = veh.vs
+    if kind == L.KIND_LOS:
+        return los_course(cfg, task, vs, veh.loop, goal, v_ref, sigma, dt_s)
+    goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, _has_path = goal
+    pos_n = vs[V_N]
+    pos_e = vs[V_E]
+    if task == L.TASK_TARGET:
+        task_distance = abs(math.hypot(tgt_n - pos_n, tgt_e - pos_e) - cfg[L.C_FOLLOW_DISTANCE])
+    else:
+        task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
+    if kind == L.KIND_FUZZY:
+        fire(cfg, vs[V_SPEED], task_distance, sectors.distance_m, fuzzy.inputs, fuzzy.firing, rules.centres,
+             rules.widths)
+        if cfg[L.C_QL_ENABLED] > 0.5:
+            # fuzzy Q-learning (eqs 21-25): learn from the step just flown, then choose
+            reward = step_reward(cfg, task, wall, cross, tgt_n - pos_n, tgt_e - pos_e, tgt_w, vs[V_RATE])
+            td_update(veh.q_learning, fuzzy.firing, reward, cfg[L.C_QL_GAMMA], cfg[L.C_QL_STEP])
+            choose_candidates(veh.q_learning, fuzzy.firing, cfg[L.C_QL_EPSILON], draws.explore[k_step],
+                              fuzzy.choice)
+    return decide(cfg, pos_n, pos_e, vs[V_YAW], vs[V_SPEED], goal_n, goal_e, tgt_n, tgt_e, tgt_w,
+                  sectors.distance_m, sectors.north_m, sectors.east_m, fuzzy.firing, rules.consequents,
+                  fuzzy.choice, rules.scales, v_ref, sectors.field)
+
+
+@jit
+def keep_target_in_view(cfg, trk, loop, vs, course_rad, speed_cmd_mps, v_ref, current_n, current_e):
+    """Following a tracked target: the water speed that makes the commanded ground speed through the
+    current (or stop and drift when too close), and a course that keeps the target inside a sector
+    sonar's view. Returns ``(course, speed)``."""
+    if trk[T.T_STATUS] == T.STATUS_NONE:
+        return course_rad, speed_cmd_mps
+    if v_ref > 0.0:
+        speed_cmd_mps = water_speed_for_ground_speed(course_rad, speed_cmd_mps, current_n, current_e,
+                                                     cfg[L.C_MAX_SPEED])
+    else:
+        # too close to a target that is not drawing away: stop and drift (the vehicle cannot back
+        # off; stemming the current along a course at the target would close in on it)
+        speed_cmd_mps = 0.0
+    if cfg[L.C_FULL_CIRCLE] < 0.5:
+        # a sector sonar sees the target only so far off the bow: crabbing into a cross current, or
+        # turning after a target that turns, must not take the bow away from it (by the time the bow
+        # has followed the heading: the heading loop's time constant)
+        bearing = bearing_ahead(trk[T.T_N] - vs[V_N], trk[T.T_E] - vs[V_E], trk[T.T_VN] - loop[A_VG_N],
+                                trk[T.T_VE] - loop[A_VG_E], 1.0 / cfg[L.C_HEADING_GAIN])
+        course_rad = keep_in_sector(course_rad, speed_cmd_mps, current_n, current_e, bearing,
+                                    TARGET_SECTOR_SHARE * cfg[L.C_HALF_SECTOR])
+    return course_rad, speed_cmd_mps

@@ -1,0 +1,168 @@
+"""Perceive the followed wall each step, and what it asks of the speed (wall-following tasks).
+
+``perceive_wall`` fits the wall from the usable points (``planner.perception.estimate_wall``),
+keeps rounding an end when a wall far across the water would turn the vehicle back, turns the
+reference towards the wall no faster than the vehicle can and only into water the grid has seen,
+and remembers the last line (dead reckoning on it for a while) when the sonar has lost it. The loop
+state keeps the last line (``A_WALL_*``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from planner import config_layout as L
+from planner.jit import jit, jit_phase
+from planner.local_planner import CORNER_RADIUS_FACTOR, corner_speed
+from planner.perception import (
+    W_DIST,
+    W_E,
+    W_FOUND,
+    W_N,
+    W_NE,
+    W_NEXT,
+    W_NN,
+    W_ROUNDING,
+    W_TE,
+    W_TN,
+    estimate_wall,
+    hold_unseen_turn,
+    keep_rounding,
+    limit_wall_turn,
+    remember_wall,
+    wall_ends_within,
+)
+from planner.state import (
+    A_WALL_E,
+    A_WALL_N,
+    A_WALL_NE,
+    A_WALL_NN,
+    A_WALL_ROUNDING,
+    A_WALL_T,
+    V_E,
+    V_N,
+    V_SPEED,
+    V_YAW,
+    WALL_MODE_CORNER,
+    WALL_MODE_LINE,
+    WALL_MODE_NONE,
+    WALL_MODE_ROUNDING,
+    WALL_MODE_SLOWING,
+)
+
+__all__ = ["perceive_wall", "wall_end_ahead", "wall_speed_limit", "wall_mode", "wall_sensed_m",
+           "WALL_TURN_RATE_FRACTION", "ROUNDING_HANDOVER_STANDOFFS"]
+
+WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
+# rounding an end, a new line further off than this many standoffs, and leading back the way the
+# vehicle came, does not take over
+ROUNDING_HANDOVER_STANDOFFS = 2.5
+
+
+@jit_phase
+def _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e):
+    """``estimate_wall`` from the step's usable points ``pts`` into ``ws.wall``; returns whether the
+    wall memory still holds the last line."""
+    # look for a corner ahead early enough to round it on its arc
+    turn_radius = max(vs[V_SPEED], 0.5) / cfg[L.C_MAX_YAW_RATE]
+    anticipation = cfg[L.C_LOOKAHEAD] + 2.0 * CORNER_RADIUS_FACTOR * turn_radius
+    reach = cfg[L.C_WALL_DISTANCE] + anticipation + 2.0
+    has_prev = t_s - ax[A_WALL_T] <= cfg[L.C_WALL_MEMORY]
+    # no hysteresis while rounding an end point: a wall further on may take over
+    penalty = 0.0 if ax[A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
+    estimate_wall(pts.north_m, pts.east_m, pts.distance_m, n_use, vs[V_N], vs[V_E], vs[V_YAW], course_n,
+                  course_e, cfg[L.C_SIDE], cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW],
+                  has_prev, ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], penalty, grid.occupied,
+                  grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], ws.wall, ws.fit_member,
+                  ws.ahead_line, ws.front_dist, ws.score)
+    return has_prev
+
+
+@jit_phase
+def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course_e):
+    """The followed wall at ``t_s`` into ``ws.wall`` (``W_*``) from the usable points ``pts`` (the
+    first ``n_use``), vehicle state ``vs``, course over ground ``(course_n, course_e)``; updates the
+    last line kept in the loop state ``ax``."""
+    wall = ws.wall
+    pos_n = vs[V_N]
+    pos_e = vs[V_E]
+    side = cfg[L.C_SIDE]
+    has_prev = _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e)
+    if (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5
+            and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
+            and wall[W_TN] * course_n + wall[W_TE] * course_e < 0.0):
+        # rounding an end, a wall far across the water that would turn the vehicle back is not the
+        # followed one going on (at an acute corner the inner bank beyond the end hides behind it, and
+        # the far bank of the next reach is the nearest wall on the followed side; the bank behind a
+        # moored boat runs on the way the vehicle goes): round the end on
+        keep_rounding(ax[A_WALL_N], ax[A_WALL_E], pos_n, pos_e, side, wall)
+    if wall[W_FOUND] > 0.5:
+        if has_prev:
+            # the reference turns towards the wall side no faster than the vehicle can, also when the
+            # anchor jumps to another line (a line fitted through the aft arc of a boat moored along
+            # the wall runs across the canal into the bank behind it)
+            limit_wall_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side,
+                            WALL_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE] * dt_s, pos_n, pos_e)
+            # and, once the sonar has swept its sector twice, only into water it has seen; sooner too
+            # when it rounds the end of the wall seen so far: a slow sonar (a full circle at 100 m
+            # takes 27 s) has not looked ahead again since the start, and the wall there is unseen,
+            # not ended
+            if t_s >= cfg[L.C_WALL_SEARCH_S] or wall[W_ROUNDING] > 0.5:
+                hold_unseen_turn(wall, ax[A_WALL_NN], ax[A_WALL_NE], side, pos_n, pos_e,
+                                 cfg[L.C_WALL_DISTANCE], cfg[L.C_LOOKAHEAD], grid.occupied, grid.empty,
+                                 cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL])
+        ax[A_WALL_N] = wall[W_N]
+        ax[A_WALL_E] = wall[W_E]
+        ax[A_WALL_NN] = wall[W_NN]
+        ax[A_WALL_NE] = wall[W_NE]
+        ax[A_WALL_T] = t_s
+        ax[A_WALL_ROUNDING] = wall[W_ROUNDING]
+    elif has_prev:
+        # dead reckoning on the last line for a while
+        remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
+
+
+@jit_phase
+def wall_end_ahead(cfg, vs, grid, pts, n_use, wall, rounding_speed_mps):
+    """Whether the vehicle slows to round an end of the ``wall``: rounding one now, or one ahead within
+    the distance the speed lag needs to come down to the rounding speed (about two time constants)."""
+    if wall[W_FOUND] < 0.5:
+        return False
+    if wall[W_ROUNDING] > 0.5:
+        return True
+    if wall[W_NEXT] < 0.5 and vs[V_SPEED] > rounding_speed_mps:
+        brake_m = cfg[L.C_SPEED_TAU] * (vs[V_SPEED] + rounding_speed_mps)
+        return wall_ends_within(pts.north_m, pts.east_m, n_use, wall, vs[V_N], vs[V_E], brake_m,
+                                grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL],
+                                cfg[L.C_OCC_BELIEF])
+    return False
+
+
+@jit
+def wall_speed_limit(cfg, is_wall_task, wall, slow_for_end, rounding_speed_mps, speed_cmd_mps):
+    """The speed command under the wall's limits: round the end of a wall at the standoff no faster
+    than the vehicle can turn on that arc; at a corner ahead whose arc the room inside it tightens,
+    no faster than flies that arc."""
+    if slow_for_end:
+        return min(speed_cmd_mps, rounding_speed_mps)
+    if is_wall_task and wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5:
+        return min(speed_cmd_mps, corner_speed(cfg, wall))
+    return speed_cmd_mps
+
+
+@jit
+def wall_mode(wall, slow_for_end):
+    """The history's ``wall_mode`` of a step (``planner.state.WALL_MODE_*``)."""
+    if wall[W_FOUND] > 0.5:
+        if wall[W_NEXT] > 0.5:
+            return WALL_MODE_CORNER
+        if wall[W_ROUNDING] > 0.5:
+            return WALL_MODE_ROUNDING
+        return WALL_MODE_SLOWING if slow_for_end else WALL_MODE_LINE
+    return WALL_MODE_NONE
+
+
+@jit
+def wall_sensed_m(wall):
+    """The sensed distance to the followed wall (nan when none)."""
+    return wall[W_DIST] if wall[W_FOUND] > 0.5 else math.nan
