@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import pickle
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,8 @@ from planner.sim_result import SimProgress, SimResult
 from planner.state import (
     A_DONE,
     A_DONE_STEP,
+    A_GUST_E,
+    A_GUST_N,
     A_HEAD_DIR,
     A_N_PINGS,
     A_NEXT_PING,
@@ -397,41 +400,75 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
         base = rules_for(scenario)
         rules = [base] * n_vehicles if base is not None else [fixed_rules()] * n_vehicles
     centres, widths, consequents = _stack_rules(rules)
-
     layout = grid_layout_for(scenario)
     cfg = pack_config(scenario, layout)
-    world, sonar, sim = scenario.world, scenario.sonar, scenario.sim
-    index = build_segment_index(world.segments, sonar.range_m)
-    n_steps = sim.n_steps
-    slots = int(math.ceil(sim.dt_s / sonar.ping_period_s)) + 1
-    capacity = int(min(max(math.ceil(2.5 * sonar.sector_rad / sonar.step_rad), 64), 512))
+    batch = _initial_state(scenario, n_vehicles, centres.shape[1])
+    sources = _stream_sources(rngs)
+    _start_gusts(batch.loop, rngs, sources, scenario.current.gust.sigma_mps)
+    grid = _batch_grid(layout, n_vehicles, workspace)
+    records = _records(scenario, batch.vehicle, record_pings, workspace)
+    route, env, current = _inputs(scenario)
+    rule_arrays = RuleArrays(centres, widths, consequents, CANDIDATE_SCALES)
+    flight = _Flight(cfg, batch, grid, route, env, current, rule_arrays, records)
+    step, stopped = _fly(flight, rngs, sources, n_steps=scenario.sim.n_steps, slots=_ping_slots(scenario),
+                         chunk_steps=chunk_steps, on_frame=on_frame)
+    mark_kernels_compiled("serial" if n_vehicles == 1 else "parallel")
+    _share_final_states(rngs, sources)
+    return _result(scenario, flight, layout, step, stopped, workspace)
 
+
+def _ping_slots(scenario: Scenario) -> int:
+    """Pings a step can hold at most (the draws per step and vehicle)."""
+    return int(math.ceil(scenario.sim.dt_s / scenario.sonar.ping_period_s)) + 1
+
+
+def _initial_state(scenario: Scenario, n_vehicles: int, n_rules: int) -> BatchState:
+    """The batch's state rows at the start (``planner.state``): every vehicle at the start pose."""
     start = scenario.start
+    sonar = scenario.sonar
     vstate = np.zeros((n_vehicles, N_VEHICLE))
     vstate[:, V_N], vstate[:, V_E] = start.position_m
     vstate[:, V_YAW] = start.yaw_rad
     vstate[:, V_SPEED] = min(start.speed_mps, scenario.vehicle.max_speed_mps)
-    aux = np.zeros((n_vehicles, N_LOOP))
-    aux[:, A_HEAD_DIR] = 1.0
-    aux[:, A_WALL_T] = -math.inf
-    aux[:, A_NEXT_PING] = 0.0
-    aux[:, A_VG_N] = vstate[:, V_SPEED] * math.cos(start.yaw_rad)
-    aux[:, A_VG_E] = vstate[:, V_SPEED] * math.sin(start.yaw_rad)
-    gust = scenario.current.gust
-    track = np.zeros((n_vehicles, T.N_TRACK))
-    # m(O), m(E) and the last ping that touched a cell, side by side: one cache line per cell visit
-    # (zeros: untouched pages stay unallocated; ping ids start at 1)
+    loop = np.zeros((n_vehicles, N_LOOP))
+    loop[:, A_HEAD_DIR] = 1.0
+    loop[:, A_WALL_T] = -math.inf
+    loop[:, A_NEXT_PING] = 0.0
+    loop[:, A_VG_N] = vstate[:, V_SPEED] * math.cos(start.yaw_rad)
+    loop[:, A_VG_E] = vstate[:, V_SPEED] * math.sin(start.yaw_rad)
+    capacity = int(min(max(math.ceil(2.5 * sonar.sector_rad / sonar.step_rad), 64), 512))
+    return BatchState(vstate, loop, np.zeros((n_vehicles, T.N_TRACK)), np.zeros((n_vehicles, capacity, 3)),
+                      np.zeros((n_vehicles, 2), dtype=np.int64),
+                      np.zeros((n_vehicles, q_state_size(n_rules))))
+
+
+def _start_gusts(loop: NDArray[np.float64], rngs: Sequence[np.random.Generator], sources: NDArray[np.int64],
+                 sigma_mps: float) -> None:
+    """The gust's stationary start, drawn by each vehicle's stream (shared streams share it)."""
+    for b, rng in enumerate(rngs):
+        if sources[b] == b:
+            loop[b, A_GUST_N:A_GUST_E + 1] = sigma_mps * rng.standard_normal(2)
+        else:
+            loop[b, A_GUST_N:A_GUST_E + 1] = loop[sources[b], A_GUST_N:A_GUST_E + 1]
+
+
+def _batch_grid(layout: GridLayout, n_vehicles: int, workspace: SimWorkspace | None) -> BatchGrid:
+    """The batch's grids: m(O), m(E) and the last ping that touched a cell, side by side (one cache
+    line per cell visit; zeros: untouched pages stay unallocated, ping ids start at 1)."""
     grid_shape = (n_vehicles, *layout.shape, 3)
     if workspace is not None:
         grid, dirty = workspace.take_grid(grid_shape)
     else:
         grid = np.zeros(grid_shape)
         dirty = np.zeros((n_vehicles, *dirty_map_shape(layout.shape)), dtype=np.uint8)
-    grid_occ = grid[..., 0]
-    grid_emp = grid[..., 1]
-    stamp = grid[..., 2]
-    points = np.zeros((n_vehicles, capacity, 3))
-    pmeta = np.zeros((n_vehicles, 2), dtype=np.int64)
+    return BatchGrid(grid[..., 0], grid[..., 1], grid[..., 2], dirty)
+
+
+def _records(scenario: Scenario, vstate: NDArray[np.float64], record_pings: bool,
+             workspace: SimWorkspace | None) -> Records:
+    """The history (row 0 the start) and the ping rows (none unless ``record_pings``)."""
+    n_vehicles = vstate.shape[0]
+    n_steps = scenario.sim.n_steps
     history_shape = (n_vehicles, n_steps + 1, N_HISTORY)
     history = (workspace.take_history(history_shape) if workspace is not None
                else np.full(history_shape, np.nan))
@@ -439,80 +476,101 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     history[:, 0, H_N:H_N + N_VEHICLE] = vstate  # north, east, yaw, speed, yaw rate: as the vehicle state
     history[:, 0, H_TRACK] = 0.0  # track status: none
     history[:, 0, H_WALL_MODE] = 0.0
-    pings = np.full((n_vehicles, (n_steps * slots) if record_pings else 0, N_PING), np.nan)
+    pings = np.full((n_vehicles, (n_steps * _ping_slots(scenario)) if record_pings else 0, N_PING), np.nan)
+    return Records(history, pings, record_pings)
+
+
+def _inputs(scenario: Scenario) -> tuple[RouteArrays, Environment, CurrentArrays]:
+    """What every vehicle reads: the route, the world the sonar sees, the current field."""
+    world = scenario.world
+    index = build_segment_index(world.segments, scenario.sonar.range_m)
     task = scenario.task
     if isinstance(task, TargetFollowingTask):
-        has_target = True
-        tgt_times, tgt_pos = task.target.times_s, task.target.positions_m
+        has_target, tgt_times, tgt_pos = True, task.target.times_s, task.target.positions_m
     else:
-        has_target = False
-        tgt_times, tgt_pos = np.zeros(1), np.zeros((1, 2))
+        has_target, tgt_times, tgt_pos = False, np.zeros(1), np.zeros((1, 2))
     cur = scenario.current
-    start_pos = np.asarray(start.position_m, dtype=np.float64)
-    sources = _stream_sources(rngs)
-    drawing, streams = _stream_rows(sources)
-    for b, rng in enumerate(rngs):  # stationary start of the gust
-        aux[b, 0:2] = gust.sigma_mps * rng.standard_normal(2) if sources[b] == b else aux[sources[b], 0:2]
+    return (RouteArrays(scenario.route.waypoints_m, np.asarray(scenario.start.position_m, dtype=np.float64)),
+            Environment(world.segments, index.meta, index.starts, index.items, world.circles, has_target,
+                        tgt_times, tgt_pos),
+            CurrentArrays(cur.times_s, cur.origin_m, cur.cell_m, cur.north_mps, cur.east_mps))
 
-    learning = cfg[L.C_QL_ENABLED] > 0.5
-    n_rules = centres.shape[1]
-    qstate = np.zeros((n_vehicles, q_state_size(n_rules)))
-    stopped = False
-    step = 0
-    # Random numbers are drawn per block of CHUNK_STEPS steps whatever ``chunk_steps`` is, so the
-    # frame rate a caller asks for never changes a run (same mission and seed, same result).
-    # Each call of the kernel re-checks its obstacle points on the grid's once-a-second schedule
-    # only from a step on that schedule: frames come every chunk_steps rounded up to a multiple of it.
+
+@dataclass(frozen=True)
+class _Flight:
+    """What ``advance`` flies: the packed config and the batch's bundles (``planner.state``)."""
+
+    cfg: NDArray[np.float64]
+    batch: BatchState
+    grid: BatchGrid
+    route: RouteArrays
+    env: Environment
+    current: CurrentArrays
+    rules: RuleArrays
+    records: Records
+
+
+def _fly(flight: _Flight, rngs: Sequence[np.random.Generator], sources: NDArray[np.int64], *, n_steps: int,
+         slots: int, chunk_steps: int, on_frame: FrameCallback | None) -> tuple[int, bool]:
+    """Advance the batch until every vehicle is done, the mission's time is up or ``on_frame`` says
+    stop; returns the steps flown and whether it was stopped.
+
+    Random numbers are drawn per block of CHUNK_STEPS steps whatever ``chunk_steps`` is, so the
+    frame rate a caller asks for never changes a run (same mission and seed, same result). Each call
+    of the kernel re-checks its obstacle points on the grid's once-a-second schedule only from a
+    step on that schedule: frames come every chunk_steps rounded up to a multiple of it.
+    """
     chunk_steps = max(VALIDITY_EVERY_STEPS, -(-chunk_steps // VALIDITY_EVERY_STEPS) * VALIDITY_EVERY_STEPS)
-    batch = BatchState(vstate, aux, track, points, pmeta, qstate)
-    batch_grid = BatchGrid(grid_occ, grid_emp, stamp, dirty)
-    route = RouteArrays(scenario.route.waypoints_m, start_pos)
-    env = Environment(world.segments, index.meta, index.starts, index.items, world.circles, has_target,
-                      tgt_times, tgt_pos)
-    current = CurrentArrays(cur.times_s, cur.origin_m, cur.cell_m, cur.north_mps, cur.east_mps)
-    rule_arrays = RuleArrays(centres, widths, consequents, CANDIDATE_SCALES)
-    records = Records(history, pings, record_pings)
-    block_start, block_len = 0, 0
+    learning = flight.cfg[L.C_QL_ENABLED] > 0.5
+    n_explore = 2 * flight.rules.centres.shape[1]
+    drawing, streams = _stream_rows(sources)
+    loop = flight.batch.loop
+    step, block_start, block_len = 0, 0, 0
     noise = uniform = gust_noise = explore = np.empty((drawing.shape[0], 0, 0))
-    no_explore = np.zeros((drawing.shape[0], 1, 2 * n_rules))
+    no_explore = np.zeros((drawing.shape[0], 1, n_explore))
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore = _draw_block(rngs, drawing, block_len, slots, 2 * n_rules,
+            noise, uniform, gust_noise, explore = _draw_block(rngs, drawing, block_len, slots, n_explore,
                                                               learning)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         draws = Draws(streams, np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
                       np.ascontiguousarray(gust_noise[:, lo:hi]),
                       np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore)
-        advance(step, chunk, cfg, batch, batch_grid, route, env, current, rule_arrays, draws, records)
+        advance(step, chunk, flight.cfg, flight.batch, flight.grid, flight.route, flight.env, flight.current,
+                flight.rules, draws, flight.records)
         step += chunk
-        done = aux[:, A_DONE] > 0.5
+        done = loop[:, A_DONE] > 0.5
         if on_frame is not None:
-            keep_going = on_frame(SimProgress(step, n_steps, history, grid_occ, grid_emp, done))
-            if keep_going is False:
-                stopped = True
-                break
+            progress = SimProgress(step, n_steps, flight.records.history, flight.grid.occupied,
+                                   flight.grid.empty, done)
+            if on_frame(progress) is False:
+                return step, True
         if np.all(done):
             break
+    return step, False
 
-    mark_kernels_compiled("serial" if n_vehicles == 1 else "parallel")
-    _share_final_states(rngs, sources)
-    done = aux[:, A_DONE] > 0.5
-    last_row = np.where(done, aux[:, A_DONE_STEP], float(step)).astype(np.int64)
-    n_rows = last_row + 1
+
+def _result(scenario: Scenario, flight: _Flight, layout: GridLayout, step: int, stopped: bool,
+            workspace: SimWorkspace | None) -> SimResult:
+    """The ``SimResult`` of a flown batch."""
+    batch, records = flight.batch, flight.records
+    loop, track = batch.loop, batch.track
+    done = loop[:, A_DONE] > 0.5
+    n_rows = np.where(done, loop[:, A_DONE_STEP], float(step)).astype(np.int64) + 1
     if workspace is not None:
         workspace.note_history_rows(int(n_rows.max()))
-    n_pings = aux[:, A_N_PINGS].astype(np.int64)
-    if isinstance(task, TargetFollowingTask):
+    n_pings = loop[:, A_N_PINGS].astype(np.int64)
+    if isinstance(scenario.task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
     else:
         reached = done
+    pings = ([records.pings[b, : n_pings[b]] for b in range(loop.shape[0])] if records.record_pings else None)
     return SimResult(
-        scenario=scenario, history=history, n_rows=n_rows,
-        pings=[pings[b, : n_pings[b]] for b in range(n_vehicles)] if record_pings else None,
-        grid_layout=layout, grid_occupied=grid_occ, grid_empty=grid_emp,
+        scenario=scenario, history=records.history, n_rows=n_rows, pings=pings, grid_layout=layout,
+        grid_occupied=flight.grid.occupied, grid_empty=flight.grid.empty,
         track_losses=track[:, T.T_LOSSES].astype(np.int64), reached_goal=reached, stopped=stopped,
-        final_state={"vehicle": vstate, "aux": aux, "track": track, "points": points, "point_meta": pmeta,
-                     "config": cfg, "q_learning": qstate},
+        final_state={"vehicle": batch.vehicle, "aux": loop, "track": track, "points": batch.points,
+                     "point_meta": batch.point_meta, "config": flight.cfg, "q_learning": batch.q_learning},
     )
