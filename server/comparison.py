@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import wilcoxon
 
 from missions.compile import compile_mission
 from missions.schema import Mission
@@ -94,6 +93,8 @@ def summarise_planners(runs: Mapping[str, Sequence[dict[str, Any]]], task_kind: 
             pairs = [(a, b) for a, b in zip(ours, base, strict=True) if a is not None and b is not None]
             diffs = [a - b for a, b in pairs]
             if len(pairs) >= 5 and any(d != 0.0 for d in diffs):
+                from scipy.stats import wilcoxon  # here: scipy.stats takes a second to import
+
                 p_value = float(wilcoxon([a for a, _ in pairs], [b for _, b in pairs]).pvalue)
         summaries.append(PlannerSummary(kind, list(per_seed), median, iqr, p_value))
     return summaries
