@@ -36,6 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CANAL = ROOT / "missions" / "examples" / "canal_wall_following.json"
 TARGET = ROOT / "missions" / "examples" / "target_following.json"
 BASELINE_HORIZON_S = 20.0
+DOC = ROOT / "docs" / "closed_loop.md"
+DOC_BEGIN, DOC_END = "<!-- table: bench/closed_loop.py --doc -->", "<!-- end of table -->"
 
 
 # --------------------------------------------------------------------------------------------- helpers
@@ -157,6 +159,8 @@ def _table(rows: list[tuple[str, str, str, str]]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 repeat instead of 3")
+    parser.add_argument("--doc", action="store_true",
+                        help=f"also rewrite the table in {DOC.relative_to(ROOT)}")
     parser.add_argument("--_nojit-worker", nargs=2, type=int, metavar=("BATCH", "REPEATS"),
                         help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -252,6 +256,22 @@ def main() -> None:
                                       ("short B=1", s1), ("short B=4", s4),
                                       ("nojit B=1", b1), ("nojit B=4", b4)]))
     print(f"CLI warm wall times (s): {[round(t, 3) for t in cli['warm_all_s']]}")
+    if args.doc:
+        machine = (f"{platform.machine()}, {len(os.sched_getaffinity(0))} cores, numba {numba.__version__}, "
+                   f"load {load0[0]:.2f}-{load1[0]:.2f}, {repeats} repeat(s)")
+        _write_doc(rows, machine)
+
+
+def _write_doc(rows: list[tuple[str, str, str, str]], machine: str) -> None:
+    """Replace the table between the markers of docs/closed_loop.md with this run's."""
+    text = DOC.read_text()
+    head, rest = text.split(DOC_BEGIN, 1)
+    _, tail = rest.split(DOC_END, 1)
+    lines = ["", f"Measured by `bench/closed_loop.py --doc` ({machine}):", "",
+             "| figure | value | plain-Python baseline | ratio |", "|---|---|---|---|"]
+    lines += [f"| {r[0].strip()} | {r[1]} | {r[2]} | {r[3]} |" for r in rows]
+    DOC.write_text(head + DOC_BEGIN + "\n".join(lines) + "\n\n" + DOC_END + tail)
+    print(f"wrote {DOC.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -47,7 +47,14 @@ from planner.local_planner import (
     heading_for_course,
     sector_obstacles,
 )
-from planner.occupancy_grid import MAX_RAYS_PER_PING, PING_BLOCK_CELLS, PING_MASS_ROWS, fuse_ping, ray_starts
+from planner.occupancy_grid import (
+    MAX_RAYS_PER_PING,
+    PING_BLOCK_CELLS,
+    PING_MASS_ROWS,
+    BeamModel,
+    fuse_ping,
+    ray_starts,
+)
 from planner.perception import N_SECTORS, N_WALL, W_FOUND, recheck_points, usable_points
 from planner.recorder import record_ping, record_step
 from planner.sonar import steer_head
@@ -104,6 +111,8 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, grid, env, ping, grid_ok, draws, r
     time (docs/RESULTS.md section 7)."""
     ax = veh.loop
     noise, uniform = draws.noise, draws.uniform
+    model = BeamModel(cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_SONAR_RANGE],
+                      cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
     slot = 0
     t_end = t_s + dt_s
     while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[1]:
@@ -120,11 +129,9 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, grid, env, ping, grid_ok, draws, r
         if not dropout:
             has_return = best < math.inf
             sonar_range = cfg[L.C_SONAR_RANGE]
-            fuse_ping(grid.occupied, grid.empty, grid.stamp, int(ax[A_PING_ID]), cfg[L.C_GRID_N0],
-                      cfg[L.C_GRID_E0], cfg[L.C_CELL], s_n, s_e, axis, axis_n, axis_e,
-                      measured if has_return else sonar_range, has_return, not best_target, sonar_range,
-                      cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT], grid.dirty,
-                      ping.ray_starts, ping.cells, ping.masses)
+            fuse_ping(grid, model, int(ax[A_PING_ID]), s_n, s_e, axis, axis_n, axis_e,
+                      measured if has_return else sonar_range, has_return, not best_target, ping.ray_starts,
+                      ping.cells, ping.masses)
             perceive_echo(cfg, veh, grid, grid_ok, tp, s_n, s_e, axis_n, axis_e, measured, has_return,
                           best_target)
         if records.record_pings:

@@ -17,6 +17,7 @@ Dempster's rule. A return classified as the tracked target contributes region II
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,15 +27,20 @@ from planner.errors import PlannerError
 from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
-__all__ = ["GridLayout", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts", "MAX_RAYS_PER_PING",
-           "PING_BLOCK_CELLS", "PING_MASS_ROWS", "cell_of", "believed_occupied", "seen_empty",
-           "SEEN_EMPTY_MASS", "occupied_near", "TILE_CELLS", "dirty_map_shape", "clear_dirty_tiles"]
+__all__ = ["GridLayout", "BeamModel", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts",
+           "MAX_RAYS_PER_PING", "PING_BLOCK_CELLS", "PING_MASS_ROWS", "cell_of", "believed_occupied",
+           "seen_empty", "SEEN_EMPTY_MASS", "occupied_near", "TILE_CELLS", "dirty_map_shape",
+           "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
 PING_BLOCK_CELLS = 1024  # fuse_ping's scratch: cells collected before their evidence is computed
 PING_MASS_ROWS = 8  # the rows of fuse_ping's float scratch (see _fuse_cells)
 TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cells
 SEEN_EMPTY_MASS = 0.3  # m(E) from which a cell counts as water the sonar has seen (``seen_empty``)
+# what a ping is fused with: the grid's origin (north, east) and cell side, and the inverse sensor
+# model's sonar range, half beam width, region-I tolerance, cap on m(O) and discount of old evidence
+BeamModel = namedtuple("BeamModel", ["origin_n", "origin_e", "cell_m", "sonar_range_m", "half_beam_rad",
+                                     "tolerance_m", "max_occupied", "discount"])
 
 
 def dirty_map_shape(grid_shape: tuple[int, int]) -> tuple[int, int]:
@@ -132,31 +138,29 @@ def ray_starts(half_beam_rad, cell_m, out):
 
 
 @jit
-def update_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m,
-                sensor_n, sensor_e, axis_rad, measured_m, has_return, occupied_evidence,
-                sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount, dirty):
-    """Fuse one ping into the grid ``(H, W)`` arrays in place; returns the number of cells updated.
+def update_ping(grid, model, ping_id, sensor_n, sensor_e, axis_rad, measured_m, has_return,
+                occupied_evidence):
+    """Fuse one ping into the grid (``planner.state.GridRows``: ``(H, W)`` masses and stamps, the
+    dirty tiles) in place, with the geometry and sensor model ``model`` (``BeamModel``); returns the
+    number of cells updated.
 
     ``measured_m`` is the reported range (used when ``has_return``); without a return the beam is
-    free to ``sonar_range_m`` (region II only). ``occupied_evidence`` False suppresses region I.
-    ``dirty (TI, TJ)`` (``dirty_map_shape``) gets a 1 for the tile of every cell written, so a grid
+    free to the sonar's range (region II only). ``occupied_evidence`` False suppresses region I.
+    ``grid.dirty (TI, TJ)`` (``dirty_map_shape``) gets a 1 for the tile of every cell written, so a grid
     reused for the next episode is reset tile by tile, not whole (``clear_dirty_tiles``).
     ``fuse_ping`` is the same with its tables and scratch space given (the simulator's step loop).
     """
     starts = np.empty((MAX_RAYS_PER_PING, MAX_RAYS_PER_PING))
-    ray_starts(half_beam_rad, cell_m, starts)
+    ray_starts(model.half_beam_rad, model.cell_m, starts)
     cells = np.empty((2, PING_BLOCK_CELLS), dtype=np.int64)
     masses = np.empty((PING_MASS_ROWS, PING_BLOCK_CELLS))
-    return fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, sensor_n, sensor_e,
-                     axis_rad, math.cos(axis_rad), math.sin(axis_rad), measured_m, has_return,
-                     occupied_evidence, sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount,
-                     dirty, starts, cells, masses)
+    return fuse_ping(grid, model, ping_id, sensor_n, sensor_e, axis_rad, math.cos(axis_rad),
+                     math.sin(axis_rad), measured_m, has_return, occupied_evidence, starts, cells, masses)
 
 
 @jit
-def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, sensor_n, sensor_e, axis_rad,
-              axis_n, axis_e, measured_m, has_return, occupied_evidence, sonar_range_m, half_beam_rad,
-              tolerance_m, max_occupied, discount, dirty, starts, cells, masses):
+def fuse_ping(grid, model, ping_id, sensor_n, sensor_e, axis_rad, axis_n, axis_e, measured_m, has_return,
+              occupied_evidence, starts, cells, masses):
     """``update_ping`` given ``axis_n, axis_e`` (cos and sin of the axis), the ``ray_starts`` table
     ``starts`` and scratch space ``cells (2, C)`` int, ``masses (PING_MASS_ROWS, C)`` (other shapes are
     refused: compiled code does not check its indices).
@@ -169,6 +173,9 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
     """
     if masses.shape[0] != PING_MASS_ROWS or cells.shape[0] != 2 or cells.shape[1] != masses.shape[1]:
         raise ValueError("fuse_ping: scratch space of the wrong shape")
+    grid_occ, grid_emp, stamp = grid.occupied, grid.empty, grid.stamp
+    origin_n, origin_e, cell_m = model.origin_n, model.origin_e, model.cell_m
+    sonar_range_m, half_beam_rad, tolerance_m = model.sonar_range_m, model.half_beam_rad, model.tolerance_m
     n_i, n_j = grid_occ.shape
     u_n_i = np.uint64(n_i)
     u_n_j = np.uint64(n_j)
@@ -231,9 +238,8 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
                 stamp[ui, uj] = ping_id  # collected (_fuse_cells restores the old stamp if it writes nothing)
                 n_new += 1
                 if n_new == capacity:
-                    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, cell_m,
-                                           axis_n, axis_e, measured_m, has_return, occupied_evidence,
-                                           sonar_range_m, half_beam_rad, tolerance_m, max_occupied, discount)
+                    updated += _fuse_cells(grid, model, n_new, cells, masses, axis_n, axis_e, measured_m,
+                                           has_return, occupied_evidence)
                     n_new = 0
             if t_max_i < t_max_j:
                 t_cell = t_max_i
@@ -243,22 +249,22 @@ def fuse_ping(grid_occ, grid_emp, stamp, ping_id, origin_n, origin_e, cell_m, se
                 t_cell = t_max_j
                 t_max_j += t_delta_j
                 j += step_j
-    updated += _fuse_cells(grid_occ, grid_emp, stamp, dirty, n_new, cells, masses, cell_m, axis_n, axis_e,
-                           measured_m, has_return, occupied_evidence, sonar_range_m, half_beam_rad,
-                           tolerance_m, max_occupied, discount)
+    updated += _fuse_cells(grid, model, n_new, cells, masses, axis_n, axis_e, measured_m, has_return,
+                           occupied_evidence)
     return updated
 
 
 @jit
-def _fuse_cells(grid_occ, grid_emp, stamp, dirty, n, cells, masses, cell_m, axis_n, axis_e, measured_m,
-                has_return, occupied_evidence, sonar_range_m, half_beam_rad, tolerance_m, max_occupied,
-                discount):
+def _fuse_cells(grid, model, n, cells, masses, axis_n, axis_e, measured_m, has_return, occupied_evidence):
     """Fuse the ping's evidence into the ``n`` cells ``cells[:, :n]`` whose masses ``m(O), m(E)``
     are ``masses[0:2, :n]``, stamps before this ping ``masses[5, :n]`` and centres from the sensor
     (north, east) ``masses[6:8, :n]`` (rows 2-4 are scratch); returns how many were written. Cells
     past the return get nothing, nor do region-I cells without ``occupied_evidence``: their stamps
     are put back, as if the ping had not seen them."""
-    keep = 1.0 - discount
+    grid_occ, grid_emp, stamp, dirty = grid.occupied, grid.empty, grid.stamp, grid.dirty
+    cell_m, sonar_range_m, half_beam_rad = model.cell_m, model.sonar_range_m, model.half_beam_rad
+    tolerance_m, max_occupied = model.tolerance_m, model.max_occupied
+    keep = 1.0 - model.discount
     ci = cells[0]
     cj = cells[1]
     occ_old = masses[0]

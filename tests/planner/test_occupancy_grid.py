@@ -17,6 +17,7 @@ from planner.occupancy_grid import (
     PING_BLOCK_CELLS,
     PING_MASS_ROWS,
     TILE_CELLS,
+    BeamModel,
     cell_of,
     dirty_map_shape,
     fuse_ping,
@@ -25,6 +26,7 @@ from planner.occupancy_grid import (
     ray_starts,
     update_ping,
 )
+from planner.state import GridRows
 
 SONAR_RANGE_M = 60.0
 HALF_BEAM = math.radians(1.5)
@@ -44,9 +46,9 @@ def _ping(grid: tuple[np.ndarray, np.ndarray, np.ndarray], ping_id: int, *,
     occ, emp, stamp = grid
     dirty = np.zeros(dirty_map_shape(occ.shape), dtype=np.uint8)
     stamped_before = stamp == ping_id
-    updated = int(update_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis_rad,
-                              measured_m, has_return, occupied, sonar_range_m, half_beam_rad, TOLERANCE_M,
-                              MAX_OCC, discount, dirty))
+    model = BeamModel(0.0, 0.0, cell_m, sonar_range_m, half_beam_rad, TOLERANCE_M, MAX_OCC, discount)
+    updated = int(update_ping(GridRows(occ, emp, stamp, dirty), model, ping_id, sensor[0], sensor[1],
+                              axis_rad, measured_m, has_return, occupied))
     written = np.nonzero((stamp == ping_id) & ~stamped_before)
     assert np.all(dirty[written[0] // TILE_CELLS, written[1] // TILE_CELLS] == 1)  # every write marked
     return updated
@@ -318,8 +320,8 @@ def test_fuse_ping_refuses_scratch_space_of_another_shape(rows: int, cell_rows: 
     ray_starts(math.radians(1.5), 1.0, starts)
     grids = [np.zeros((40, 40)), np.zeros((40, 40)), np.zeros((40, 40)), np.zeros((3, 3), dtype=np.uint8)]
     with pytest.raises(ValueError, match="scratch space of the wrong shape"):
-        fuse_ping(grids[0], grids[1], grids[2], 1, 0.0, 0.0, 1.0, 20.0, 20.0, 0.0, 1.0, 0.0, 10.0, True, True,
-                  SONAR_RANGE_M, math.radians(1.5), TOLERANCE_M, MAX_OCC, 0.0, grids[3], starts,
+        model = BeamModel(0.0, 0.0, 1.0, SONAR_RANGE_M, math.radians(1.5), TOLERANCE_M, MAX_OCC, 0.0)
+        fuse_ping(GridRows(*grids), model, 1, 20.0, 20.0, 0.0, 1.0, 0.0, 10.0, True, True, starts,
                   np.empty((cell_rows, cell_cols), dtype=np.int64), np.empty((rows, 16)))
     assert not grids[2].any()  # nothing walked
 
@@ -344,9 +346,9 @@ def test_fuse_ping_matches_the_cell_by_cell_update(block_cells: int) -> None:
         has_return, occupied = bool(rng.random() < 0.8), bool(rng.random() < 0.8)
         discount = 0.05 if ping_id % 2 else 0.0
         occ, emp, stamp, dirty = ours
-        got = fuse_ping(occ, emp, stamp, ping_id, 0.0, 0.0, cell_m, sensor[0], sensor[1], axis,
-                        math.cos(axis), math.sin(axis), measured, has_return, occupied, SONAR_RANGE_M,
-                        half_beam, TOLERANCE_M, MAX_OCC, discount, dirty, starts, cells, masses)
+        model = BeamModel(0.0, 0.0, cell_m, SONAR_RANGE_M, half_beam, TOLERANCE_M, MAX_OCC, discount)
+        got = fuse_ping(GridRows(occ, emp, stamp, dirty), model, ping_id, sensor[0], sensor[1], axis,
+                        math.cos(axis), math.sin(axis), measured, has_return, occupied, starts, cells, masses)
         want = _reference_update_ping(*theirs, ping_id, cell_m, sensor[0], sensor[1], axis, measured,
                                       has_return, occupied, half_beam, discount)
         assert got == want
