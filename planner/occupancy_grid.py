@@ -27,10 +27,10 @@ from planner.errors import PlannerError
 from planner.evidence import combine, murphy_evidence
 from planner.jit import jit
 
-__all__ = ["GridLayout", "BeamModel", "layout_for_bounds", "update_ping", "fuse_ping", "ray_starts",
-           "MAX_RAYS_PER_PING", "PING_BLOCK_CELLS", "PING_MASS_ROWS", "cell_of", "believed_occupied",
-           "seen_empty", "SEEN_EMPTY_MASS", "occupied_near", "TILE_CELLS", "dirty_map_shape",
-           "clear_dirty_tiles"]
+__all__ = ["GridLayout", "GridView", "BeamModel", "layout_for_bounds", "update_ping", "fuse_ping",
+           "ray_starts", "MAX_RAYS_PER_PING", "PING_BLOCK_CELLS", "PING_MASS_ROWS", "cell_of",
+           "believed_occupied", "seen_empty", "SEEN_EMPTY_MASS", "occupied_near", "TILE_CELLS",
+           "dirty_map_shape", "clear_dirty_tiles"]
 
 MAX_RAYS_PER_PING = 16
 PING_BLOCK_CELLS = 1024  # fuse_ping's scratch: cells collected before their evidence is computed
@@ -39,6 +39,8 @@ TILE_CELLS = 16  # a grid's dirty map has a flag per TILE_CELLS x TILE_CELLS cel
 SEEN_EMPTY_MASS = 0.3  # m(E) from which a cell counts as water the sonar has seen (``seen_empty``)
 # what a ping is fused with: the grid's origin (north, east) and cell side, and the inverse sensor
 # model's sonar range, half beam width, region-I tolerance, cap on m(O) and discount of old evidence
+# a grid to read, with where it lies: m(O), m(E) (H, W), the origin (north, east) and cell side
+GridView = namedtuple("GridView", ["occupied", "empty", "origin_n", "origin_e", "cell_m"])
 BeamModel = namedtuple("BeamModel", ["origin_n", "origin_e", "cell_m", "sonar_range_m", "half_beam_rad",
                                      "tolerance_m", "max_occupied", "discount"])
 

@@ -22,16 +22,29 @@ the line through the boat's aft arc swings the reference across the canal toward
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from planner import config_layout as L
 from planner.jit import jit
 from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
-__all__ = ["push_point", "point_is_valid", "recheck_points", "usable_points", "estimate_wall",
-           "remember_wall",
+__all__ = ["WallQuery", "PreviousLine", "FitLimit", "push_point", "point_is_valid", "recheck_points",
+           "usable_points", "estimate_wall", "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding"]
+
+# what estimate_wall is asked: the followed side (+1 starboard, -1 port), the standoff, how far
+# ahead a corner is looked for, the reach of the anchor search, the fit window, and the penalty per
+# metre from the previous line that keeps the wall being followed
+WallQuery = namedtuple("WallQuery", ["side_sign", "wall_distance_m", "anticipation_m", "reach_m",
+                                     "fit_window_m", "switch_penalty"])
+# the line followed before: whether there is one, its point (north, east) and normal
+PreviousLine = namedtuple("PreviousLine", ["has_prev", "north_m", "east_m", "normal_n", "normal_e"])
+# a fit limited, for a wall ahead, to no further than ``lateral_max_m`` to the followed side of the
+# direction ``(dir_n, dir_e)``
+FitLimit = namedtuple("FitLimit", ["dir_n", "dir_e", "lateral_max_m"])
+NO_FIT_LIMIT = FitLimit(0.0, 0.0, math.inf)
 
 N_SECTORS = 12
 SECTOR_WIDTH_RAD = 2.0 * math.pi / N_SECTORS
@@ -117,21 +130,20 @@ def usable_points(pts, count, t_s, max_age_s, grid_ok, pos_n, pos_e, use_n, use_
 
 
 @jit
-def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ, grid_emp,
-              origin_n, origin_e, cell_m, out, member, prior_nn=0.0, prior_ne=0.0):
-    return _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, 0.0, 0.0,
-                            math.inf, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, prior_nn,
-                            prior_ne)
+def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, grid, out, member,
+              prior_nn=0.0, prior_ne=0.0):
+    return _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m,
+                            NO_FIT_LIMIT, grid, out, member, prior_nn, prior_ne)
 
 
 @jit
-def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, dir_n,
-                     dir_e, lateral_max_m, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member,
-                     prior_nn=0.0, prior_ne=0.0):
+def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, limit, grid,
+                     out, member, prior_nn=0.0, prior_ne=0.0):
     """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
     point ``anchor``
-    (and, for a wall ahead, no further than ``lateral_max_m`` to the followed side of the direction
-    ``dir``, so the followed wall's own points do not skew it).
+    (and, for a wall ahead, no further than ``limit.lateral_max_m`` to the followed side of the
+    direction ``limit.dir_*`` (``FitLimit``), so the followed wall's own points do not skew it);
+    ``grid`` the ``GridView`` the end of the line is checked on.
 
     When the vehicle has passed the last of those points along the travel direction, the wall seen
     so far ends there (a corner turning away): the end point becomes the wall, with the normal
@@ -142,6 +154,7 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
     Through fewer than three points the line runs along ``prior_nn, prior_ne``, the normal of the
     line followed before (a unit vector; zero: none, and the normal points at the vehicle).
     """
+    dir_n, dir_e, lateral_max_m = limit
     anchor_n = pts_n[anchor]
     anchor_e = pts_e[anchor]
     w2 = fit_window_m * fit_window_m
@@ -229,8 +242,9 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
                         abs(rel_n * normal_n + rel_e * normal_e) < 1.5:
                     next_along = min(next_along, along)
         if next_along < math.inf and not _open_water_along(
-                grid_occ, grid_emp, origin_n, origin_e, cell_m, mean_n, mean_e, tangent_n, tangent_e,
-                normal_n, normal_e, end_along, int((next_along - end_along) / cell_m), OPENING_GAP_M):
+                grid.occupied, grid.empty, grid.origin_n, grid.origin_e, grid.cell_m, mean_n, mean_e,
+                tangent_n, tangent_e, normal_n, normal_e, end_along,
+                int((next_along - end_along) / grid.cell_m), OPENING_GAP_M):
             end = -1
     if end >= 0 and vehicle_along > end_along + 0.5:
         rel_n = pos_n - pts_n[end]
@@ -384,14 +398,13 @@ def wall_ends_within(pts_n, pts_e, count, line, pos_n, pos_e, within_m, grid_occ
 
 
 @jit
-def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, course_e, side_sign,
-                  wall_distance_m, anticipation_m,
-                  reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn, prev_ne, switch_penalty,
-                  grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member, ahead_line, front_dist, score):
-    """Fit the followed wall to the usable obstacle points ``pts_n, pts_e (count,)`` (in buffer
-    order, ``pts_d`` their distances from the vehicle: ``closed_loop._usable_points``); fills
-    ``out (N_WALL,)``; ``member (K,)`` int, ``ahead_line (N_WALL,)``, ``front_dist, score (K,)``
-    are scratch space.
+def estimate_wall(pts, count, pose, course_n, course_e, query, prev, grid, ws):
+    """Fit the followed wall to the usable obstacle points ``pts`` (``planner.state.UsablePoints``,
+    the first ``count``, in buffer order, with their distances from the vehicle at ``pose = (north,
+    east, yaw)``) as ``query`` asks (``WallQuery``), beside the line followed before (``prev``,
+    ``PreviousLine``) and the grid (``GridView``); fills ``ws.wall (N_WALL,)``; the rest of ``ws``
+    (``planner.state.WallScratch``: ``fit_member (K,)`` int, ``ahead_line (N_WALL,)``,
+    ``front_dist, score (K,)``) is scratch space.
 
     ``course_*`` is the unit direction of travel over ground (ahead and abeam are measured on it:
     the heading differs by the crab angle). ``side_sign`` +1 starboard, -1 port. The anchor is the
@@ -405,6 +418,12 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
     with the room inside the corner (``W_ROOM``) that sizes the arc.
     At a corner turning away the wall ahead is the opposite bank and is left alone.
     """
+    pts_n, pts_e, pts_d = pts
+    pos_n, pos_e, yaw = pose
+    side_sign, wall_distance_m, anticipation_m, reach_m, fit_window_m, switch_penalty = query
+    has_prev, prev_n, prev_e, prev_nn, prev_ne = prev
+    grid_occ, grid_emp, origin_n, origin_e, cell_m = grid
+    out, member, ahead_line, front_dist, score = ws
     out[:] = 0.0
     c_yaw = course_n
     s_yaw = course_e
@@ -446,9 +465,8 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
             best_score = score[k]
             best = k
     if best >= 0:
-        n_fit = _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
-                          grid_emp, origin_n, origin_e, cell_m, out, member, prev_nn if has_prev else 0.0,
-                          prev_ne if has_prev else 0.0)
+        n_fit = _fit_line(pts_n, pts_e, count, best, pos_n, pos_e, yaw, side_sign, fit_window_m, grid, out,
+                          member, prev_nn if has_prev else 0.0, prev_ne if has_prev else 0.0)
         if not has_prev and n_fit < 3:
             out[:] = 0.0  # no wall: nothing of the sparse fit (its line, a rounding flag) is left behind
             return
@@ -464,13 +482,12 @@ def estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, cours
         # on, comes within the half width, and followed from the wrong side it reads as an end
         lateral = side_sign * (-s_yaw * (pts_n[front] - pos_n) + c_yaw * (pts_e[front] - pos_e))
         if front_d < wall_distance_m + 0.25 * anticipation_m and lateral >= -FRONT_MIN_HALF_WIDTH_M:
-            _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, grid_occ,
-                      grid_emp, origin_n, origin_e, cell_m, out, member)
+            _fit_line(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, grid, out,
+                      member)
         return
     ahead_line[:] = 0.0
-    _fit_line_within(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m, course_n,
-                     course_e, front_half_width, grid_occ, grid_emp, origin_n, origin_e, cell_m, ahead_line,
-                     member)
+    _fit_line_within(pts_n, pts_e, count, front, pos_n, pos_e, yaw, side_sign, fit_window_m,
+                     FitLimit(course_n, course_e, front_half_width), grid, ahead_line, member)
     t1_n = out[W_TN]
     t1_e = out[W_TE]
     t2_n = ahead_line[W_TN]

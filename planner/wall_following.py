@@ -14,6 +14,7 @@ import math
 from planner import config_layout as L
 from planner.jit import jit, jit_phase
 from planner.local_planner import CORNER_RADIUS_FACTOR, corner_speed
+from planner.occupancy_grid import GridView
 from planner.perception import (
     W_DIST,
     W_E,
@@ -25,6 +26,8 @@ from planner.perception import (
     W_ROUNDING,
     W_TE,
     W_TN,
+    PreviousLine,
+    WallQuery,
     estimate_wall,
     hold_unseen_turn,
     keep_rounding,
@@ -70,11 +73,11 @@ def _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e):
     has_prev = t_s - ax[A_WALL_T] <= cfg[L.C_WALL_MEMORY]
     # no hysteresis while rounding an end point: a wall further on may take over
     penalty = 0.0 if ax[A_WALL_ROUNDING] > 0.5 else cfg[L.C_WALL_SWITCH_PENALTY]
-    estimate_wall(pts.north_m, pts.east_m, pts.distance_m, n_use, vs[V_N], vs[V_E], vs[V_YAW], course_n,
-                  course_e, cfg[L.C_SIDE], cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW],
-                  has_prev, ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], penalty, grid.occupied,
-                  grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], ws.wall, ws.fit_member,
-                  ws.ahead_line, ws.front_dist, ws.score)
+    estimate_wall(pts, n_use, (vs[V_N], vs[V_E], vs[V_YAW]), course_n, course_e,
+                  WallQuery(cfg[L.C_SIDE], cfg[L.C_WALL_DISTANCE], anticipation, reach, cfg[L.C_FIT_WINDOW],
+                            penalty),
+                  PreviousLine(has_prev, ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE]),
+                  GridView(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL]), ws)
     return has_prev
 
 

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from planner import perception as P
+from planner.occupancy_grid import GridView
+from planner.state import UsablePoints, WallScratch
 
 CELL_M = 1.0
 SHAPE = (120, 40)  # north 0-120 m, east 0-40 m
@@ -53,6 +55,19 @@ def _ends(vehicle_n: float, occ: np.ndarray, emp: np.ndarray, points_n: np.ndarr
     return bool(P.wall_ends_within(points_n, points_e, points_n.shape[0], _line(vehicle_n), vehicle_n,
                                    VEHICLE_E_M, WITHIN_M, occ, emp, 0.0, 0.0, CELL_M, OCC_BELIEF))
 
+
+
+def _estimate_wall(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, course_n, course_e, side_sign,
+                   wall_distance_m, anticipation_m, reach_m, fit_window_m, has_prev, prev_n, prev_e, prev_nn,
+                   prev_ne, switch_penalty, grid_occ, grid_emp, origin_n, origin_e, cell_m, out, member,
+                   ahead_line, front_dist, score):
+    """``estimate_wall`` with its bundles spelt out, in the order the cases below were written in."""
+    P.estimate_wall(UsablePoints(pts_n, pts_e, pts_d), count, (pos_n, pos_e, yaw), course_n, course_e,
+                    P.WallQuery(side_sign, wall_distance_m, anticipation_m, reach_m, fit_window_m,
+                                switch_penalty),
+                    P.PreviousLine(has_prev, prev_n, prev_e, prev_nn, prev_ne),
+                    GridView(grid_occ, grid_emp, origin_n, origin_e, cell_m),
+                    WallScratch(out, member, ahead_line, front_dist, score))
 
 def test_a_wall_that_goes_on_does_not_end() -> None:
     occ, emp = _grid(range(SHAPE[0]))
@@ -111,7 +126,7 @@ def test_a_far_bank_point_behind_the_vehicle_does_not_anchor_the_followed_wall()
     def estimate(has_prev: bool) -> np.ndarray:
         k = pts_n.shape[0]
         out = np.zeros(P.N_WALL)
-        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, course, math.cos(course), math.sin(course),
+        _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, course, math.cos(course), math.sin(course),
                         1.0, wall_distance_m, anticipation_m, reach_m, 6.0, has_prev, 50.0, 12.0, 0.0, -1.0,
                         0.5, occ, emp, 0.0, 0.0, CELL_M, out, np.zeros(k, dtype=np.int64),
                         np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
@@ -139,7 +154,7 @@ def test_a_far_bank_across_the_way_of_a_narrow_corner_does_not_continue_the_foll
 
     def rounding(emp: np.ndarray) -> np.ndarray:
         out = np.zeros(P.N_WALL)
-        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
+        _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
                         True, 70.0, FACE_E_M - 0.3, 0.0, -1.0, 0.5, np.zeros(SHAPE), emp, 0.0, 0.0, CELL_M,
                         out, np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
         return out
@@ -171,7 +186,7 @@ def test_a_corner_ahead_reports_the_room_inside_it() -> None:
     pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
     k = pts_n.shape[0]
     out = np.zeros(P.N_WALL)
-    P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 41.2, 47.2, 6.0, True,
+    _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 41.2, 47.2, 6.0, True,
                     pos_n, FACE_E_M - 0.3, 0.0, -1.0, 0.5, np.zeros(SHAPE), np.zeros(SHAPE), 0.0, 0.0, CELL_M,
                     out, np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
     assert out[P.W_FOUND] == 1.0 and out[P.W_NEXT] == 1.0
@@ -194,7 +209,7 @@ def test_without_a_followed_line_a_wall_needs_three_points() -> None:
         k = pts_n.shape[0]
         out = np.zeros(P.N_WALL)
         grid = np.zeros(SHAPE)
-        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
+        _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0,
                         has_prev, pos_n, FACE_E_M - 0.3, 0.0, -1.0, 0.5, grid, grid, 0.0, 0.0, CELL_M, out,
                         np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
         return float(out[P.W_FOUND])
@@ -224,7 +239,7 @@ def test_the_opposite_bank_a_crabbed_course_converges_on_is_not_the_wall_ahead()
         k = pts_n.shape[0]
         wall_distance_m, anticipation_m = 10.0, 8.0 + 4.0 * 1.5 / math.radians(8.0)  # at cruise speed
         out = np.zeros(P.N_WALL)
-        P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, yaw, math.cos(course), math.sin(course), -1.0,
+        _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, yaw, math.cos(course), math.sin(course), -1.0,
                         wall_distance_m, anticipation_m, wall_distance_m + anticipation_m + 2.0, 6.0, False,
                         0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(SHAPE), np.zeros(SHAPE), -60.0, -20.0, CELL_M, out,
                         np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
@@ -253,7 +268,7 @@ def test_a_line_through_too_few_returns_runs_as_the_line_followed_before() -> No
     pts_d = np.hypot(pts_n - pos_n, pts_e - pos_e)
     out = np.zeros(P.N_WALL)
     k = pts_n.shape[0]
-    P.estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0, True,
+    _estimate_wall(pts_n, pts_e, pts_d, k, pos_n, pos_e, 0.0, 1.0, 0.0, 1.0, 4.0, 20.0, 26.0, 6.0, True,
                     95.0, FACE_E_M, 0.0, -1.0, 1.0, np.zeros(SHAPE), np.zeros(SHAPE), 0.0, 0.0, CELL_M, out,
                     np.zeros(k, dtype=np.int64), np.zeros(P.N_WALL), np.zeros(k), np.zeros(k))
     assert out[P.W_FOUND] == 1.0 and out[P.W_ROUNDING] == 0.0
