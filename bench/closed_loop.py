@@ -268,7 +268,8 @@ def _write_doc(rows: list[tuple[str, str, str, str]], machine: str) -> None:
     head, rest = text.split(DOC_BEGIN, 1)
     _, tail = rest.split(DOC_END, 1)
     lines = ["", f"Measured by `bench/closed_loop.py --doc` ({machine}):", "",
-             "| figure | value | plain-Python baseline | ratio |", "|---|---|---|---|"]
+             "| figure | value | baseline (row 1: cold compile; rows 2-3: plain Python) | ratio |",
+             "|---|---|---|---|"]
     lines += [f"| {r[0].strip()} | {r[1]} | {r[2]} | {r[3]} |" for r in rows]
     DOC.write_text(head + DOC_BEGIN + "\n".join(lines) + "\n\n" + DOC_END + tail)
     print(f"wrote {DOC.relative_to(ROOT)}")
