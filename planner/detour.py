@@ -31,7 +31,7 @@ import numpy as np
 
 from planner import config_layout as L
 from planner.jit import jit, jit_phase
-from planner.occupancy_grid import believed_occupied
+from planner.occupancy_grid import GridView, believed_occupied
 from planner.state import A_DETOUR_E, A_DETOUR_N, A_DETOUR_ON, A_DETOUR_SIDE, A_WAYPOINT, V_E, V_N
 
 __all__ = ["MAX_SIDE", "WINDOW_LOOKAHEADS", "REACH_LOOKAHEADS", "HEAP_PER_CELL", "SIDE_PENALTY",
@@ -136,28 +136,14 @@ def _pop(heap_key, heap_item, size):
 
 
 @jit
-def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n, pos_e, goal_n, goal_e,
-                clearance_m, half_m, reach_m, prefer_side, blocked, cost, parent, heap_key, heap_item):
-    """``(status, carrot_n, carrot_e, side)`` of a detour from ``(pos_n, pos_e)`` to ``(goal_n, goal_e)``
-    (see the module docstring); status ``DETOUR_CLEAR`` (the straight run keeps clear: no
-    carrot), ``DETOUR_FOUND`` or ``DETOUR_NONE`` (no path in the window); ``side`` the side of the
-    straight run the carrot lies on (+1 right, -1 left, 0 none). Scratch: ``blocked
-    (MAX_SIDE**2,) uint8``, ``cost (MAX_SIDE**2,)``, ``parent (MAX_SIDE**2,) int64``, ``heap_key,
-    heap_item (HEAP_PER_CELL * MAX_SIDE**2,)``."""
-    n_i, n_j = grid_occ.shape
-    plan_m = plan_cell_m(half_m, cell_m)
-    factor = int(round(plan_m / cell_m))
-    side = min(int(math.ceil(2.0 * half_m / plan_m)), MAX_SIDE)
-    # the window's corner on the grid's cells, so that each plan cell holds whole grid cells
-    i0 = int(math.floor((pos_n - origin_n) / cell_m)) - (side * factor) // 2
-    j0 = int(math.floor((pos_e - origin_e) / cell_m)) - (side * factor) // 2
-    win_n = origin_n + i0 * cell_m
-    win_e = origin_e + j0 * cell_m
-    n_cells = side * side
-    for c in range(n_cells):
+def _block_window(grid, threshold, i0, j0, factor, side, grow, blocked):
+    """Mark ``blocked (side * side,)`` the plan cells of the window (corner at grid cell ``(i0, j0)``,
+    ``factor`` grid cells a side each) that hold a believed-occupied grid cell, grown by ``grow``
+    plan cells; returns whether any was occupied."""
+    occ, emp = grid.occupied, grid.empty
+    n_i, n_j = occ.shape
+    for c in range(side * side):
         blocked[c] = 0
-    # occupied plan cells, grown by the clearance (to the cell centres, plus half a cell)
-    grow = clearance_m / plan_m + 0.5
     r = int(math.ceil(grow))
     any_occupied = False
     for a in range(side):
@@ -171,7 +157,7 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
                 ui = np.uint64(gi)  # inside the grid: unsigned, no negative-index fix-ups
                 for gj in range(gj_lo, gj_hi):
                     uj = np.uint64(gj)
-                    if believed_occupied(grid_occ[ui, uj], grid_emp[ui, uj], threshold):
+                    if believed_occupied(occ[ui, uj], emp[ui, uj], threshold):
                         occupied = True
                         break
                 if occupied:
@@ -187,13 +173,13 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
                     bb = b + db
                     if bb >= 0 and bb < side and da * da + db * db <= grow * grow:
                         blocked[aa * side + bb] = 1
-    if not any_occupied:
-        return DETOUR_CLEAR, 0.0, 0.0, 0.0
-    # start and goal in plan cells (fractional); a goal outside the window: where the run leaves it
-    s_i = (pos_n - win_n) / plan_m - 0.5
-    s_j = (pos_e - win_e) / plan_m - 0.5
-    g_i = (goal_n - win_n) / plan_m - 0.5
-    g_j = (goal_e - win_e) / plan_m - 0.5
+    return any_occupied
+
+
+@jit
+def _window_cells(s_i, s_j, g_i, g_j, side):
+    """Start and goal plan cells of the search from fractional cells ``(s_i, s_j)`` to ``(g_i, g_j)``;
+    a goal outside the window: where the straight run leaves it."""
     lo = 0.0
     hi = side - 1.0
     if g_i < lo or g_i > hi or g_j < lo or g_j > hi:
@@ -214,11 +200,18 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
                                                                            side - 1))
     goal = int(min(max(math.floor(g_i + 0.5), 0), side - 1)) * side + int(min(max(math.floor(g_j + 0.5), 0),
                                                                           side - 1))
-    blocked[start] = 0  # the vehicle's own cell is where the search starts, blocked or not
-    if not _blocked_on_line(blocked, side, start // side, start % side, goal // side, goal % side):
-        return DETOUR_CLEAR, 0.0, 0.0, 0.0
-    blocked[goal] = 0
-    for c in range(n_cells):
+    return start, goal
+
+
+@jit
+def _search(blocked, side, start, goal, prefer_side, ds):
+    """A* over the window's 8-connected plan cells from ``start`` to ``goal`` (cells cost their step,
+    diagonals sqrt 2, a step to the side ``prefer_side`` avoids ``1 + SIDE_PENALTY`` times; no cutting
+    past a blocked corner). Leaves each reached cell's cost (closed ones negated and shifted:
+    ``-1 - cost``) in ``ds.cost`` and its parent in ``ds.parent``; returns ``DETOUR_FOUND``, or
+    ``DETOUR_NONE`` when the goal is unreachable or the heap is full."""
+    cost, parent, heap_key, heap_item = ds.cost, ds.parent, ds.heap_key, ds.heap_item
+    for c in range(side * side):
         cost[c] = math.inf
         parent[c] = -1
     goal_i = goal // side
@@ -232,12 +225,10 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
     cost[start] = 0.0
     size = _push(heap_key, heap_item, 0, 0.0, start)
     capacity = heap_key.shape[0]
-    found = False
     while size > 0:
         cur, size = _pop(heap_key, heap_item, size)
         if cur == goal:
-            found = True
-            break
+            return DETOUR_FOUND
         if cost[cur] < 0.0:
             continue  # closed already (a stale heap entry)
         c_i = cur // side
@@ -265,16 +256,18 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
                     cost[nxt] = g
                     parent[nxt] = cur
                     if size >= capacity:
-                        return DETOUR_NONE, 0.0, 0.0, 0.0
+                        return DETOUR_NONE
                     h_i = abs(goal_i - ni)
                     h_j = abs(goal_j - nj)
                     h = max(h_i, h_j) + (_SQRT2 - 1.0) * min(h_i, h_j)
                     size = _push(heap_key, heap_item, size, g + HEURISTIC_WEIGHT * h, nxt)
-    if not found:
-        return DETOUR_NONE, 0.0, 0.0, 0.0
-    # walk back from the goal; the carrot: the furthest path cell within reach that the start sees,
-    # else the path's first step
-    reach_cells = reach_m / plan_m
+    return DETOUR_NONE
+
+
+@jit
+def _carrot_cell(blocked, side, start, goal, cost, parent, reach_cells):
+    """Walking the path back from the goal: the furthest path cell within ``reach_cells`` that the
+    start sees, else the path's first step; -1 if the path breaks off."""
     cur = goal
     first_step = goal
     while cur != start:
@@ -285,8 +278,48 @@ def plan_detour(grid_occ, grid_emp, origin_n, origin_e, cell_m, threshold, pos_n
         first_step = cur
         cur = parent[cur]
         if cur < 0:
-            return DETOUR_NONE, 0.0, 0.0, 0.0
-    best = first_step if cur == start else cur
+            return -1
+    return first_step if cur == start else cur
+
+
+@jit
+def plan_detour(grid, threshold, pos_n, pos_e, goal_n, goal_e, clearance_m, half_m, reach_m, prefer_side, ds):
+    """``(status, carrot_n, carrot_e, side)`` of a detour from ``(pos_n, pos_e)`` to ``(goal_n, goal_e)``
+    on the grid ``grid`` (``planner.occupancy_grid.GridView``; cells believed occupied from
+    ``threshold``), see the module docstring; status ``DETOUR_CLEAR`` (the straight run keeps clear:
+    no carrot), ``DETOUR_FOUND`` or ``DETOUR_NONE`` (no path in the window); ``side`` the side of the
+    straight run the carrot lies on (+1 right, -1 left, 0 none). Scratch ``ds``
+    (``planner.state.DetourScratch``): ``blocked (MAX_SIDE**2,) uint8``, ``cost (MAX_SIDE**2,)``,
+    ``parent (MAX_SIDE**2,) int64``, ``heap_key, heap_item (HEAP_PER_CELL * MAX_SIDE**2,)``."""
+    cell_m = grid.cell_m
+    blocked = ds.blocked
+    plan_m = plan_cell_m(half_m, cell_m)
+    factor = int(round(plan_m / cell_m))
+    side = min(int(math.ceil(2.0 * half_m / plan_m)), MAX_SIDE)
+    # the window's corner on the grid's cells, so that each plan cell holds whole grid cells
+    i0 = int(math.floor((pos_n - grid.origin_n) / cell_m)) - (side * factor) // 2
+    j0 = int(math.floor((pos_e - grid.origin_e) / cell_m)) - (side * factor) // 2
+    win_n = grid.origin_n + i0 * cell_m
+    win_e = grid.origin_e + j0 * cell_m
+    # occupied plan cells, grown by the clearance (to the cell centres, plus half a cell)
+    if not _block_window(grid, threshold, i0, j0, factor, side, clearance_m / plan_m + 0.5, blocked):
+        return DETOUR_CLEAR, 0.0, 0.0, 0.0
+    # start and goal in plan cells (fractional)
+    start, goal = _window_cells((pos_n - win_n) / plan_m - 0.5, (pos_e - win_e) / plan_m - 0.5,
+                                (goal_n - win_n) / plan_m - 0.5, (goal_e - win_e) / plan_m - 0.5, side)
+    blocked[start] = 0  # the vehicle's own cell is where the search starts, blocked or not
+    if not _blocked_on_line(blocked, side, start // side, start % side, goal // side, goal % side):
+        return DETOUR_CLEAR, 0.0, 0.0, 0.0
+    blocked[goal] = 0
+    if _search(blocked, side, start, goal, prefer_side, ds) != DETOUR_FOUND:
+        return DETOUR_NONE, 0.0, 0.0, 0.0
+    best = _carrot_cell(blocked, side, start, goal, ds.cost, ds.parent, reach_m / plan_m)
+    if best < 0:
+        return DETOUR_NONE, 0.0, 0.0, 0.0
+    start_i = start // side
+    start_j = start % side
+    run_i = goal // side - start_i
+    run_j = goal % side - start_j
     cross = (best // side - start_i) * run_j - (best % side - start_j) * run_i
     carrot_side = 1.0 if cross < 0.0 else (-1.0 if cross > 0.0 else 0.0)
     return (DETOUR_FOUND, win_n + (best // side + 0.5) * plan_m, win_e + (best % side + 0.5) * plan_m,
@@ -308,10 +341,9 @@ def update_detour(cfg, consts, vs, ax, grid, pts, n_use, ds, waypoints, step):
     if not run_is_clear(pts.north_m, pts.east_m, n_use, pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1],
                         cfg[L.C_DETOUR_HALF], consts.detour_near_m):
         status, d_n, d_e, d_side = plan_detour(
-            grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_OCC_BELIEF],
-            pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1], cfg[L.C_GUARD_CLEARANCE], cfg[L.C_DETOUR_HALF],
-            consts.detour_reach_m, ax[A_DETOUR_SIDE], ds.blocked, ds.cost, ds.parent, ds.heap_key,
-            ds.heap_item)
+            GridView(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL]),
+            cfg[L.C_OCC_BELIEF], pos_n, pos_e, waypoints[wp, 0], waypoints[wp, 1], cfg[L.C_GUARD_CLEARANCE],
+            cfg[L.C_DETOUR_HALF], consts.detour_reach_m, ax[A_DETOUR_SIDE], ds)
     ax[A_DETOUR_ON] = 1.0 if status == DETOUR_FOUND else 0.0
     if status == DETOUR_FOUND:
         ax[A_DETOUR_SIDE] = d_side

@@ -98,9 +98,8 @@ def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_st
             td_update(veh.q_learning, fuzzy.firing, reward, cfg[L.C_QL_GAMMA], cfg[L.C_QL_STEP])
             choose_candidates(veh.q_learning, fuzzy.firing, cfg[L.C_QL_EPSILON], draws.explore[k_step],
                               fuzzy.choice)
-    return decide(cfg, pos_n, pos_e, vs[V_YAW], vs[V_SPEED], goal_n, goal_e, tgt_n, tgt_e, tgt_w,
-                  sectors.distance_m, sectors.north_m, sectors.east_m, fuzzy.firing, rules.consequents,
-                  fuzzy.choice, rules.scales, v_ref, sectors.field)
+    return decide(cfg, (pos_n, pos_e, vs[V_YAW]), vs[V_SPEED], (goal_n, goal_e, tgt_n, tgt_e, tgt_w), sectors,
+                  fuzzy.firing, rules.consequents, fuzzy.choice, rules.scales, v_ref)
 
 
 @jit

@@ -333,16 +333,20 @@ FIELD_ROWS = 6
 
 
 @jit
-def field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n, sect_e,
-                   gamma_goal, gamma_target, form, rel_speed, heading_n, heading_e, d_limit, field):
-    """The parts of the APF force (eq 10) that no gain changes, into ``field (FIELD_ROWS,
+def field_geometry(aims, pos_n, pos_e, sectors, gamma_goal, gamma_target, form, rel_speed, heading_n,
+                   heading_e, d_limit):
+    """The parts of the APF force (eq 10) that no gain changes, into ``sectors.field (FIELD_ROWS,
     N_SECTORS)``: ``gain_force`` then costs a few products per gain set (the fuzzy decider weighs
-    one per rule). Sectors are filled where nearer than ``d_limit`` (the largest ``d_max`` to come).
+    one per rule). ``aims`` is ``(goal_n, goal_e, target_n, target_e, target_weight)``, ``sectors``
+    the nearest obstacle per sector (``planner.state.SectorScratch``). Sectors are filled where
+    nearer than ``d_limit`` (the largest ``d_max`` to come).
 
     Each repulsion also gets a tangential part (``gain_force``'s ``k_tangent``), turned towards the
     goal's side of the obstacle (a rotational field, Masoud 2007): without it an obstacle dead
     ahead of the goal only cancels the attraction (the classic APF local minimum).
     """
+    goal_n, goal_e, target_n, target_e, target_weight = aims
+    sect_dist, sect_n, sect_e, field = sectors
     att = field[F_ATTRACTION]
     att[0] = math.hypot(goal_n - pos_n, goal_e - pos_e)
     att[1] = attraction_magnitude(1.0, att[0], gamma_goal, form) if att[0] > 1e-9 else 0.0
@@ -414,15 +418,19 @@ def fire(cfg, water_speed, task_distance_m, sect_dist, fuzzy_x, firing, centres,
 
 
 @jit
-def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target_e, target_weight,
-           sect_dist, sect_n, sect_e, firing, consequents, choice, scales, v_ref, field):
-    """Desired course (rad) and speed (m/s) of the APF or fuzzy decider.
+def decide(cfg, pose, water_speed, aims, sectors, firing, consequents, choice, scales, v_ref):
+    """Desired course (rad) and speed (m/s) of the APF or fuzzy decider at ``pose = (north, east,
+    yaw)``, toward ``aims = (goal_n, goal_e, target_n, target_e, target_weight)``, given the nearest
+    obstacle per sector (``planner.state.SectorScratch``, whose ``field`` is scratch space).
 
     Fuzzy: ``firing`` from :func:`fire`; rule ``p`` flies its consequent with ``k_att``, ``k_rep``
     and ``speed_factor`` scaled by row ``choice[p]`` of ``scales`` (row 0 is all ones: the rule as
-    written; fuzzy Q-learning picks other rows). ``field (FIELD_ROWS, N_SECTORS)``: scratch space
-    (``field_geometry``, shared by the rules).
+    written; fuzzy Q-learning picks other rows). ``sectors.field (FIELD_ROWS, N_SECTORS)``: scratch
+    space (``field_geometry``, shared by the rules).
     """
+    pos_n, pos_e, yaw = pose
+    target_weight = aims[4]
+    sect_dist, field = sectors.distance_m, sectors.field
     kind = int(cfg[L.C_KIND])
     gamma_goal = cfg[L.C_GAMMA_GOAL]
     gamma_target = cfg[L.C_GAMMA_TARGET]
@@ -431,9 +439,8 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
     heading_n = math.cos(yaw)
     heading_e = math.sin(yaw)
     if kind == L.KIND_APF:
-        field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n,
-                       sect_e, gamma_goal, gamma_target, form, water_speed, heading_n, heading_e,
-                       cfg[L.C_D_MAX], field)
+        field_geometry(aims, pos_n, pos_e, sectors, gamma_goal, gamma_target, form, water_speed, heading_n,
+                       heading_e, cfg[L.C_D_MAX])
         f_n, f_e = gain_force(cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI], cfg[L.C_LAMBDA],
                               k_tangent, target_weight, sect_dist, field)
         speed = v_ref
@@ -442,9 +449,8 @@ def decide(cfg, pos_n, pos_e, yaw, water_speed, goal_n, goal_e, target_n, target
         for p in range(firing.shape[0]):
             if firing[p] >= 1e-9:
                 d_limit = max(d_limit, consequents[p, 2])
-        field_geometry(goal_n, goal_e, target_n, target_e, target_weight, pos_n, pos_e, sect_dist, sect_n,
-                       sect_e, gamma_goal, gamma_target, form, water_speed, heading_n, heading_e, d_limit,
-                       field)
+        field_geometry(aims, pos_n, pos_e, sectors, gamma_goal, gamma_target, form, water_speed, heading_n,
+                       heading_e, d_limit)
         f_n = 0.0
         f_e = 0.0
         speed_factor = 0.0

@@ -16,6 +16,8 @@ from planner.detour import (
     plan_detour,
     run_is_clear,
 )
+from planner.occupancy_grid import GridView
+from planner.state import DetourScratch
 
 CELL_M = 1.0
 SIZE = 200  # grid cells a side; the grid's corner at (-100, -100)
@@ -36,10 +38,10 @@ def _plan(occupied: list[tuple[float, float]], goal: tuple[float, float], cleara
           prefer_side: float = 0.0) -> tuple[int, float, float, float]:
     occ, emp = _grid(occupied)
     cells = MAX_SIDE * MAX_SIDE
-    return plan_detour(occ, emp, ORIGIN, ORIGIN, CELL_M, THRESHOLD, 0.0, 0.0, goal[0], goal[1], clearance_m,
-                       half_m, reach_m, prefer_side, np.zeros(cells, dtype=np.uint8), np.zeros(cells),
-                       np.zeros(cells, dtype=np.int64), np.zeros(HEAP_PER_CELL * cells),
-                       np.zeros(HEAP_PER_CELL * cells, dtype=np.int64))
+    scratch = DetourScratch(np.zeros(cells, dtype=np.uint8), np.zeros(cells), np.zeros(cells, dtype=np.int64),
+                            np.zeros(HEAP_PER_CELL * cells), np.zeros(HEAP_PER_CELL * cells, dtype=np.int64))
+    return plan_detour(GridView(occ, emp, ORIGIN, ORIGIN, CELL_M), THRESHOLD, 0.0, 0.0, goal[0], goal[1],
+                       clearance_m, half_m, reach_m, prefer_side, scratch)
 
 
 def _clearance_of_line(a: tuple[float, float], b: tuple[float, float],
