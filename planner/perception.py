@@ -137,23 +137,9 @@ def _fit_line(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_win
 
 
 @jit
-def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, limit, grid,
-                     out, member, prior_nn=0.0, prior_ne=0.0):
-    """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
-    point ``anchor``
-    (and, for a wall ahead, no further than ``limit.lateral_max_m`` to the followed side of the
-    direction ``limit.dir_*`` (``FitLimit``), so the followed wall's own points do not skew it);
-    ``grid`` the ``GridView`` the end of the line is checked on.
-
-    When the vehicle has passed the last of those points along the travel direction, the wall seen
-    so far ends there (a corner turning away): the end point becomes the wall, with the normal
-    pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
-    ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
-    ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
-    passes visit only those, usually a small part of the buffer, in its order: the sums are unchanged).
-    Through fewer than three points the line runs along ``prior_nn, prior_ne``, the normal of the
-    line followed before (a unit vector; zero: none, and the normal points at the vehicle).
-    """
+def _fit_members(pts_n, pts_e, count, anchor, pos_n, pos_e, side_sign, fit_window_m, limit, member):
+    """The points of the fit (within ``fit_window_m`` of point ``anchor`` and inside ``limit``) into
+    ``member``, ascending; returns their count, mean (north, east) and scatter ``(s_nn, s_ne, s_ee)``."""
     dir_n, dir_e, lateral_max_m = limit
     anchor_n = pts_n[anchor]
     anchor_e = pts_e[anchor]
@@ -171,7 +157,7 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
             sum_n += pts_n[k]
             sum_e += pts_e[k]
     if count_fit == 0:
-        return 0
+        return 0, 0.0, 0.0, 0.0, 0.0, 0.0
     mean_n = sum_n / count_fit
     mean_e = sum_e / count_fit
     s_nn = 0.0
@@ -184,36 +170,19 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
         s_nn += a * a
         s_ne += a * b
         s_ee += b * b
+    return count_fit, mean_n, mean_e, s_nn, s_ne, s_ee
+
+
+@jit
+def _end_of_wall(pts_n, pts_e, count, member, count_fit, pos_n, pos_e, side_sign, fit_window_m, grid, line):
+    """Past the end of the wall seen so far (a corner turning away): the end point is the wall.
+    ``line`` is the fitted line ``(mean_n, mean_e, normal_n, normal_e, tangent_n, tangent_e)``;
+    returns it, and the vehicle's offset from it, for the end point where the vehicle has passed it
+    (with 1.0 as last value: rounding), else as given (0.0)."""
+    mean_n, mean_e, normal_n, normal_e, tangent_n, tangent_e = line
     to_n = pos_n - mean_n
     to_e = pos_e - mean_e
-    if count_fit >= 3 and s_nn + s_ee > 1e-6:
-        # principal axis of the 2x2 scatter matrix
-        theta = 0.5 * math.atan2(2.0 * s_ne, s_nn - s_ee)
-        normal_n = -math.sin(theta)
-        normal_e = math.cos(theta)
-    elif prior_nn * prior_nn + prior_ne * prior_ne > 0.5:
-        # too few points to say which way the line runs: as the line followed before
-        normal_n = prior_nn
-        normal_e = prior_ne
-    else:
-        norm = math.sqrt(to_n * to_n + to_e * to_e)
-        if norm < 1e-9:
-            return 0
-        normal_n = to_n / norm
-        normal_e = to_e / norm
-    dist = to_n * normal_n + to_e * normal_e
-    if abs(dist) < 0.5:
-        # on the line: the wall is on the followed side of the heading
-        left_n = math.sin(yaw) * side_sign
-        left_e = -math.cos(yaw) * side_sign
-        if normal_n * left_n + normal_e * left_e < 0.0:
-            normal_n = -normal_n
-            normal_e = -normal_e
-    elif dist < 0.0:
-        normal_n = -normal_n
-        normal_e = -normal_e
-    tangent_n = -normal_e * side_sign  # starboard: travel with the wall on the right
-    tangent_e = normal_n * side_sign
+    rounding = 0.0
     # past the end of the wall seen so far (a corner turning away): the end point is the wall
     end = -1
     end_along = -math.inf
@@ -271,7 +240,67 @@ def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, 
                 normal_e = -tangent_n * side_sign
             to_n = rel_n
             to_e = rel_e
-            out[W_ROUNDING] = 1.0
+            rounding = 1.0
+    return mean_n, mean_e, normal_n, normal_e, tangent_n, tangent_e, to_n, to_e, rounding
+
+
+@jit
+def _fit_line_within(pts_n, pts_e, count, anchor, pos_n, pos_e, yaw, side_sign, fit_window_m, limit, grid,
+                     out, member, prior_nn=0.0, prior_ne=0.0):
+    """Least-squares line through the points ``pts_n, pts_e (count,)`` within ``fit_window_m`` of
+    point ``anchor``
+    (and, for a wall ahead, no further than ``limit.lateral_max_m`` to the followed side of the
+    direction ``limit.dir_*`` (``FitLimit``), so the followed wall's own points do not skew it);
+    ``grid`` the ``GridView`` the end of the line is checked on.
+
+    When the vehicle has passed the last of those points along the travel direction, the wall seen
+    so far ends there (a corner turning away): the end point becomes the wall, with the normal
+    pointing from it to the vehicle, so the vehicle rounds the corner at the standoff; by at most
+    ``ROUNDING_MAX_RAD`` off the wall seen so far, since what lies beyond the end is unseen.
+    ``member (K,)`` int scratch space: the indices of the points the fit uses, ascending (the later
+    passes visit only those, usually a small part of the buffer, in its order: the sums are unchanged).
+    Through fewer than three points the line runs along ``prior_nn, prior_ne``, the normal of the
+    line followed before (a unit vector; zero: none, and the normal points at the vehicle).
+    """
+    count_fit, mean_n, mean_e, s_nn, s_ne, s_ee = _fit_members(pts_n, pts_e, count, anchor, pos_n, pos_e,
+                                                                side_sign, fit_window_m, limit, member)
+    if count_fit == 0:
+        return 0
+    to_n = pos_n - mean_n
+    to_e = pos_e - mean_e
+    if count_fit >= 3 and s_nn + s_ee > 1e-6:
+        # principal axis of the 2x2 scatter matrix
+        theta = 0.5 * math.atan2(2.0 * s_ne, s_nn - s_ee)
+        normal_n = -math.sin(theta)
+        normal_e = math.cos(theta)
+    elif prior_nn * prior_nn + prior_ne * prior_ne > 0.5:
+        # too few points to say which way the line runs: as the line followed before
+        normal_n = prior_nn
+        normal_e = prior_ne
+    else:
+        norm = math.sqrt(to_n * to_n + to_e * to_e)
+        if norm < 1e-9:
+            return 0
+        normal_n = to_n / norm
+        normal_e = to_e / norm
+    dist = to_n * normal_n + to_e * normal_e
+    if abs(dist) < 0.5:
+        # on the line: the wall is on the followed side of the heading
+        left_n = math.sin(yaw) * side_sign
+        left_e = -math.cos(yaw) * side_sign
+        if normal_n * left_n + normal_e * left_e < 0.0:
+            normal_n = -normal_n
+            normal_e = -normal_e
+    elif dist < 0.0:
+        normal_n = -normal_n
+        normal_e = -normal_e
+    tangent_n = -normal_e * side_sign  # starboard: travel with the wall on the right
+    tangent_e = normal_n * side_sign
+    mean_n, mean_e, normal_n, normal_e, tangent_n, tangent_e, to_n, to_e, rounding = _end_of_wall(
+        pts_n, pts_e, count, member, count_fit, pos_n, pos_e, side_sign, fit_window_m, grid,
+        (mean_n, mean_e, normal_n, normal_e, tangent_n, tangent_e))
+    if rounding > 0.5:
+        out[W_ROUNDING] = 1.0
     out[W_FOUND] = 1.0
     out[W_N] = mean_n
     out[W_E] = mean_e
