@@ -545,20 +545,31 @@ def estimate_wall(pts, count, pose, course_n, course_e, query, prev, grid, ws):
     out[W_CORNER_E] = corner_e
     out[W_NEXT_TN] = t2_n
     out[W_NEXT_TE] = t2_e
-    # the room inside the corner: the nearest point on the vehicle's side of both offset lines and on
-    # the other side of its course than the followed wall (the inner bank of a narrow canal at its
-    # corner; a followed wall that bends smoothly bulges inside the offset lines too, on the followed
-    # side), which the arc round the corner must keep clear of
+    # the room inside the corner, which sizes the arc round it
+    out[W_ROOM] = _room_inside_corner(pts_n, pts_e, count, (pos_n, pos_e, c_yaw, s_yaw), side_sign, out,
+                                      ahead_line, (p1_n, p1_e, p2_n, p2_e, corner_n, corner_e))
+
+
+@jit
+def _room_inside_corner(pts_n, pts_e, count, pose, side_sign, wall, ahead_line, offsets):
+    """The room inside a corner ahead: the distance from the offset path's corner to the nearest
+    point on the vehicle's side of both offset lines and on the other side of its course than the
+    followed wall (the inner bank of a narrow canal at its corner; a followed wall that bends
+    smoothly bulges inside the offset lines too, on the followed side), which the arc round the
+    corner must keep clear of. ``pose`` is ``(north, east, course unit north, east)``, ``offsets``
+    a point of each offset line and their corner ``(p1_n, p1_e, p2_n, p2_e, corner_n, corner_e)``."""
+    pos_n, pos_e, c_yaw, s_yaw = pose
+    p1_n, p1_e, p2_n, p2_e, corner_n, corner_e = offsets
     room2 = math.inf
     for k in range(count):
-        inside_1 = (pts_n[k] - p1_n) * out[W_NN] + (pts_e[k] - p1_e) * out[W_NE] > 0.0
+        inside_1 = (pts_n[k] - p1_n) * wall[W_NN] + (pts_e[k] - p1_e) * wall[W_NE] > 0.0
         inside_2 = (pts_n[k] - p2_n) * ahead_line[W_NN] + (pts_e[k] - p2_e) * ahead_line[W_NE] > 0.0
         far_side = side_sign * (-s_yaw * (pts_n[k] - pos_n) + c_yaw * (pts_e[k] - pos_e)) < 0.0
         d_n = pts_n[k] - corner_n
         d_e = pts_e[k] - corner_e
         d2 = d_n * d_n + d_e * d_e
         room2 = min(room2, d2 if inside_1 and inside_2 and far_side else math.inf)
-    out[W_ROOM] = math.sqrt(room2)
+    return math.sqrt(room2)
 
 
 @jit
