@@ -83,20 +83,28 @@ function setDirty(dirty) {
 }
 
 // ---- the library --------------------------------------------------------------------------------
+// an element holding text (never markup: names come from users through the API)
+function labelled(tag, text) {
+  const el = document.createElement(tag);
+  el.textContent = text;
+  return el;
+}
+
 async function loadLibrary() {
   const examples = await api("GET", "/api/examples");
   $("examples").innerHTML = "";
   for (const ex of examples.data.items) {
     const li = document.createElement("li");
     li.dataset.example = ex.name;
-    li.innerHTML = `${ex.name}<small>${ex.task_kind}</small>`;
+    li.append(ex.name, labelled("small", ex.task_kind));
     li.onclick = () => openExample(ex.name);
     $("examples").appendChild(li);
   }
   await loadSaved();
   const rules = await api("GET", "/api/rules?limit=200");
-  $("rules").innerHTML = '<option value="">(mission or bundled)</option>' + rules.data.items.map(
-    (r) => `<option value="${r.id}">${r.name} (${r.planner_kind})</option>`).join("");
+  const options = [new Option("(mission or bundled)", "")];
+  for (const r of rules.data.items) { options.push(new Option(`${r.name} (${r.planner_kind})`, r.id)); }
+  $("rules").replaceChildren(...options);
 }
 
 async function loadSaved() {
@@ -107,7 +115,7 @@ async function loadSaved() {
   for (const m of saved.data.items) {
     const li = document.createElement("li");
     li.dataset.missionId = m.id;
-    li.innerHTML = `${m.name}<small>${m.task_kind}, rev ${m.revision}</small>`;
+    li.append(m.name, labelled("small", `${m.task_kind}, rev ${m.revision}`));
     li.onclick = () => openMission(m.id);
     if (m.id === S.missionId) { li.classList.add("open"); }
     $("missions").appendChild(li);

@@ -156,3 +156,16 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
     assert provenance["mission_name"] == "canal-a"
     assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["canal-b"]
     assert errors == []
+
+
+def test_names_from_the_api_show_as_text_never_as_markup(service: Service, browser: Browser) -> None:
+    """A mission's name is the user's text: the library shows it as written and runs none of it."""
+    name = '<img src=x onerror="window.__injected = 1">canal'
+    stored = service.http.post("/api/missions", json={**example("canal_wall_following"), "name": name})
+    assert stored.status_code == 201
+    page = browser.new_page()
+    page.goto(f"http://127.0.0.1:{service.port}/")
+    page.wait_for_selector("#missions li")
+    assert page.text_content("#missions li") == name + "wall_following, rev 1"
+    assert page.locator("#missions li img").count() == 0
+    assert page.evaluate("window.__injected === undefined")
