@@ -92,7 +92,7 @@ function labelled(tag, text) {
 
 async function loadLibrary() {
   const examples = await api("GET", "/api/examples");
-  $("examples").innerHTML = "";
+  $("examples").replaceChildren();
   for (const ex of examples.data.items) {
     const li = document.createElement("li");
     li.dataset.example = ex.name;
@@ -111,7 +111,7 @@ async function loadSaved() {
   const saved = await api("GET", "/api/missions?limit=200");
   S.saved = saved.data.items;
   fillAlsoTrainOn();
-  $("missions").innerHTML = "";
+  $("missions").replaceChildren();
   for (const m of saved.data.items) {
     const li = document.createElement("li");
     li.dataset.missionId = m.id;
@@ -126,7 +126,7 @@ async function loadSaved() {
 function fillAlsoTrainOn() {
   const kind = S.doc && S.doc.task ? S.doc.task.kind : null;
   const chosen = new Set([...$("opt-also").selectedOptions].map((o) => o.value));
-  $("opt-also").innerHTML = "";
+  $("opt-also").replaceChildren();
   for (const m of S.saved || []) {
     if (m.id === S.missionId || m.task_kind !== kind) { continue; }
     const option = document.createElement("option");
@@ -170,17 +170,17 @@ async function openDocument(doc, missionId, revision) {
 // ---- the editor ---------------------------------------------------------------------------------
 function renderEditor() {
   const form = $("fields");
-  form.innerHTML = "";
+  form.replaceChildren();
   const doc = S.doc;
   for (const [path, label, kind, step, taskKind, currentKind] of FIELDS) {
     if (taskKind && doc.task.kind !== taskKind) { continue; }
     if (currentKind && getPath(doc, "environment.current.kind") !== currentKind) { continue; }
     const row = document.createElement("label");
-    row.innerHTML = `<span>${label}</span>`;
+    row.append(labelled("span", label));
     let input;
     if (kind.startsWith("select:")) {
       input = document.createElement("select");
-      input.innerHTML = kind.slice(7).split(",").map((v) => `<option>${v}</option>`).join("");
+      input.replaceChildren(...kind.slice(7).split(",").map((v) => new Option(v, v)));
     } else if (kind.startsWith("checkbox:")) {
       input = document.createElement("input");
       input.type = "checkbox";
@@ -224,18 +224,21 @@ function numberCell(value, onchange, id) {
 
 function deleteCell(ondelete) {  // the row's delete button
   const td = document.createElement("td");
-  td.innerHTML = '<button type="button" title="delete">&times;</button>';
-  td.firstChild.onclick = ondelete;
+  const button = labelled("button", "\u00d7");
+  button.type = "button";
+  button.title = "delete";
+  button.onclick = ondelete;
+  td.append(button);
   return td;
 }
 
 function renderWaypoints() {
   const body = $("waypoints").querySelector("tbody");
-  body.innerHTML = "";
+  body.replaceChildren();
   const wps = getPath(S.doc, "route.waypoints_m") || [];
   wps.forEach((wp, i) => {
     const tr = document.createElement("tr");
-    tr.innerHTML = `<td>${i}</td>`;
+    tr.append(labelled("td", String(i)));
     tr.appendChild(numberCell(wp[0], (v) => { wps[i][0] = v; edited(); }, `wp-${i}-north`));
     tr.appendChild(numberCell(wp[1], (v) => { wps[i][1] = v; edited(); }, `wp-${i}-east`));
     tr.appendChild(deleteCell(() => { wps.splice(i, 1); edited(true); }));
@@ -245,17 +248,19 @@ function renderWaypoints() {
 
 function renderObstacles() {
   const body = $("obstacles").querySelector("tbody");
-  body.innerHTML = "";
+  body.replaceChildren();
   const obstacles = getPath(S.doc, "environment.obstacles") || [];
   obstacles.forEach((o, i) => {
     const tr = document.createElement("tr");
-    tr.innerHTML = `<td>${i}</td>`;
+    tr.append(labelled("td", String(i)));
     if (o.shape === "circle") {
       tr.appendChild(numberCell(o.center_m[0], (v) => { o.center_m[0] = v; edited(); }, `ob-${i}-north`));
       tr.appendChild(numberCell(o.center_m[1], (v) => { o.center_m[1] = v; edited(); }, `ob-${i}-east`));
       tr.appendChild(numberCell(o.radius_m, (v) => { o.radius_m = v; edited(); }, `ob-${i}-radius`));
     } else {
-      tr.innerHTML += `<td colspan="3">polygon, ${o.points_m.length} points</td>`;
+      const cell = labelled("td", `polygon, ${o.points_m.length} points`);
+      cell.colSpan = 3;
+      tr.append(cell);
     }
     tr.appendChild(deleteCell(() => { obstacles.splice(i, 1); edited(true); }));
     body.appendChild(tr);
@@ -273,7 +278,7 @@ function edited(structural = false) {  // structural: rows were added or removed
 function showErrors(errors) {
   document.querySelectorAll(".error").forEach((e) => { e.textContent = ""; });
   document.querySelectorAll(".invalid").forEach((e) => e.classList.remove("invalid"));
-  $("errors").innerHTML = "";
+  $("errors").replaceChildren();
   for (const e of errors) {
     const slot = [...document.querySelectorAll(".error")].find((el) => el.dataset.path === e.path);
     if (slot) { slot.textContent = e.message; slot.previousSibling?.querySelector?.("input,select")?.classList.add("invalid"); }
@@ -403,14 +408,22 @@ function drawRunPlots(entries, cursor) {
 }
 
 async function loadRuns() {
-  if (!S.missionId) { $("runs").innerHTML = "<li>(save the mission to keep its runs together)</li>"; return; }
+  if (!S.missionId) { $("runs").replaceChildren(labelled("li", "(save the mission to keep its runs together)")); return; }
   const r = await api("GET", `/api/runs?mission_id=${S.missionId}&limit=200`);
   S.runs = r.data.items.filter((x) => x.status === "succeeded");
-  $("runs").innerHTML = "";
+  $("runs").replaceChildren();
   for (const x of S.runs) {
     const li = document.createElement("li");
-    li.innerHTML = `<label><input type="checkbox" value="${x.id}"> ${x.planner} seed ${x.seed}</label> <a href="#" data-run="${x.id}">replay</a>`;
-    li.querySelector("a").onclick = (ev) => { ev.preventDefault(); openRun(x.id); };
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.value = x.id;
+    const label = document.createElement("label");
+    label.append(box, ` ${x.planner} seed ${x.seed}`);
+    const replay = labelled("a", "replay");
+    replay.href = "#";
+    replay.dataset.run = x.id;
+    replay.onclick = (ev) => { ev.preventDefault(); openRun(x.id); };
+    li.append(label, " ", replay);
     $("runs").appendChild(li);
   }
   $("compare").disabled = S.runs.length < 2;
