@@ -39,7 +39,7 @@ from planner.sonar import SCAN_AUTO_SWEEP_S
 
 __all__ = ["Mission", "Vehicle", "Start", "Sonar", "Grid", "AStar", "Route", "Sim", "Origin",
            "MissionError", "ErrorItem", "load_mission", "validation_errors", "estimated_grid_cells",
-           "mission_json_schema", "FORMAT", "SCHEMA_PATH", "MAX_WAYPOINTS"]
+           "mission_json_schema", "mission_points", "FORMAT", "SCHEMA_PATH", "MAX_WAYPOINTS"]
 
 FORMAT = "auv-mission/1"
 SCHEMA_PATH = Path(__file__).with_name("mission.schema.json")
@@ -140,13 +140,18 @@ class Sim(MissionModel):
 
 
 class Origin(MissionModel):
-    """Geodetic position of the local frame's origin (used only at import/export)."""
+    """Geodetic position of the local frame's origin (used only at import/export, missions.geodetic)."""
 
-    lat_deg: Annotated[FiniteFloat, Field(ge=-90.0, le=90.0)]
-    lon_deg: Annotated[FiniteFloat, Field(ge=-180.0, le=180.0)]
+    lat_deg: Annotated[FiniteFloat, Field(ge=-90.0, le=90.0, description="WGS-84 latitude, degrees")]
+    lon_deg: Annotated[FiniteFloat, Field(ge=-180.0, le=180.0, description="WGS-84 longitude, degrees")]
+    alt_m: Annotated[FiniteFloat, Field(
+        ge=-11_000.0, le=9_000.0,
+        description="height of the sea surface above the WGS-84 ellipsoid, m (depth is measured down "
+                    "from it)")] = 0.0
 
 
-def _mission_points(mission: Mission) -> list[Point2]:
+def mission_points(mission: Mission) -> list[Point2]:
+    """Everything placed: walls, obstacles, start, route, target track, coverage area (local, m)."""
     points = mission.environment.points_m() + [mission.start.position_m]
     points += mission.route.waypoints_m or []
     if isinstance(mission.task, TargetFollowingTask):
@@ -160,7 +165,7 @@ def estimated_grid_cells(mission: Mission) -> int:
     """Cells of the occupancy grid: the bounding box of everything placed (walls, obstacles, route,
     start, target track, coverage area), padded by the grid's margin on every side; an upper bound
     of the simulator's own layout (one node more than cells per axis, as it counts them)."""
-    norths, easts = zip(*_mission_points(mission), strict=True)
+    norths, easts = zip(*mission_points(mission), strict=True)
     cells = 1
     for axis in (norths, easts):
         cells *= math.ceil((max(axis) - min(axis) + 2.0 * GRID_MARGIN_M) / mission.grid.cell_m) + 1
