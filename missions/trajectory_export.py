@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,7 +15,11 @@ from planner.angles import heading_deg_from_yaw_rad
 from planner.simulator import SimResult
 from planner.state import HISTORY_COLUMNS
 
-__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records", "table_csv"]
+if TYPE_CHECKING:
+    from missions.schema import Mission
+
+__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records", "table_csv",
+           "trajectory_file"]
 
 _HEADINGS = {"yaw_rad": "heading_deg", "course_cmd_rad": "course_cmd_deg",
              "heading_cmd_rad": "heading_cmd_deg"}
@@ -47,11 +53,31 @@ def trajectory_csv(result: SimResult, b: int = 0) -> str:
     return table_csv(trajectory_table(result, b))
 
 
-def table_csv(table: NDArray[np.float64]) -> str:
-    """A :func:`trajectory_table` as CSV text with a header row; missing values are empty cells."""
+def table_csv(table: NDArray[np.float64], columns: tuple[str, ...] = TRAJECTORY_COLUMNS) -> str:
+    """A :func:`trajectory_table` (or a table of ``columns``) as CSV text with a header row; missing
+    values are empty cells."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(TRAJECTORY_COLUMNS)
+    writer.writerow(columns)
     for row in table:
         writer.writerow(["" if not math.isfinite(v) else repr(float(v)) for v in row])
     return out.getvalue()
+
+
+def trajectory_file(mission: Mission, result: SimResult, geojson: bool, b: int = 0) -> str:
+    """Vehicle ``b``'s track as a file's text: CSV (``lat_deg``, ``lon_deg`` columns when the mission
+    has an origin) or, with ``geojson``, a GeoJSON LineString Feature (which needs the origin).
+
+    Raises:
+        MissionError: GeoJSON asked for a mission without an origin.
+    """
+    from missions.formats.assembly import require_frame
+    from missions.formats.trajectory_geo import geo_table_csv, trajectory_geojson
+    from missions.geodetic import GeoFrame
+
+    table = trajectory_table(result, b)
+    if geojson:
+        frame = require_frame(mission, "A GeoJSON trajectory")
+        feature = trajectory_geojson(table, frame, mission=mission.name)
+        return json.dumps(feature, allow_nan=False) + "\n"
+    return geo_table_csv(table, GeoFrame.from_origin(mission.origin) if mission.origin else None)

@@ -28,7 +28,7 @@ from server.dependencies import Studio
 from server.executors import make_executor
 from server.job_runner import JobRunner
 from server.live_view import LiveView
-from server.routes import examples, health, jobs, live, missions, rules, runs
+from server.routes import examples, formats, health, jobs, live, missions, rules, runs
 from server.settings import Settings
 from server.store import Store
 from server.write_guard import WriteGuard
@@ -99,7 +99,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
             allow_headers=["Authorization", "Content-Type", "If-Match", "Idempotency-Key"],
             expose_headers=["Location", "ETag"],
         )
-    for module in (health, missions, examples, runs, jobs, rules, live):
+    for module in (health, missions, formats, examples, runs, jobs, rules, live):
         app.include_router(module.router)
 
     app.mount("/studio", StaticFiles(directory=WEB_ASSETS), name="studio")

@@ -13,7 +13,7 @@ import argparse
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from missions.limits import MAX_TRAINING_MISSIONS
+from missions.limits import EXPORT_FORMATS, IMPORT_FORMATS, MAX_TRAINING_MISSIONS
 from planner.kinds import PLANNER_KINDS, TUNING_SCOPES
 
 __all__ = ["main", "build_parser"]
@@ -31,7 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--planner", choices=PLANNER_KINDS, help="override planner.kind")
     run.add_argument("--seed", type=_seed, help="override sim.seed (0 .. 2**32-1)")
     run.add_argument("--json", action="store_true", help="print the result as JSON")
-    run.add_argument("--out", type=Path, help="write the trajectory as CSV to this file")
+    run.add_argument("--out", type=Path,
+                     help="write the trajectory to this file: CSV (with lat_deg, lon_deg when the mission "
+                          "has an origin), or a GeoJSON LineString if it ends in .geojson")
     run.add_argument("--rules", type=Path, help="fly this auv-rules/1 rule set (from optimize)")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     opt = sub.add_parser("optimize", help="optimise the fuzzy rules for a mission (ACO-PSO, PSO or ACO_R)")
@@ -73,6 +75,32 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=_bounded(1, 20, "repeats"), default=3)
     bench.add_argument("--json", action="store_true",
                        help='print the figures as JSON: {"steps_per_s": {"1": ..., "60": ...}, ...}')
+    imp = sub.add_parser("import", help="read a GeoJSON, QGroundControl .plan or QGC WPL 110 file into a "
+                                        "mission")
+    imp.add_argument("file", type=Path, help="the file to read")
+    imp.add_argument("--format", choices=IMPORT_FORMATS, default=None,
+                     help="its format (default: from the suffix: .geojson, .plan, .waypoints)")
+    imp.add_argument("--origin", metavar="LAT,LON[,ALT]",
+                     help="tie the mission's local frame here (default: the base mission's origin, else the "
+                          "file's: properties.mission.origin, plannedHomePosition, WPL home item)")
+    imp.add_argument("--into", type=Path, metavar="MISSION",
+                     help="lay the file over this mission (its vehicle, sonar, task, planner are kept; the "
+                          "start, route and what the file holds are replaced)")
+    imp.add_argument("--name", help="the mission's name (default: the file's stem)")
+    imp.add_argument("--out", type=Path, required=True, help="write the auv-mission/1 JSON here")
+    exp = sub.add_parser("export", help="write a mission as GeoJSON, a QGroundControl plan or MOOS-IvP files")
+    exp.add_argument("mission", help="mission JSON file")
+    exp.add_argument("--format", choices=EXPORT_FORMATS, required=True,
+                     help="moos: the pHelmIvP behaviour file (.bhv); moos-config: the .moos origin block")
+    exp.add_argument("--out", type=Path, help="write here (default: stdout)")
+    cur = sub.add_parser("import-current",
+                         help="set a mission's current from a CF-NetCDF forecast (CMEMS, HYCOM)")
+    cur.add_argument("netcdf", type=Path,
+                     help="NetCDF-3 or NetCDF-4 file with eastward/northward_sea_water_velocity")
+    cur.add_argument("--mission", type=Path, required=True, help="the mission (it needs an origin)")
+    cur.add_argument("--start-time", metavar="ISO8601",
+                     help="UTC time of the mission's t = 0 (default: the file's first time)")
+    cur.add_argument("--out", type=Path, required=True, help="write the mission with the new current here")
     sub.add_parser("compile", help="compile the simulator's kernels now (scripts/setup does; about 1-2 min, "
                                    "once per install)")
     serve = sub.add_parser("serve", help="run the studio service (REST API under /api, docs at /docs)")
@@ -117,6 +145,10 @@ def _seed(text: str) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in ("import", "export", "import-current"):  # no simulator to load
+        from server.format_commands import dispatch_format_command
+
+        return dispatch_format_command(args)
     from server.commands import dispatch
 
     return dispatch(args)

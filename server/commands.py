@@ -19,7 +19,7 @@ from missions.bundled_rules import bundled_rules
 from missions.compile import compile_mission
 from missions.limits import MAX_TRAINING_MISSIONS
 from missions.rules_file import load_rules, rules_document
-from missions.trajectory_export import trajectory_csv
+from missions.trajectory_export import trajectory_file
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules
 from planner.jit import COMPILE_NOTE, kernels_compiled
@@ -115,10 +115,11 @@ def _run(args: argparse.Namespace) -> int:
     }
     if args.out is not None:
         try:
-            args.out.write_text(trajectory_csv(result, 0))
+            args.out.write_text(trajectory_file(mission, result, args.out.suffix.lower() == ".geojson"))
         except OSError as exc:
             return _error(f"--out: cannot write {args.out}: {exc.strerror}")
-        payload["trajectory_csv"] = str(args.out)
+        key = "trajectory_geojson" if args.out.suffix.lower() == ".geojson" else "trajectory_csv"
+        payload[key] = str(args.out)
     if args.json:
         sys.stdout.write(json.dumps(payload, indent=2, allow_nan=False) + "\n")
     else:

@@ -6,6 +6,7 @@ that is queued or running and removes one that is over.
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 from typing import Annotated, Any, Literal
@@ -13,7 +14,10 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from fastapi import APIRouter, Query, Response
 
-from missions.trajectory_export import TRAJECTORY_COLUMNS, table_csv
+from missions.formats.trajectory_geo import geo_table_csv, trajectory_geojson
+from missions.geodetic import GeoFrame
+from missions.schema import load_mission
+from missions.trajectory_export import TRAJECTORY_COLUMNS
 from server.api_errors import ApiError, error_responses, problem
 from server.api_models import Id, RunPage, RunRecord, RunRequest
 from server.compile_state import waiting_note
@@ -163,13 +167,17 @@ def _trajectory_json(run_id: str, table: np.ndarray) -> str:
     responses={
         **error_responses(404, 409, 422),
         200: {
-            "description": "JSON: an array per column (degrees; null: undefined); CSV: a header row",
-            "content": {"application/json": {}, "text/csv": {}},
+            "description": "JSON: an array per column (degrees; null: undefined); CSV: a header row "
+            "(lat_deg, lon_deg after east_m when the mission has an origin); GeoJSON: a LineString "
+            "Feature with per-vertex times_s",
+            "content": {"application/json": {}, "text/csv": {}, "application/geo+json": {}},
         },
     },
     summary="A finished run's trajectory",
 )
-async def read_trajectory(run_id: Id, studio: StudioDep, format: Literal["json", "csv"] = "json") -> Response:  # noqa: A002 (the API's name)
+async def read_trajectory(
+    run_id: Id, studio: StudioDep, format: Literal["json", "csv", "geojson"] = "json"  # noqa: A002 (the API's name)
+) -> Response:
     row = studio.store.run(run_id)
     if row is None:
         raise ApiError(404, f"no run {run_id}")
@@ -177,10 +185,31 @@ async def read_trajectory(run_id: Id, studio: StudioDep, format: Literal["json",
     if row["status"] != "succeeded" or blob is None:
         raise ApiError(409, f"run {run_id} is {row['status']}; only a succeeded run has a trajectory")
     table = decode_table(blob)
-    if format == "csv":
+    if format == "json":
+        return Response(_trajectory_json(run_id, table), media_type="application/json")
+    work = studio.store.run_work(run_id)
+    if work is None:
+        raise ApiError(404, f"no run {run_id}")
+    return await asyncio.to_thread(_trajectory_file, row, str(work["mission"]), table, format)
+
+
+def _trajectory_file(row: dict[str, Any], mission_text: str, table: np.ndarray, format_name: str) -> Response:
+    """CSV (with lat/lon columns when the mission has an origin) or a GeoJSON LineString Feature."""
+    mission = load_mission(mission_text)
+    frame = GeoFrame.from_origin(mission.origin) if mission.origin is not None else None
+    if format_name == "csv":
         return Response(
-            table_csv(table),
+            geo_table_csv(table, frame),
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="{run_id}.csv"'},
+            headers={"Content-Disposition": f'attachment; filename="{row["id"]}.csv"'},
         )
-    return Response(_trajectory_json(run_id, table), media_type="application/json")
+    if frame is None:
+        raise problem("query", "format", "GeoJSON needs the mission's origin (lat/lon); this mission has "
+                      "none: use csv or json")
+    feature = trajectory_geojson(table, frame, run_id=row["id"], mission=row["mission_name"],
+                                 planner=row["planner"], seed=row["seed"])
+    return Response(
+        json.dumps(feature, separators=(",", ":"), allow_nan=False),
+        media_type="application/geo+json",
+        headers={"Content-Disposition": f'attachment; filename="{row["id"]}.geojson"'},
+    )
