@@ -100,6 +100,7 @@ class Health(BaseModel):
     executor: Literal["local", "dask"]
     workers: int
     queued_or_running: int
+    tiles: bool = Field(description="an offline basemap is served at /tiles/{z}/{x}/{y}.png (serve --tiles)")
 
 
 class MissionSummary(BaseModel):

@@ -103,6 +103,8 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         app.include_router(module.router)
 
     app.mount("/studio", StaticFiles(directory=WEB_ASSETS), name="studio")
+    if settings.tiles_dir is not None:  # the chart's offline basemap; StaticFiles keeps requests inside it
+        app.mount("/tiles", StaticFiles(directory=settings.tiles_dir), name="tiles")
 
     @app.get("/", include_in_schema=False)
     async def studio_page() -> FileResponse:

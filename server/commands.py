@@ -291,7 +291,7 @@ def _serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(host=args.host, port=args.port, data_dir=args.data,
                                      executor=args.executor, dask_scheduler=args.dask_scheduler,
-                                     workers=args.workers,
+                                     workers=args.workers, tiles_dir=args.tiles,
                                      cors_origins=tuple(args.cors_origin))
         settings.data_dir.mkdir(parents=True, exist_ok=True)
     except ValueError as exc:

@@ -43,6 +43,8 @@ class Settings:
         max_missions, max_rules: stored documents above this get 409.
         chunk_s: seconds of work per job chunk (checkpoint, progress and cancel granularity).
         live_view: run the 3-D live view (a viser server on a free loopback port).
+        tiles_dir: an offline basemap for the chart, XYZ tiles as ``DIR/{z}/{x}/{y}.png`` (Web Mercator,
+            as OpenStreetMap tile servers and tile downloaders lay them out), served at ``/tiles``.
     """
 
     data_dir: Path = field(default_factory=default_data_dir)
@@ -60,6 +62,7 @@ class Settings:
     max_rules: int = 10_000
     chunk_s: float = 1.0
     live_view: bool = True
+    tiles_dir: Path | None = None
 
     def __post_init__(self) -> None:
         if not 1 <= self.workers <= 64:
@@ -70,6 +73,8 @@ class Settings:
             raise ValueError("AUV_STUDIO_TOKEN must be at least 8 characters")
         if not 0.05 <= self.chunk_s <= 60.0:
             raise ValueError("chunk_s must be in 0.05 .. 60 s")
+        if self.tiles_dir is not None and not self.tiles_dir.is_dir():
+            raise ValueError(f"--tiles: {self.tiles_dir} is not a folder of z/x/y.png tiles")
 
     @property
     def database_path(self) -> Path:

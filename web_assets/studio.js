@@ -51,9 +51,10 @@ function jsonPathOf(fieldPath) {  // environment.current.velocity_mps.0 -> envir
   return fieldPath.replace(/\.(\d+)/g, "[$1]");
 }
 
-async function api(method, url, body, headers = {}) {
+async function api(method, url, body, headers = {}) {  // body: JSON data, or a File/Blob sent as it is
   const init = { method, headers: { ...headers } };
-  if (body !== undefined) { init.body = JSON.stringify(body); init.headers["content-type"] = "application/json"; }
+  if (body instanceof Blob) { init.body = body; init.headers["content-type"] = "application/octet-stream"; }
+  else if (body !== undefined) { init.body = JSON.stringify(body); init.headers["content-type"] = "application/json"; }
   if (S.token && method !== "GET") { init.headers.authorization = "Bearer " + S.token; }
   let response = await fetch(url, init);
   if (response.status === 401) {
@@ -160,9 +161,12 @@ async function openDocument(doc, missionId, revision) {
   S.doc = doc; S.missionId = missionId; S.revision = revision;
   $("mission-title").textContent = doc.name;
   renderEditor();
+  chart.setMission(doc, true);
+  $("export-track").disabled = true;
   await showIn3d();
   await loadRuns();
-  for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise"]) { $(id).disabled = false; }
+  for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise", "export"]) { $(id).disabled = false; }
+  $("import-current").disabled = !missionId;
   fillAlsoTrainOn();
   document.querySelectorAll("#missions li").forEach((li) => li.classList.toggle("open", li.dataset.missionId === missionId));
 }
@@ -269,6 +273,7 @@ function renderObstacles() {
 
 function edited(structural = false) {  // structural: rows were added or removed, redraw the tables
   setDirty(true);
+  chart.setMission(S.doc, false);
   if (structural) { renderWaypoints(); renderObstacles(); }
   $("json").value = JSON.stringify(S.doc, null, 2);
   clearTimeout(S.validateTimer);
@@ -313,6 +318,7 @@ async function pollDraft() {  // edits made in the 3-D view come back as a new d
     S.shownRevision = r.data.revision;
     S.doc = r.data.mission;
     renderEditor();
+    chart.setMission(S.doc, false);
     setDirty(true);
     const check = await api("POST", "/api/missions/validate", S.doc);
     showErrors(check.status === 422 ? check.data.detail : []);
@@ -334,6 +340,7 @@ async function save(asNew) {
   if (!r.ok) { say(`not saved: ${r.data && r.data.detail}`, true); return; }
   S.doc = r.data.mission; S.missionId = r.data.id; S.revision = r.data.revision;
   setDirty(false);
+  $("import-current").disabled = false;
   $("mission-title").textContent = S.doc.name;
   say(`saved as ${r.data.id} (revision ${r.data.revision})`);
   await loadSaved();
@@ -371,6 +378,8 @@ async function openRun(runId) {
   const t = await api("GET", `/api/runs/${runId}/trajectory`);
   S.runId = runId; S.table = t.data;
   drawRunPlots([{ label: runId, table: t.data }]);
+  chart.setTracks([{ label: runId, table: t.data }]);
+  $("export-track").disabled = !(S.doc && S.doc.origin);
   await api("POST", "/api/live/play", { run_id: runId, speed: speedValue() });
   S.playing = true;
   $("play").disabled = false; $("play").textContent = "Pause";
@@ -439,6 +448,7 @@ async function compareChecked() {
     entries.push({ label: `${meta.planner} s${meta.seed}`, table: t.data });
   }
   drawRunPlots(entries);
+  chart.setTracks(entries);
   await api("POST", "/api/live/compare", { run_ids: ids });
   S.playing = false;
 }
@@ -451,7 +461,87 @@ async function pollLive() {
   $("play").textContent = r.data.playing ? "Pause" : "Play";
   if (document.activeElement !== $("scrub")) { $("scrub").value = String(r.data.t_s); }
   $("clock").textContent = `${r.data.t_s.toFixed(1)} / ${r.data.duration_s.toFixed(0)} s`;
+  chart.setTime(r.data.t_s);
   if (S.plotted && S.plotted.length === 1) { drawRunPlots(S.plotted, r.data.t_s); }
+}
+
+// ---- other tools' files --------------------------------------------------------------------------
+const SUFFIX_FORMATS = { geojson: "geojson", json: "geojson", plan: "qgc-plan", waypoints: "qgc-wpl", txt: "qgc-wpl" };
+
+function showWarnings(warnings) {
+  $("warnings").replaceChildren(...warnings.map((w) => labelled("li", w)));
+}
+
+function problemsOf(r) {
+  return Array.isArray(r.data && r.data.detail) ? r.data.detail : [{ path: "", message: String(r.data && r.data.detail) }];
+}
+
+async function importFile() {
+  const file = $("import-file").files[0];
+  $("import-file").value = "";
+  if (!file || !confirmDiscard()) { return; }
+  const format = $("import-format").value || SUFFIX_FORMATS[file.name.split(".").pop().toLowerCase()];
+  if (!format) { say(`cannot tell the format of ${file.name}: choose one`, true); return; }
+  const query = new URLSearchParams({ format, name: file.name.replace(/\.[^.]*$/, "") || "imported" });
+  if ($("import-origin").value.trim()) { query.set("origin", $("import-origin").value.trim()); }
+  const r = await api("POST", `/api/missions/import?${query}`, file);
+  if (!r.ok) {
+    showErrors(problemsOf(r).map((e) => ({ path: `${file.name}: ${e.path}`, message: e.message })));
+    say(`${file.name} was not imported: see the problems listed`, true); return;
+  }
+  await openDocument(r.data.mission, null, null);
+  setDirty(true);
+  showWarnings(r.data.warnings);
+  say(`imported ${file.name} (${format}): save it to keep it`);
+  await validateAndShow();
+}
+
+async function importCurrent() {
+  const file = $("import-current").files[0];
+  $("import-current").value = "";
+  if (!file) { return; }
+  if (!S.missionId || S.dirty) { say("save the mission first: the current is read into the stored mission", true); return; }
+  say(`reading ${file.name} ...`);
+  const r = await api("POST", `/api/missions/${S.missionId}/current`, file);
+  if (!r.ok) { showErrors(problemsOf(r)); say(`${file.name}: no current read`, true); return; }
+  S.doc = r.data.mission;
+  renderEditor(); edited(true);
+  showWarnings(r.data.warnings);
+  say(`current from ${file.name}: save to keep it`);
+}
+
+async function downloadFrom(url, init, fallbackName) {  // a file answer of the API, saved by the browser
+  init.headers = { ...(init.headers || {}) };
+  if (S.token && init.method !== "GET") { init.headers.authorization = "Bearer " + S.token; }
+  const response = await fetch(url, init);
+  if (!response.ok) {
+    let detail = await response.text();
+    try { detail = JSON.parse(detail).detail; } catch (e) { /* text as it came */ }
+    const problems = Array.isArray(detail) ? detail : [{ path: "", message: String(detail) }];
+    showErrors(problems); say("not exported: see the problems listed", true); return null;
+  }
+  const match = /filename="([^"]+)"/.exec(response.headers.get("content-disposition") || "");
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(await response.blob()); a.download = match ? match[1] : fallbackName; a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+  return response;
+}
+
+async function exportMission() {
+  const format = $("export-format").value;
+  const response = await downloadFrom(`/api/missions/export?format=${format}`, {
+    method: "POST", headers: { "content-type": "application/json" }, body: JSON.stringify(S.doc) }, `${S.doc.name}.${format}`);
+  if (response) {
+    showWarnings(JSON.parse(response.headers.get("x-export-warnings") || "[]"));
+    say(`exported ${S.doc.name} as ${format}`);
+  }
+}
+
+async function exportTrack() {
+  if (!S.runId) { return; }
+  const response = await downloadFrom(`/api/runs/${S.runId}/trajectory?format=geojson`, { method: "GET" },
+    `${S.runId}.geojson`);
+  if (response) { say(`exported the track of run ${S.runId}`); }
 }
 
 // ---- optimisation --------------------------------------------------------------------------------
@@ -477,7 +567,17 @@ async function optimise() {
 }
 
 // ---- wiring -----------------------------------------------------------------------------------------
+const chart = new MissionChart($("chart"), () => { renderWaypoints(); renderObstacles(); edited(); });
+window.studioChart = chart;  // the browser tests read chart.project()
+
 function wire() {
+  $("import-file").onchange = importFile;
+  $("import-current").onchange = importCurrent;
+  $("export").onclick = exportMission;
+  $("export-track").onclick = exportTrack;
+  for (const [box, view] of [["show-3d", "view3d"], ["show-chart", "chart"]]) {
+    $(box).onchange = () => { $(view).style.display = $(box).checked ? "" : "none"; };
+  }
   $("save").onclick = () => save(false);
   $("save-as").onclick = () => save(true);
   $("run").onclick = run;
@@ -533,4 +633,5 @@ function wire() {
 }
 
 wire();
+api("GET", "/api/health").then((r) => { chart.tiles = Boolean(r.ok && r.data.tiles); chart.draw(); });
 loadLibrary().catch((e) => say(`cannot reach the studio API: ${e}`, true));

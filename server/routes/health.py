@@ -25,4 +25,5 @@ async def health(studio: StudioDep) -> Health:
         executor=studio.settings.executor,
         workers=studio.settings.workers,
         queued_or_running=studio.store.active_count(),
+        tiles=studio.settings.tiles_dir is not None,
     )

@@ -7,50 +7,16 @@ kept in ``test-artifacts/`` (``AUV_STUDIO_ARTIFACTS`` to choose the folder).
 
 from __future__ import annotations
 
-import os
-import shutil
 import time
-from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
-from playwright.sync_api import Browser, Page, sync_playwright
+from playwright.sync_api import Browser, Page
 
+from tests.browser.session import ARTIFACTS
 from tests.server.api_helpers import Service, example
-
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--enable-unsafe-swiftshader",
-]
-ARTIFACTS = Path(
-    os.environ.get("AUV_STUDIO_ARTIFACTS", Path(__file__).resolve().parents[2] / "test-artifacts")
-)
-
 
 # a real browser against a real service process: about 2.5 minutes (./scripts/test --quick skips it)
 pytestmark = pytest.mark.slow
-
-@pytest.fixture
-def service(tmp_path: Path) -> Iterator[Service]:
-    started = Service(tmp_path / "data", tmp_path / "service.log")
-    yield started
-    started.kill_group()
-
-
-@pytest.fixture
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as playwright:
-        launched = playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-        yield launched
-        launched.close()
 
 
 def _change(page: Page, selector: str, value: str) -> None:

@@ -9,7 +9,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any
@@ -69,11 +69,11 @@ def _free_port() -> int:
 class Service:
     """One ``auv-studio serve`` process in its own process group."""
 
-    def __init__(self, data: Path, log: Path) -> None:
+    def __init__(self, data: Path, log: Path, extra_args: Sequence[str] = ()) -> None:
         self.port = _free_port()
         self.log = log.open("ab")
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data)],
+            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data), *extra_args],
             stdout=self.log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
