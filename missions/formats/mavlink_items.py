@@ -51,7 +51,7 @@ _LOITERS = {
 }
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 0, 2, 3
 _POSITION_FRAMES = {0, 3, 5, 6, 10, 11}  # GLOBAL, GLOBAL_RELATIVE_ALT, *_INT, TERRAIN_ALT(_INT)
-_SAME_POINT_M = 1e-3
+_SAME_POINT_M = 1e-5  # 10 um: above the micrometre rounding of imports, far below 1 mm
 
 
 @dataclass(frozen=True)
@@ -81,30 +81,38 @@ class _Reading:
     acceptance_m: float | None = None
 
 
-def _local(frame: GeoFrame, item: MavItem, position: tuple[float, float, float]) -> tuple[list[float], float]:
-    north_m, east_m = frame.point_to_local(position[0], position[1])
-    check_reach((north_m, east_m), item.path)
-    return [north_m, east_m], max(0.0, -position[2])
+_NAVIGATION = (NAV_WAYPOINT, NAV_TAKEOFF, NAV_LAND, NAV_RETURN_TO_LAUNCH, *_LOITERS)
+
+
+def _positioned(
+    items: list[MavItem], frame: GeoFrame, home: tuple[float, float] | None
+) -> tuple[list[tuple[MavItem, list[float], float]], list[str]]:
+    """The navigation items with their local points (one vectorised conversion) and depths; the
+    other items, for the warning."""
+    kept: list[tuple[MavItem, tuple[float, float, float]]] = []
+    skipped: list[str] = []
+    for item in items:
+        position = item.position
+        if item.command == NAV_RETURN_TO_LAUNCH and home is not None:
+            position = (home[0], home[1], kept[-1][1][2] if kept else 0.0)
+        if position is None or item.command not in _NAVIGATION:
+            skipped.append(f"{item.path} (command {item.command})")
+            continue
+        kept.append((item, position))
+    north, east = frame.to_local([p[0] for _, p in kept], [p[1] for _, p in kept])
+    out = []
+    for (item, position), north_m, east_m in zip(kept, north.tolist(), east.tolist(), strict=True):
+        check_reach((north_m, east_m), item.path)
+        out.append((item, [north_m, east_m], max(0.0, -position[2])))
+    return out, skipped
 
 
 def _read(
     items: list[MavItem], frame: GeoFrame, home: tuple[float, float] | None, source: SourceMap
 ) -> tuple[_Reading, list[str]]:
-    reading, skipped, loiters = _Reading(), [], []
-    for item in items:
-        position = item.position
-        if item.command == NAV_RETURN_TO_LAUNCH and home is not None:
-            position = (home[0], home[1], -reading.depths_m[-1] if reading.depths_m else 0.0)
-        if position is None or item.command not in (
-            NAV_WAYPOINT,
-            NAV_TAKEOFF,
-            NAV_LAND,
-            NAV_RETURN_TO_LAUNCH,
-            *_LOITERS,
-        ):
-            skipped.append(f"{item.path} (command {item.command})")
-            continue
-        point, depth_m = _local(frame, item, position)
+    reading, loiters = _Reading(), []
+    positioned, skipped = _positioned(items, frame, home)
+    for item, point, depth_m in positioned:
         if item.command == NAV_TAKEOFF:
             reading.start = (point, depth_m)
             source.coordinates("start.position_m", item.path)
@@ -173,14 +181,17 @@ def items_of_mission(mission: Mission, frame: GeoFrame) -> list[MavItem]:
     """The start (as a takeoff, when it is not the first waypoint) and the route as mission items."""
     depth_alt_m = -mission.start.depth_m
     waypoints = list(mission.route.waypoints_m or [])
+    takeoff = not waypoints or math.dist(mission.start.position_m, waypoints[0]) > _SAME_POINT_M
+    points = ([mission.start.position_m] if takeoff else []) + waypoints
+    lats, lons = frame.to_geodetic([p[0] for p in points], [p[1] for p in points])
+    places = list(zip(lats.tolist(), lons.tolist(), strict=True))
     items = []
-    if not waypoints or math.dist(mission.start.position_m, waypoints[0]) > _SAME_POINT_M:
-        lat, lon = frame.point_to_geodetic(mission.start.position_m)
+    if takeoff:
+        lat, lon = places.pop(0)
         items.append(
             MavItem(NAV_TAKEOFF, FRAME_GLOBAL_RELATIVE_ALT, (0.0, None, None, None, lat, lon, depth_alt_m))
         )
-    for point in waypoints:
-        lat, lon = frame.point_to_geodetic(point)
+    for lat, lon in places:
         items.append(
             MavItem(
                 NAV_WAYPOINT,
