@@ -13,6 +13,8 @@ const $ = (id) => document.getElementById(id);
 const FIELDS = [
   ["name", "name", "text"],
   ["description", "description", "text"],
+  ["origin.lat_deg", "origin lat deg", "number", 0.000001],  // ties the local frame to WGS-84 (both, or neither)
+  ["origin.lon_deg", "origin lon deg", "number", 0.000001],
   ["task.wall_side", "wall side", "select:port,starboard", null, "wall_following"],
   ["task.wall_distance_m", "wall distance m", "number", 0.5, "wall_following"],
   ["task.follow_distance_m", "follow distance m", "number", 0.5, "target_following"],
@@ -205,6 +207,9 @@ function renderEditor() {
         const raw = input.value;
         const v = kind === "number" ? (raw === "" ? undefined : Number(raw)) : raw;
         setPath(S.doc, path, v);
+        if (path.startsWith("origin.") && S.doc.origin.lat_deg === undefined && S.doc.origin.lon_deg === undefined) {
+          delete S.doc.origin;  // both cleared: a mission in its local frame only
+        }
         edited();
       };
     }

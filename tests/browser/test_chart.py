@@ -194,3 +194,14 @@ def test_a_bad_file_is_listed_not_opened(service: Service, browser: Browser, tmp
     page.click("li[data-example=cluttered_transit]")
     page.wait_for_function("document.getElementById('chart').dataset.geodetic === 'false'")
     assert int(page.get_attribute("#chart", "data-waypoints") or 0) > 0
+    # giving it an origin in the editor puts it on the globe; clearing both takes it off again
+    for field, value in (("#field-origin-lat_deg", "43.1"), ("#field-origin-lon_deg", "5.93")):
+        page.fill(field, value)
+        page.dispatch_event(field, "change")
+    page.wait_for_function("document.getElementById('chart').dataset.geodetic === 'true'")
+    assert page.evaluate("S.doc.origin") == {"lat_deg": 43.1, "lon_deg": 5.93}
+    for field in ("#field-origin-lat_deg", "#field-origin-lon_deg"):
+        page.fill(field, "")
+        page.dispatch_event(field, "change")
+    page.wait_for_function("document.getElementById('chart').dataset.geodetic === 'false'")
+    assert page.evaluate("S.doc.origin === undefined")

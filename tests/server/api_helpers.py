@@ -73,7 +73,8 @@ class Service:
         self.port = _free_port()
         self.log = log.open("ab")
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data), *extra_args],
+            [sys.executable, "-m", "server", "serve", "--port", str(self.port), "--data", str(data),
+             *extra_args],
             stdout=self.log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
