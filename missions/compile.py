@@ -19,6 +19,7 @@ from missions.bundled_rules import bundled_rules
 from missions.current import Current, GridCurrent, TimeSeriesCurrent, UniformCurrent
 from missions.environment import CircleObstacle, Environment
 from missions.errors import MissionError
+from missions.navigation import navigation_params
 from missions.planner_settings import InlineRules, PlannerSettings
 from missions.schema import Mission
 from missions.task import CoverageTask, TargetFollowingTask, WallFollowingTask
@@ -282,4 +283,5 @@ def compile_mission(mission: Mission, *, planner_kind: str | None = None, seed: 
         world = _world(mission.environment, target)
     return Scenario(world=world, route=_route(mission), task=_task(mission, target), vehicle=vehicle_params,
                     start=start_state, sonar=sonar_params, grid=grid, current=current,
-                    planner=_planner(mission, kind, rules), sim=_sim(mission, seed), name=mission.name)
+                    planner=_planner(mission, kind, rules), sim=_sim(mission, seed), name=mission.name,
+                    navigation=navigation_params(mission.navigation))

@@ -21,6 +21,7 @@ from pydantic import Field, ValidationError, model_validator
 from missions.environment import Environment
 from missions.errors import ErrorItem, Loc, MissionError, located_error, validation_errors
 from missions.loading import parse_mission_source
+from missions.navigation import Navigation
 from missions.planner_settings import PlannerSettings
 from missions.task import CoverageTask, TargetFollowingTask, Task, WallFollowingTask
 from missions.types import (
@@ -182,6 +183,7 @@ class Mission(MissionModel):
     vehicle: Vehicle = Vehicle()
     start: Start
     sonar: Sonar = Sonar()
+    navigation: Navigation = Navigation()
     grid: Grid = Grid()
     environment: Environment = Environment()
     route: Route = Route()

@@ -22,7 +22,7 @@ __all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajecto
            "trajectory_file"]
 
 _HEADINGS = {"yaw_rad": "heading_deg", "course_cmd_rad": "course_cmd_deg",
-             "heading_cmd_rad": "heading_cmd_deg"}
+             "heading_cmd_rad": "heading_cmd_deg", "nav_yaw_rad": "nav_heading_deg"}
 _RATES = {"yaw_rate_rad_s": "yaw_rate_dps"}
 TRAJECTORY_COLUMNS = tuple(_HEADINGS.get(c, _RATES.get(c, c)) for c in HISTORY_COLUMNS)
 

@@ -10,12 +10,18 @@ One step of one vehicle (``_fly_steps``), in the order of the paper's Figure 2:
 4. guard: keep a followed target in view, refuse courses through obstacles seen
    (``planner.collision_guard``), the wall's speed limits;
 5. autopilot: the heading that makes good the course through the current;
-6. move: the vehicle through the true current (``planner.vehicle``);
+6. move: the vehicle through the true current (``planner.vehicle``); navigate: the vehicle's
+   estimate of its pose and of the current from its DVL and AHRS (``planner.navigation``);
 7. sense, map, perceive per ping during the step (``_sonar_pings``): the echo
    (``planner.sonar_returns``), the grid update (``planner.occupancy_grid.fuse_ping``), the
    contact or obstacle point (``planner.echoes``), the head's next angle (``planner.sonar``);
    then the tracker's prediction and the gust;
 8. record (``planner.recorder``) and the task's progress (``planner.task_progress``).
+
+The planner's phases (2-5, the registration of the pings, the progress) see the vehicle through
+its navigation estimate (``pveh``: the estimated rows in place of the true ones) and the current
+estimate; the move, the ray cast and the records use the truth. With ideal navigation the
+estimate is a copy of the truth.
 
 ``advance`` runs ``n_steps`` steps for every vehicle of a batch (vehicles are independent, so the
 result does not depend on threads or batch size). All state lives in the arrays passed in, laid out
@@ -32,6 +38,7 @@ import numpy as np
 
 from planner import config_layout as L
 from planner import target_tracker as T
+from planner.angles import wrap_pi
 from planner.collision_guard import MAX_SAMPLES as GUARD_SAMPLES
 from planner.collision_guard import guard_course
 from planner.current import current_at_vehicle, step_gust
@@ -47,6 +54,7 @@ from planner.local_planner import (
     heading_for_course,
     sector_obstacles,
 )
+from planner.navigation import NAV_IDEAL, navigate
 from planner.occupancy_grid import (
     MAX_RAYS_PER_PING,
     PING_BLOCK_CELLS,
@@ -56,7 +64,7 @@ from planner.occupancy_grid import (
     ray_starts,
 )
 from planner.perception import N_SECTORS, N_WALL, W_FOUND, recheck_points, usable_points
-from planner.recorder import record_ping, record_step
+from planner.recorder import record_navigation, record_ping, record_step
 from planner.sonar import steer_head
 from planner.sonar_returns import cast_ping, ping_echo, ping_pose
 from planner.state import (
@@ -70,7 +78,11 @@ from planner.state import (
     A_PING_ID,
     A_WAYPOINT,
     N_LOOP,
+    N_NAV,
     N_VEHICLE,
+    NV_CUR_E,
+    NV_CUR_N,
+    NV_PREV,
     V_E,
     V_N,
     V_YAW,
@@ -103,9 +115,10 @@ DETOUR_EVERY_S = 2.0  # a detour is re-planned this often
 
 
 @jit
-def _sonar_pings(k_step, t_s, dt_s, cfg, veh, grid, env, ping, grid_ok, draws, records):
+def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, draws, records):
     """Sense, map and perceive: the sonar pings during step ``k_step`` of the call (from ``t_s`` to
-    ``t_s + dt_s``), each with its own pose, a fraction through the step; ``ping`` is the
+    ``t_s + dt_s``), each with its own pose, a fraction through the step: the true one (``veh``)
+    for the ray cast, the estimated one (``pveh``) to register the echo; ``ping`` is the
     ``PingScratch``, ``grid_ok`` the point buffer's marks. The loop over the pings runs here, a
     function of its own, rather than in the step's body, where it took longer: 0.92 of the batch's
     time (docs/RESULTS.md section 7)."""
@@ -120,9 +133,11 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, grid, env, ping, grid_ok, draws, r
         s_n, s_e, s_yaw = ping_pose(veh.prev, veh.vs, (tp - t_s) / dt_s)
         head = ax[A_HEAD]
         axis = s_yaw + head
+        best, best_target = cast_ping(cfg, env, s_n, s_e, axis, math.cos(axis), math.sin(axis), tp, ping)
+        s_n, s_e, s_yaw = ping_pose(pveh.prev, pveh.vs, (tp - t_s) / dt_s)  # registered where it believes
+        axis = s_yaw + head
         axis_n = math.cos(axis)
         axis_e = math.sin(axis)
-        best, best_target = cast_ping(cfg, env, s_n, s_e, axis, axis_n, axis_e, tp, ping)
         measured, flags, dropout = ping_echo(cfg, best, best_target, noise[k_step, slot],
                                              uniform[k_step, slot])
         ax[A_PING_ID] += 1.0  # from 1: a stamp of 0 means no ping yet
@@ -192,7 +207,12 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
     tuple handed to a phase is copied whole, and the whole scratch is a few hundred words."""
     dt = cfg[L.C_DT]
     task = int(cfg[L.C_TASK])
-    vs, ax, trk = veh.vs, veh.loop, veh.track
+    vs, ax, trk, nav = veh.vs, veh.loop, veh.track, veh.nav
+    # the planner's view of the vehicle: its navigation estimate in place of the truth
+    est = nav[:N_VEHICLE]
+    pveh = VehicleRows(est, nav[NV_PREV:NV_PREV + N_VEHICLE], ax, trk, veh.points, veh.point_meta,
+                       veh.q_learning, nav)
+    ideal = cfg[L.C_NAV_MODEL] == NAV_IDEAL
     pts, grid_ok, ws, sectors, fuzzy, ping, guard, detour = sc
     wall = ws.wall
     for k_step in range(n_steps):
@@ -200,27 +220,31 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
             break
         step = step0 + k_step
         t = step * dt
-        c_n, c_e = current_at_vehicle(current, ax, t, vs[V_N], vs[V_E])
-        n_use, slow_for_end = _perceive(step, t, cfg, consts, vs, ax, veh.points, int(veh.point_meta[1]),
+        c_n, c_e = current_at_vehicle(current, ax, t, vs[V_N], vs[V_E])  # the truth, which moves it
+        est_c_n, est_c_e = (c_n, c_e) if ideal else (nav[NV_CUR_N], nav[NV_CUR_E])  # what it corrects for
+        n_use, slow_for_end = _perceive(step, t, cfg, consts, est, ax, veh.points, int(veh.point_meta[1]),
                                         grid, grid_ok, pts, ws, sectors)
-        course, speed_cmd, v_ref = _decide(k_step, step, cfg, consts, veh, grid, route, rules, draws, pts,
+        course, speed_cmd, v_ref = _decide(k_step, step, cfg, consts, pveh, grid, route, rules, draws, pts,
                                            n_use, wall, sectors, fuzzy, detour)
         # --- guard ---
         if task == L.TASK_TARGET:
-            course, speed_cmd = keep_target_in_view(cfg, trk, ax, vs, course, speed_cmd, v_ref, c_n, c_e)
+            course, speed_cmd = keep_target_in_view(cfg, trk, ax, est, course, speed_cmd, v_ref, est_c_n,
+                                                    est_c_e)
         if cfg[L.C_GUARD_CLEARANCE] > 0.0:
             # no turn onto a course that sweeps the bow through an obstacle seen (planner.collision_guard)
-            course, speed_cmd = guard_course(vs, course, speed_cmd, c_n, c_e, cfg, pts.north_m, pts.east_m,
-                                             pts.distance_m, n_use, cfg[L.C_GUARD_CLEARANCE], guard.state,
-                                             guard.samples)
+            course, speed_cmd = guard_course(est, course, speed_cmd, est_c_n, est_c_e, cfg, pts.north_m,
+                                             pts.east_m, pts.distance_m, n_use, cfg[L.C_GUARD_CLEARANCE],
+                                             guard.state, guard.samples)
         speed_cmd = wall_speed_limit(cfg, task == L.TASK_WALL, wall, slow_for_end, consts.rounding_speed_mps,
                                      speed_cmd)
-        # --- autopilot, move ---
-        heading_cmd = heading_for_course(course, speed_cmd, c_n, c_e)
-        move_vehicle(cfg, vs, veh.prev, ax, speed_cmd, heading_cmd, c_n, c_e, dt)
-        # --- sense, map, perceive: the pings during the step ---
+        # --- autopilot (it steers by the AHRS: an error of the estimated heading is the vehicle's), move ---
+        heading_cmd = heading_for_course(course, speed_cmd, est_c_n, est_c_e)
+        heading_error = 0.0 if ideal else wrap_pi(est[V_YAW] - vs[V_YAW])
+        move_vehicle(cfg, vs, veh.prev, ax, speed_cmd, heading_cmd - heading_error, c_n, c_e, dt)
         t_end = t + dt
-        _sonar_pings(k_step, t, dt, cfg, veh, grid, env, ping, grid_ok, draws, records)
+        navigate(cfg, vs, veh.prev, nav, ax, draws.nav_noise[0 if ideal else k_step], t_end, c_n, c_e, dt)
+        # --- sense, map, perceive: the pings during the step ---
+        _sonar_pings(k_step, t, dt, cfg, veh, pveh, grid, env, ping, grid_ok, draws, records)
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
@@ -228,7 +252,8 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
         # --- record, progress ---
         record_step(records.history, step + 1, t_end, vs, ax, trk, (course, speed_cmd, heading_cmd),
                     wall_sensed_m(wall), wall_mode(wall, slow_for_end), c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
-        update_progress(cfg, task, ax, vs, route, t_end, step)
+        record_navigation(records.history, step + 1, nav, est_c_n, est_c_e)
+        update_progress(cfg, task, ax, est, route, t_end, step)
 
 
 @jit
@@ -249,15 +274,15 @@ def _float_scratch_size(n_points, n_rules, n_rays):
     """Length of the float buffer ``_carve_scratch`` cuts the step's scratch and the vehicle's rows from."""
     return (5 * n_points + 2 * N_WALL + (3 + FIELD_ROWS) * N_SECTORS + 9 + n_rules + 4 * n_rays
             + MAX_RAYS_PER_PING * MAX_RAYS_PER_PING + 5 + 2 * GUARD_SAMPLES + 2 * N_VEHICLE + N_LOOP
-            + T.N_TRACK)
+            + T.N_TRACK + N_NAV)
 
 
 @jit
 def _carve_scratch(cfg, fs, ints, masses, cells, detour, n_points, n_rules):
-    """The step's ``Scratch`` and the vehicle's small rows ``(vs, prev, loop, track, point_meta)``, all
-    views of the borrowed buffers ``fs`` (float, ``_float_scratch_size`` long) and ``ints`` (int64,
-    ``2 n_points + n_rules + 2``), the grid update's ``masses, cells`` and the detour search's
-    ``detour`` buffers."""
+    """The step's ``Scratch``, the vehicle's small rows ``(vs, prev, loop, track, nav)`` and
+    ``point_meta``, all views of the borrowed buffers ``fs`` (float, ``_float_scratch_size`` long) and
+    ``ints`` (int64, ``2 n_points + n_rules + 2``), the grid update's ``masses, cells`` and the detour
+    search's ``detour`` buffers."""
     n_rays = int(cfg[L.C_RAYS])
     # the usable points of the step, in buffer order, north and east apart: the per-step loops of
     # perception and the planner read them contiguously, without a validity test per point
@@ -283,7 +308,8 @@ def _carve_scratch(cfg, fs, ints, masses, cells, detour, n_points, n_rules):
     vs, o = _carve(fs, o, N_VEHICLE)
     prev, o = _carve(fs, o, N_VEHICLE)
     loop, o = _carve(fs, o, N_LOOP)
-    trk, o_float = _carve(fs, o, T.N_TRACK)
+    trk, o = _carve(fs, o, T.N_TRACK)
+    nav, o_float = _carve(fs, o, N_NAV)
     fit_member, o = _carve(ints, 0, n_points)
     grid_ok, o = _carve(ints, o, n_points)  # 1: the grid still confirms the point
     choice, o = _carve(ints, o, n_rules)
@@ -303,7 +329,7 @@ def _carve_scratch(cfg, fs, ints, masses, cells, detour, n_points, n_rules):
                              cells.reshape((2, PING_BLOCK_CELLS))),
                  GuardScratch(guard_state, guard_flat.reshape((2, GUARD_SAMPLES))),
                  DetourScratch(detour[0], detour[1], detour[2], detour[3], detour[4]))
-    return sc, vs, prev, loop, trk, point_meta
+    return sc, (vs, prev, loop, trk, nav), point_meta
 
 
 @jit
@@ -358,21 +384,23 @@ def _advance_vehicle(b, step0, n_steps, cfg, batch, grid, route, env, current, r
     cells_own = np.empty(2 * PING_BLOCK_CELLS, dtype=np.int64)
     detour = (borrowed(blocked_own), borrowed(dcost_own), borrowed(dparent_own), borrowed(heap_key_own),
               borrowed(heap_item_own))
-    sc, vs, prev, loop, trk, pm = _carve_scratch(cfg, borrowed(float_own), borrowed(int_own),
-                                                 borrowed(block_own), borrowed(cells_own), detour, n_points,
-                                                 n_rules)
+    sc, small, pm = _carve_scratch(cfg, borrowed(float_own), borrowed(int_own), borrowed(block_own),
+                                   borrowed(cells_own), detour, n_points, n_rules)
+    vs, prev, loop, trk, nav = small
     vs[:] = batch.vehicle[b]
     loop[:] = batch.loop[b]
     trk[:] = batch.track[b]
+    nav[:] = batch.nav[b]
     pm[:] = batch.point_meta[b]
     sc.grid_ok[:] = 1
-    veh = VehicleRows(vs, prev, loop, trk, borrowed(batch.points[b]), pm, borrowed(batch.q_learning[b]))
+    veh = VehicleRows(vs, prev, loop, trk, borrowed(batch.points[b]), pm, borrowed(batch.q_learning[b]), nav)
     rows = GridRows(borrowed(grid.occupied[b]), borrowed(grid.empty[b]), borrowed(grid.stamp[b]),
                     borrowed(grid.dirty[b]))
     # the random draws: vehicles whose Generators were in one state share one stream's rows
     src = draws.streams[b]  # checked by ``advance``: compiled code checks no index
     own_draws = VehicleDraws(borrowed(draws.noise[src]), borrowed(draws.uniform[src]),
-                             borrowed(draws.gust_noise[src]), borrowed(draws.explore[src]))
+                             borrowed(draws.gust_noise[src]), borrowed(draws.explore[src]),
+                             borrowed(draws.nav_noise[src]))
     cfg, route, env, current, scales = _shared_inputs(cfg, route, env, current, rules.scales)
     own_rules = RuleArrays(borrowed(rules.centres[b]), borrowed(rules.widths[b]),
                            borrowed(rules.consequents[b]), scales)
@@ -384,6 +412,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, batch, grid, route, env, current, r
     batch.vehicle[b, :] = vs
     batch.loop[b, :] = loop
     batch.track[b, :] = trk
+    batch.nav[b, :] = nav
     batch.point_meta[b, :] = pm
     _hold(float_own, int_own, block_own, cells_own, blocked_own, dcost_own, dparent_own, heap_key_own,
           heap_item_own)
@@ -427,7 +456,8 @@ def advance(step0, n_steps, cfg, batch, grid, route, env, current, rules, draws,
     the results are the same (vehicles are independent).
     """
     streams = draws.streams
-    rows = min(a.shape[0] for a in (draws.noise, draws.uniform, draws.gust_noise, draws.explore))
+    rows = min(a.shape[0] for a in (draws.noise, draws.uniform, draws.gust_noise, draws.explore,
+                                    draws.nav_noise))
     n_vehicles = batch.vehicle.shape[0]
     if streams.shape != (n_vehicles,) or not 0 <= streams.min() <= streams.max() < rows:
         raise ValueError("advance: streams must give each vehicle a row of the drawn blocks")

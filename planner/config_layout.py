@@ -36,7 +36,12 @@ C_GUARD_CLEARANCE = 71
 C_DETOUR_HALF = 72
 # following a target, the sonar sweeps the bow and the tracked target only: 1, else 0
 C_SCAN_TARGET = 73
-N_CONFIG = 74
+# navigation (planner.navigation): model (0 ideal, 1 dead reckoning), DVL noise (m/s), the DVL dropout
+# draw's threshold (a standard normal below it: no bottom lock), water-track noise (m/s), AHRS noise
+# (rad), the current filter's time constant (s), position fixes' period (s, 0: none) and noise (m)
+C_NAV_MODEL, C_NAV_DVL, C_NAV_DROPOUT_Z, C_NAV_WATER, C_NAV_AHRS, C_NAV_CUR_TAU = range(74, 80)
+C_NAV_FIX_PERIOD, C_NAV_FIX_NOISE = range(80, 82)
+N_CONFIG = 82
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

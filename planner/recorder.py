@@ -12,10 +12,15 @@ from planner.state import (
     A_VG_N,
     H_COURSE_CMD,
     H_CUR_E,
+    H_CUR_EST_E,
+    H_CUR_EST_N,
     H_CUR_N,
     H_E,
     H_HEADING_CMD,
     H_N,
+    H_NAV_E,
+    H_NAV_N,
+    H_NAV_YAW,
     H_RATE,
     H_SPEED,
     H_SPEED_CMD,
@@ -87,3 +92,14 @@ def record_ping(pings, loop, t_s, s_n, s_e, s_yaw, head_rad, measured_m, flags):
         pings[row, P_RANGE] = measured_m
         pings[row, P_FLAGS] = flags
         loop[A_N_PINGS] += 1.0
+
+
+@jit
+def record_navigation(hist, row, nav, current_est_n, current_est_e):
+    """Write what the vehicle believed into history row ``row``: its position and heading (the
+    navigation row ``nav``, ``planner.state.NV_*``) and the current it corrected for."""
+    hist[row, H_NAV_N] = nav[V_N]
+    hist[row, H_NAV_E] = nav[V_E]
+    hist[row, H_NAV_YAW] = nav[V_YAW]
+    hist[row, H_CUR_EST_N] = current_est_n
+    hist[row, H_CUR_EST_E] = current_est_e

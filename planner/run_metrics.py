@@ -22,7 +22,19 @@ from planner.metrics import (
     true_occupancy,
 )
 from planner.sim_result import SimResult
-from planner.state import H_E, H_N, H_RATE, H_T, H_TRACK
+from planner.state import (
+    H_CUR_E,
+    H_CUR_EST_E,
+    H_CUR_EST_N,
+    H_CUR_N,
+    H_E,
+    H_N,
+    H_NAV_E,
+    H_NAV_N,
+    H_RATE,
+    H_T,
+    H_TRACK,
+)
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M, TargetFollowingTask, WallFollowingTask
 
 __all__ = ["compute_metrics", "compute_batch_metrics", "WALL_BAND_M", "TARGET_BAND_BELOW_M",
@@ -93,6 +105,8 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
     steps = np.hypot(np.diff(north), np.diff(east))
     values["path_length_m"] = float(steps.sum())
     values["heading_rate_rms_dps"] = float(np.degrees(np.sqrt(np.mean(rows[:, H_RATE] ** 2))))
+    values["mean_speed_mps"] = values["path_length_m"] / values["duration_s"] if times[-1] > 0.0 else None
+    values.update(_navigation_errors(rows))
     values["track_losses"] = None
 
     task = scenario.task
@@ -129,6 +143,16 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
     truth_cells = true_occupancy(north_c, east_c, layout.cell_m, world.segments, world.circles, observed)
     values["grid_iou"] = grid_iou(believed, truth_cells, observed)
     return summary_dict(_finite(values))
+
+
+def _navigation_errors(rows: NDArray[np.float64]) -> dict[str, float]:
+    """How far the vehicle's belief was from the truth: its horizontal position (RMS and worst, over
+    every row) and the current it corrected for (RMS of the vector error, over the steps)."""
+    position = np.hypot(rows[:, H_NAV_N] - rows[:, H_N], rows[:, H_NAV_E] - rows[:, H_E])
+    current = np.hypot(rows[1:, H_CUR_EST_N] - rows[1:, H_CUR_N], rows[1:, H_CUR_EST_E] - rows[1:, H_CUR_E])
+    return {"nav_error_rmse_m": float(np.sqrt(np.mean(position**2))),
+            "nav_error_max_m": float(position.max()),
+            "current_error_rmse_mps": float(np.sqrt(np.mean(current**2))) if current.size else math.nan}
 
 
 def _finite(values: dict[str, Any]) -> dict[str, Any]:

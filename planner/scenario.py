@@ -16,6 +16,7 @@ from planner.current import CurrentField
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyParams, FuzzyRules
 from planner.kinds import PLANNER_KINDS
+from planner.navigation import NavigationParams
 from planner.potential_field import ApfParams
 from planner.sonar import SonarParams
 from planner.tasks import Task
@@ -188,3 +189,4 @@ class Scenario:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     sim: SimParams = field(default_factory=SimParams)
     name: str = "mission"
+    navigation: NavigationParams = field(default_factory=NavigationParams)

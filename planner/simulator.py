@@ -23,6 +23,7 @@ import math
 import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +37,7 @@ from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
 from planner.jit import jit_parallel, mark_kernels_compiled, prange
+from planner.navigation import NAV_DEAD_RECKONING, NAV_IDEAL, NavigationParams
 from planner.occupancy_grid import GridLayout, clear_dirty_tiles, dirty_map_shape, layout_for_bounds
 from planner.q_learning import CANDIDATE_SCALES, q_state_size
 from planner.scenario import MAX_GRID_CELLS, Scenario
@@ -51,14 +53,24 @@ from planner.state import (
     A_VG_E,
     A_VG_N,
     A_WALL_T,
+    H_E,
     H_N,
+    H_NAV_N,
+    H_NAV_YAW,
     H_T,
     H_TRACK,
     H_WALL_MODE,
     N_HISTORY,
     N_LOOP,
+    N_NAV,
     N_PING,
     N_VEHICLE,
+    NAV_DRAWS,
+    NV_BIAS,
+    NV_DVL_X,
+    NV_NEXT_FIX,
+    NV_PREV,
+    NV_SCALE,
     V_E,
     V_N,
     V_SPEED,
@@ -195,10 +207,11 @@ def _stream_rows(sources: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray
 
 
 def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64], steps: int, slots: int,
-                n_explore: int, learning: bool) -> tuple[NDArray[np.float64], ...]:
+                n_explore: int, learning: bool, navigating: bool) -> tuple[NDArray[np.float64], ...]:
     """One block of random numbers per drawing Generator (``_stream_rows``): sonar range noise and
-    dropout draws ``(S, steps, slots)``, gust noise ``(S, steps, 2)`` and, when learning,
-    exploration draws ``(S, steps, n_explore)``, each row drawn from its own stream in that order.
+    dropout draws ``(S, steps, slots)``, gust noise ``(S, steps, 2)``, when learning exploration
+    draws ``(S, steps, n_explore)`` and, when dead reckoning, the navigation sensors' draws
+    ``(S, steps, NAV_DRAWS)``, each row drawn from its own stream in that order.
     The vehicles whose Generators were in the same state read that row: no copy per vehicle (for an
     optimiser's 60 candidates on common random numbers one row is drawn, not 60 copied)."""
     n = drawing.shape[0]
@@ -206,6 +219,7 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
     uniform = np.empty((n, steps, slots))
     gust_noise = np.empty((n, steps, 2))
     explore = np.zeros((n, steps if learning else 1, n_explore))
+    nav_noise = np.zeros((n, steps if navigating else 1, NAV_DRAWS))
     for row, b in enumerate(drawing):
         rng = rngs[b]
         noise[row] = rng.standard_normal((steps, slots))
@@ -213,7 +227,9 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
         gust_noise[row] = rng.standard_normal((steps, 2))
         if learning:  # drawn only when learning: runs without it keep their random streams
             explore[row] = rng.random((steps, n_explore))
-    return noise, uniform, gust_noise, explore
+        if navigating:  # likewise: ideal navigation draws nothing
+            nav_noise[row] = rng.standard_normal((steps, NAV_DRAWS))
+    return noise, uniform, gust_noise, explore, nav_noise
 
 
 def rules_for(scenario: Scenario) -> FuzzyRules | None:
@@ -362,7 +378,22 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_SCAN_TARGET] = 1.0 if s.scans_target and isinstance(task, TargetFollowingTask) else 0.0
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
+    _pack_navigation(cfg, scenario.navigation)
     return cfg
+
+
+def _pack_navigation(cfg: NDArray[np.float64], nav: NavigationParams) -> None:
+    """The navigation sensors' slots of ``cfg`` (``planner.navigation``)."""
+    cfg[L.C_NAV_MODEL] = NAV_DEAD_RECKONING if nav.dead_reckoning else NAV_IDEAL
+    cfg[L.C_NAV_DVL] = nav.dvl_noise_mps
+    # a standard normal draw below this is a dropout (probability dvl_dropout_prob)
+    p = nav.dvl_dropout_prob
+    cfg[L.C_NAV_DROPOUT_Z] = NormalDist().inv_cdf(p) if p > 0.0 else -1e300
+    cfg[L.C_NAV_WATER] = nav.water_track_noise_mps
+    cfg[L.C_NAV_AHRS] = nav.ahrs_noise_rad
+    cfg[L.C_NAV_CUR_TAU] = nav.current_filter_tau_s
+    cfg[L.C_NAV_FIX_PERIOD] = nav.fix_period_s
+    cfg[L.C_NAV_FIX_NOISE] = nav.fix_noise_m
 
 
 def _stack_rules(rules: Sequence[FuzzyRules | None]) -> tuple[NDArray[np.float64], ...]:
@@ -405,6 +436,8 @@ def simulate(scenario: Scenario, *, rngs: Sequence[np.random.Generator] | None =
     batch = _initial_state(scenario, n_vehicles, centres.shape[1])
     sources = _stream_sources(rngs)
     _start_gusts(batch.loop, rngs, sources, scenario.current.gust.sigma_mps)
+    if scenario.navigation.dead_reckoning:
+        _start_navigation(batch.nav, rngs, sources, scenario.navigation)
     grid = _batch_grid(layout, n_vehicles, workspace)
     records = _records(scenario, batch.vehicle, record_pings, workspace)
     route, env, current = _inputs(scenario)
@@ -437,9 +470,13 @@ def _initial_state(scenario: Scenario, n_vehicles: int, n_rules: int) -> BatchSt
     loop[:, A_VG_N] = vstate[:, V_SPEED] * math.cos(start.yaw_rad)
     loop[:, A_VG_E] = vstate[:, V_SPEED] * math.sin(start.yaw_rad)
     capacity = int(min(max(math.ceil(2.5 * sonar.sector_rad / sonar.step_rad), 64), 512))
+    nav = np.zeros((n_vehicles, N_NAV))
+    nav[:, :N_VEHICLE] = vstate  # it starts knowing where it is
+    nav[:, NV_PREV:NV_PREV + N_VEHICLE] = vstate
+    nav[:, NV_DVL_X] = vstate[:, V_SPEED]
     return BatchState(vstate, loop, np.zeros((n_vehicles, T.N_TRACK)), np.zeros((n_vehicles, capacity, 3)),
                       np.zeros((n_vehicles, 2), dtype=np.int64),
-                      np.zeros((n_vehicles, q_state_size(n_rules))))
+                      np.zeros((n_vehicles, q_state_size(n_rules))), nav)
 
 
 def _start_gusts(loop: NDArray[np.float64], rngs: Sequence[np.random.Generator], sources: NDArray[np.int64],
@@ -450,6 +487,20 @@ def _start_gusts(loop: NDArray[np.float64], rngs: Sequence[np.random.Generator],
             loop[b, A_GUST_N:A_GUST_E + 1] = sigma_mps * rng.standard_normal(2)
         else:
             loop[b, A_GUST_N:A_GUST_E + 1] = loop[sources[b], A_GUST_N:A_GUST_E + 1]
+
+
+def _start_navigation(nav: NDArray[np.float64], rngs: Sequence[np.random.Generator],
+                      sources: NDArray[np.int64], params: NavigationParams) -> None:
+    """Each episode's AHRS heading bias and DVL scale error, drawn by each vehicle's stream after its
+    gust (shared streams share them); the first fix one period in. Ideal navigation draws nothing."""
+    for b, rng in enumerate(rngs):
+        if sources[b] == b:
+            bias, scale = rng.standard_normal(2)
+            nav[b, NV_BIAS] = params.ahrs_bias_sigma_rad * bias
+            nav[b, NV_SCALE] = params.dvl_scale_sigma * scale
+        else:
+            nav[b, NV_BIAS:NV_SCALE + 1] = nav[sources[b], NV_BIAS:NV_SCALE + 1]
+    nav[:, NV_NEXT_FIX] = params.fix_period_s
 
 
 def _batch_grid(layout: GridLayout, n_vehicles: int, workspace: SimWorkspace | None) -> BatchGrid:
@@ -474,6 +525,7 @@ def _records(scenario: Scenario, vstate: NDArray[np.float64], record_pings: bool
                else np.full(history_shape, np.nan))
     history[:, 0, H_T] = 0.0
     history[:, 0, H_N:H_N + N_VEHICLE] = vstate  # north, east, yaw, speed, yaw rate: as the vehicle state
+    history[:, 0, H_NAV_N:H_NAV_YAW + 1] = vstate[:, V_N:V_YAW + 1]  # the estimate starts at the truth
     history[:, 0, H_TRACK] = 0.0  # track status: none
     history[:, 0, H_WALL_MODE] = 0.0
     pings = np.full((n_vehicles, (n_steps * _ping_slots(scenario)) if record_pings else 0, N_PING), np.nan)
@@ -526,18 +578,21 @@ def _fly(flight: _Flight, rngs: Sequence[np.random.Generator], sources: NDArray[
     drawing, streams = _stream_rows(sources)
     loop = flight.batch.loop
     step, block_start, block_len = 0, 0, 0
-    noise = uniform = gust_noise = explore = np.empty((drawing.shape[0], 0, 0))
+    navigating = flight.cfg[L.C_NAV_MODEL] == NAV_DEAD_RECKONING
+    noise = uniform = gust_noise = explore = nav_noise = np.empty((drawing.shape[0], 0, 0))
     no_explore = np.zeros((drawing.shape[0], 1, n_explore))
+    no_nav = np.zeros((drawing.shape[0], 1, NAV_DRAWS))
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore = _draw_block(rngs, drawing, block_len, slots, n_explore,
-                                                              learning)
+            noise, uniform, gust_noise, explore, nav_noise = _draw_block(rngs, drawing, block_len, slots,
+                                                                         n_explore, learning, navigating)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         draws = Draws(streams, np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
                       np.ascontiguousarray(gust_noise[:, lo:hi]),
-                      np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore)
+                      np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore,
+                      np.ascontiguousarray(nav_noise[:, lo:hi]) if navigating else no_nav)
         advance(step, chunk, flight.cfg, flight.batch, flight.grid, flight.route, flight.env, flight.current,
                 flight.rules, draws, flight.records)
         step += chunk
@@ -564,8 +619,11 @@ def _result(scenario: Scenario, flight: _Flight, layout: GridLayout, step: int, 
     n_pings = loop[:, A_N_PINGS].astype(np.int64)
     if isinstance(scenario.task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
-    else:
-        reached = done
+    else:  # the vehicle stops where it believes the goal is: reached if it truly is there
+        goal = scenario.route.waypoints_m[-1]
+        final = flight.records.history[np.arange(n_rows.shape[0]), n_rows - 1]
+        miss_m = np.hypot(final[:, H_N] - goal[0], final[:, H_E] - goal[1])
+        reached = done & (miss_m <= scenario.route.goal_tolerance_m)
     pings = ([records.pings[b, : n_pings[b]] for b in range(loop.shape[0])] if records.record_pings else None)
     return SimResult(
         scenario=scenario, history=records.history, n_rows=n_rows, pings=pings, grid_layout=layout,

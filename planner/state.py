@@ -9,6 +9,8 @@ server read these names; no other module numbers a column.
 Columns, per vehicle:
 
 - vehicle state ``(B, N_VEHICLE)``: the true pose and motion (``planner.vehicle``).
+- navigation ``(B, N_NAV)``: what the vehicle believes of its pose and of the current
+  (``planner.navigation``): the planner, grid and tracker read it, never the truth.
 - loop state ``(B, N_LOOP)``: what the loop carries from step to step besides the vehicle, the
   tracker (``planner.target_tracker``, ``T_*``) and the obstacle points: gust, sonar head, route
   progress, episode end, the last wall line, the detour's carrot.
@@ -31,7 +33,9 @@ __all__ = [
     "UsablePoints", "WallScratch", "SectorScratch", "RuleScratch", "GuardScratch", "DetourScratch",
     "H_T", "H_N", "H_E", "H_YAW", "H_SPEED", "H_RATE", "H_COURSE_CMD", "H_SPEED_CMD", "H_HEADING_CMD",
     "H_WALL_SENSED", "H_TGT_N", "H_TGT_E", "H_THETA_UR", "H_TRACK", "H_CUR_N", "H_CUR_E", "H_VG_N", "H_VG_E",
-    "H_WALL_MODE", "P_T", "P_N", "P_E", "P_YAW", "P_BEAM", "P_RANGE", "P_FLAGS",
+    "H_WALL_MODE", "H_NAV_N", "H_NAV_E", "H_NAV_YAW", "H_CUR_EST_N", "H_CUR_EST_E", "LEGACY_HISTORY_COLUMNS",
+    "NV_PREV", "NV_CUR_N", "NV_CUR_E", "NV_BIAS", "NV_SCALE", "NV_NEXT_FIX", "NV_DVL_X", "NV_DVL_Y", "N_NAV",
+    "NAV_DRAWS", "P_T", "P_N", "P_E", "P_YAW", "P_BEAM", "P_RANGE", "P_FLAGS",
     "A_GUST_N", "A_GUST_E", "A_HEAD", "A_HEAD_DIR", "A_NEXT_PING", "A_INTEGRAL", "A_WAYPOINT", "A_DONE",
     "A_DONE_STEP", "A_PING_ID", "A_VG_N", "A_VG_E", "A_N_PINGS", "A_WALL_N", "A_WALL_E", "A_WALL_NN",
     "A_WALL_NE", "A_WALL_T", "A_WALL_ROUNDING", "A_DETOUR_N", "A_DETOUR_E", "A_DETOUR_ON", "A_DETOUR_SIDE",
@@ -46,12 +50,17 @@ HISTORY_COLUMNS = (
     "t_s", "north_m", "east_m", "yaw_rad", "speed_mps", "yaw_rate_rad_s", "course_cmd_rad",
     "speed_cmd_mps", "heading_cmd_rad", "wall_sensed_m", "target_est_north_m", "target_est_east_m",
     "theta_ur", "track_status", "current_north_mps", "current_east_mps", "ground_velocity_north_mps",
-    "ground_velocity_east_mps", "wall_mode",
+    "ground_velocity_east_mps", "wall_mode", "nav_north_m", "nav_east_m", "nav_yaw_rad",
+    "current_est_north_mps", "current_est_east_mps",
 )
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
 H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
 H_WALL_MODE = 18
+# what the vehicle believed: its position and heading (navigation), the current it corrected for
+H_NAV_N, H_NAV_E, H_NAV_YAW, H_CUR_EST_N, H_CUR_EST_E = range(19, 24)
 N_HISTORY = len(HISTORY_COLUMNS)
+# the columns recorded before navigation was simulated (the golden histories hold these)
+LEGACY_HISTORY_COLUMNS = HISTORY_COLUMNS[:19]
 # history wall_mode: no wall; following a line; rounding an end; a corner ahead; the end of the wall
 # ahead while the vehicle is faster than the rounding speed (it slows to round it)
 WALL_MODE_NONE, WALL_MODE_LINE, WALL_MODE_ROUNDING = 0.0, 1.0, 2.0
@@ -77,6 +86,14 @@ A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 
 A_DETOUR_N, A_DETOUR_E, A_DETOUR_ON, A_DETOUR_SIDE = range(19, 23)
 N_LOOP = 23
 
+# --- navigation: the estimated vehicle row (V_* layout), the row before the step, the current
+# estimate (m/s), the episode's AHRS bias (rad) and DVL scale error, the time of the next position
+# fix (s), the last DVL body velocity (m/s, held through dropouts) -----------------------------------
+NV_PREV = N_VEHICLE
+NV_CUR_N, NV_CUR_E, NV_BIAS, NV_SCALE, NV_NEXT_FIX, NV_DVL_X, NV_DVL_Y = range(10, 17)
+N_NAV = 2 * N_VEHICLE + 7
+NAV_DRAWS = 8  # standard normal draws per step: AHRS, DVL x y, water track x y, fix n e, DVL dropout
+
 # --- bundles of arrays the step's phases take (numba compiles field access to an index) -------------
 # the world the sonar sees: wall segments (S, 4) with their spatial index, circles (C, 5: n, e,
 # radius, v_n, v_e), the target's track if there is one
@@ -87,9 +104,10 @@ CurrentArrays = namedtuple("CurrentArrays", ["times_s", "origin_m", "cell_m", "n
 # per vehicle rule bases (B, R, ...) and the Q-learning candidates' consequent scales
 RuleArrays = namedtuple("RuleArrays", ["centres", "widths", "consequents", "scales"])
 # the drawn random numbers, one row per stream (``planner.simulator``), and each vehicle's stream
-Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore"])
+Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore", "nav_noise"])
 # the batch's per-vehicle state rows
-BatchState = namedtuple("BatchState", ["vehicle", "loop", "track", "points", "point_meta", "q_learning"])
+BatchState = namedtuple("BatchState", ["vehicle", "loop", "track", "points", "point_meta", "q_learning",
+                                       "nav"])
 # the batch's evidential grids: m(O), m(E), last ping id per cell, dirty tiles
 BatchGrid = namedtuple("BatchGrid", ["occupied", "empty", "stamp", "dirty"])
 # what the loop records: history (B, T+1, N_HISTORY), pings (B, P, N_PING), and whether to record pings
@@ -101,10 +119,14 @@ StepConstants = namedtuple("StepConstants", ["rounding_speed_mps", "detour_every
                                              "detour_near_m"])
 
 # --- one vehicle's rows inside the kernel (borrowed views: ``planner.jit.borrowed``) ----------------
-VehicleRows = namedtuple("VehicleRows", ["vs", "prev", "loop", "track", "points", "point_meta", "q_learning"])
+# ``vs``, ``prev``: the vehicle row now and before the step (the truth for the simulator's moves and the
+# sonar's ray cast; the navigation estimate's rows in the planner's view of the vehicle), ``nav``: the
+# navigation row
+VehicleRows = namedtuple("VehicleRows", ["vs", "prev", "loop", "track", "points", "point_meta", "q_learning",
+                                         "nav"])
 GridRows = namedtuple("GridRows", ["occupied", "empty", "stamp", "dirty"])
 # its draws for the steps of this call, its rule base, its records
-VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore"])
+VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore", "nav_noise"])
 VehicleRecords = namedtuple("VehicleRecords", ["history", "pings", "record_pings"])
 # the step's scratch, in small bundles so that a phase takes only what it uses (numba counts references
 # of every array of a bundle handed on, even of borrowed ones: a null check each)

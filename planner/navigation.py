@@ -1,0 +1,153 @@
+"""What the vehicle knows of itself: dead-reckoned pose and a filtered current estimate.
+
+A real AUV does not know its true pose or the true current. It integrates DVL bottom-track velocity
+(measured in the body frame, with noise, a scale error and dropouts, during which the last velocity
+is held) rotated by the AHRS heading (with noise and a per-episode bias); optional position fixes
+(USBL-like: a period and a noise) reset the drift. It estimates the current as the difference of
+bottom-track (over ground) and water-track (through the water) velocity, low-pass filtered with
+time constant ``current_filter_tau_s`` (a gust is seen late and noisily). The planner, the grid
+(pings registered with the estimated pose) and the tracker read only the estimate; the simulator
+moves the truth and the metrics score the truth.
+
+Per step, with measured heading ``psi_m = psi + b + sigma_psi z`` at mid-step and body velocity
+``v_b = R(-psi) v_g`` over ground, the DVL reads ``(1 + s) v_b + sigma_v z``; the estimate moves by
+``R(psi_m) v_dvl dt``. With ``s = b = 0`` and ``sigma_psi = 0`` the position error is a random walk,
+``E |e|^2 = 2 sigma_v^2 dt t`` (both axes); the current estimate, a first-order filter
+``c <- c + a (c_meas - c)`` with ``a = dt / tau`` of white measurement noise of standard deviation
+``sigma_c`` per axis, errs in steady state by ``sigma_c sqrt(a / (2 - a))`` per axis.
+
+``model = "ideal"`` copies the truth into the estimate each step (the planner then flies exactly as
+with perfect sensing, draws no extra random numbers, and earlier results reproduce bit for bit).
+
+Row of the estimate (``planner.state.NV_*``): the estimated vehicle row (``V_*`` layout), the one
+before the step, the current estimate, the AHRS bias and DVL scale error of the episode, the time
+of the next fix, and the last DVL body velocity (held through dropouts).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from planner import config_layout as L
+from planner.angles import wrap_pi
+from planner.errors import PlannerError
+from planner.jit import jit_phase
+from planner.state import (
+    A_VG_E,
+    A_VG_N,
+    NV_BIAS,
+    NV_CUR_E,
+    NV_CUR_N,
+    NV_DVL_X,
+    NV_DVL_Y,
+    NV_NEXT_FIX,
+    NV_PREV,
+    NV_SCALE,
+    V_E,
+    V_N,
+    V_RATE,
+    V_SPEED,
+    V_YAW,
+)
+
+__all__ = ["NavigationParams", "navigate", "NAV_IDEAL", "NAV_DEAD_RECKONING"]
+
+NAV_IDEAL, NAV_DEAD_RECKONING = 0.0, 1.0
+# draws per step (``planner.state.NAV_DRAWS``): AHRS, DVL x, y, water track x, y, fix n, e, dropout
+_Z_AHRS, _Z_DVL_X, _Z_DVL_Y, _Z_WT_X, _Z_WT_Y, _Z_FIX_N, _Z_FIX_E, _Z_DROPOUT = range(8)
+
+
+@dataclass(frozen=True)
+class NavigationParams:
+    """The navigation sensors (SI: m/s, rad, s, m). ``fix_period_s = 0``: no position fixes."""
+
+    model: Literal["ideal", "dead_reckoning"] = "ideal"
+    dvl_noise_mps: float = 0.01
+    dvl_scale_sigma: float = 0.002
+    dvl_dropout_prob: float = 0.01
+    water_track_noise_mps: float = 0.02
+    ahrs_noise_rad: float = math.radians(0.5)
+    ahrs_bias_sigma_rad: float = math.radians(0.5)
+    fix_period_s: float = 0.0
+    fix_noise_m: float = 2.0
+    current_filter_tau_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.model not in ("ideal", "dead_reckoning"):
+            raise PlannerError(f"navigation.model must be ideal or dead_reckoning, got {self.model!r}")
+        for name in ("dvl_noise_mps", "dvl_scale_sigma", "water_track_noise_mps", "ahrs_noise_rad",
+                     "ahrs_bias_sigma_rad", "fix_period_s", "fix_noise_m"):
+            if not getattr(self, name) >= 0.0:
+                raise PlannerError(f"navigation.{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.dvl_dropout_prob < 1.0:
+            raise PlannerError("navigation.dvl_dropout_prob must be in [0, 1)")
+        if not self.current_filter_tau_s > 0.0:
+            raise PlannerError("navigation.current_filter_tau_s must be > 0")
+
+    @property
+    def dead_reckoning(self) -> bool:
+        return self.model == "dead_reckoning"
+
+
+@jit_phase
+def _copy_truth(vs, prev, nav, c_n, c_e):
+    """Ideal navigation: the estimate is the truth, the current estimate the true current."""
+    for q in range(5):
+        nav[NV_PREV + q] = prev[q]
+        nav[q] = vs[q]
+    nav[NV_CUR_N] = c_n
+    nav[NV_CUR_E] = c_e
+
+
+@jit_phase
+def _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s):
+    """The DVL's bottom-track velocity in the body frame over the step (held through a dropout)."""
+    yaw_mid = prev[V_YAW] + 0.5 * wrap_pi(vs[V_YAW] - prev[V_YAW])
+    vg_n = (vs[V_N] - prev[V_N]) / dt_s
+    vg_e = (vs[V_E] - prev[V_E]) / dt_s
+    if z[_Z_DROPOUT] >= cfg[L.C_NAV_DROPOUT_Z]:
+        scale = 1.0 + nav[NV_SCALE]
+        body_x = math.cos(yaw_mid) * vg_n + math.sin(yaw_mid) * vg_e
+        body_y = -math.sin(yaw_mid) * vg_n + math.cos(yaw_mid) * vg_e
+        nav[NV_DVL_X] = scale * body_x + cfg[L.C_NAV_DVL] * z[_Z_DVL_X]
+        nav[NV_DVL_Y] = scale * body_y + cfg[L.C_NAV_DVL] * z[_Z_DVL_Y]
+    return yaw_mid
+
+
+@jit_phase
+def navigate(cfg, vs, prev, nav, loop, z, t_end_s, c_n, c_e, dt_s):
+    """Update the estimate ``nav`` after the vehicle moved from ``prev`` to ``vs`` through the true
+    current ``(c_n, c_e)``; ``z`` are the step's ``NAV_DRAWS`` standard normal draws. Writes the
+    estimated ground velocity into ``loop`` (the planner's course over ground)."""
+    if cfg[L.C_NAV_MODEL] == NAV_IDEAL:
+        _copy_truth(vs, prev, nav, c_n, c_e)
+        return
+    for q in range(5):
+        nav[NV_PREV + q] = nav[q]
+    yaw_mid = _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s)
+    yaw_m = yaw_mid + nav[NV_BIAS] + cfg[L.C_NAV_AHRS] * z[_Z_AHRS]  # the AHRS at mid-step
+    cos_m, sin_m = math.cos(yaw_m), math.sin(yaw_m)
+    est_vg_n = cos_m * nav[NV_DVL_X] - sin_m * nav[NV_DVL_Y]
+    est_vg_e = sin_m * nav[NV_DVL_X] + cos_m * nav[NV_DVL_Y]
+    nav[V_N] += est_vg_n * dt_s
+    nav[V_E] += est_vg_e * dt_s
+    nav[V_YAW] = wrap_pi(vs[V_YAW] + nav[NV_BIAS] + cfg[L.C_NAV_AHRS] * z[_Z_AHRS])
+    nav[V_SPEED] = vs[V_SPEED]
+    nav[V_RATE] = vs[V_RATE]
+    loop[A_VG_N] = est_vg_n
+    loop[A_VG_E] = est_vg_e
+    # the current: over ground minus through the water (the water track: surge along the bow)
+    speed_mid = 0.5 * (prev[V_SPEED] + vs[V_SPEED])
+    wt_x = speed_mid + cfg[L.C_NAV_WATER] * z[_Z_WT_X]
+    wt_y = cfg[L.C_NAV_WATER] * z[_Z_WT_Y]
+    meas_n = est_vg_n - (cos_m * wt_x - sin_m * wt_y)
+    meas_e = est_vg_e - (sin_m * wt_x + cos_m * wt_y)
+    gain = min(dt_s / cfg[L.C_NAV_CUR_TAU], 1.0)
+    nav[NV_CUR_N] += gain * (meas_n - nav[NV_CUR_N])
+    nav[NV_CUR_E] += gain * (meas_e - nav[NV_CUR_E])
+    if cfg[L.C_NAV_FIX_PERIOD] > 0.0 and t_end_s >= nav[NV_NEXT_FIX] - 1e-9:
+        nav[V_N] = vs[V_N] + cfg[L.C_NAV_FIX_NOISE] * z[_Z_FIX_N]
+        nav[V_E] = vs[V_E] + cfg[L.C_NAV_FIX_NOISE] * z[_Z_FIX_E]
+        nav[NV_NEXT_FIX] += cfg[L.C_NAV_FIX_PERIOD]
