@@ -5,7 +5,9 @@
 // the target track, the numbered route, the start, the flown tracks and the vehicle at the replay
 // time, with a scale bar and a north arrow. Waypoints and circle obstacles drag as in 3-D; wheel
 // zooms, dragging the water pans, a double click fits the mission. Text is drawn on the canvas,
-// never put into the page. Tests read canvas.dataset (waypoints, arrows, tracks, geodetic, tiles) and
+// never put into the page. Tracks show the truth solid and the vehicle's navigation estimate dashed,
+// with the true and the estimated current at the vehicle. Tests read canvas.dataset (waypoints,
+// arrows, tracks, believed, geodetic, tiles) and
 // window.studioChart.project().
 
 const CHART = { route: "#e8590c", wall: "#1f2a37", obstacle: "#7b8796", track: ["#1c7ed6", "#2f9e44", "#ae3ec9",
@@ -324,17 +326,47 @@ class MissionChart {
     c.fillStyle = colour; c.fill(); c.strokeStyle = "#fff"; c.lineWidth = 1; c.stroke();
   }
 
-  drawTracks() {
+  drawTracks() {  // the true track (solid) and, where it differs, what the vehicle believed (dashed)
     this.canvas.dataset.tracks = String(this.tracks.length);
+    this.canvas.dataset.believed = "0";
     this.tracks.forEach((track, k) => {
       const s = track.table.series, colour = CHART.track[k % CHART.track.length];
       const pts = s.north_m.map((n, i) => [n, s.east_m[i]]);
-      this.line(pts, colour, 2);
       let i = s.t_s.findIndex((t) => t > this.tS);
       i = i === -1 ? s.t_s.length - 1 : Math.max(0, i - 1);
+      const believed = s.nav_north_m ? s.nav_north_m.map((n, j) => [n, s.nav_east_m[j]]) : null;
+      if (believed && believed.some((p, j) => Math.hypot(p[0] - pts[j][0], p[1] - pts[j][1]) > 0.01)) {
+        this.line(believed, colour, 1.5, [5, 4]);
+        this.vehicleOutline(believed[i], (s.nav_heading_deg[i] || 0) * DEG, colour);
+        this.canvas.dataset.believed = String(Number(this.canvas.dataset.believed) + 1);
+      }
+      this.line(pts, colour, 2);
       this.vehicle(pts[i], (s.heading_deg[i] || 0) * DEG, colour);
+      if (k === 0) { this.drawCurrentAtVehicle(s, i, pts[i]); }
       if (this.tracks.length > 1) { this.label(track.label, 6, 44 + 14 * k, colour); }
     });
+  }
+
+  vehicleOutline(p, yaw, colour) {  // where the vehicle believes it is: the same triangle, hollow
+    const c = this.ctx, [x, y] = this.project(...p), s = 9;
+    const pt = (a, r) => [x + r * Math.sin(yaw + a), y - r * Math.cos(yaw + a)];
+    c.beginPath(); c.moveTo(...pt(0, s * 1.4)); c.lineTo(...pt(2.5, s)); c.lineTo(...pt(-2.5, s)); c.closePath();
+    c.strokeStyle = colour; c.lineWidth = 1.5; c.stroke();
+  }
+
+  drawCurrentAtVehicle(s, i, p) {  // the true current at the vehicle and the one it corrected for
+    const pairs = [["current_north_mps", "current_east_mps", CHART.current, []],
+      ["current_est_north_mps", "current_est_east_mps", CHART.route, [3, 2]]];
+    const [x, y] = this.project(...p), c = this.ctx, px = 80;  // px per m/s
+    const text = [];
+    for (const [kn, ke, colour, dash] of pairs) {
+      const vn = s[kn] && s[kn][i], ve = s[ke] && s[ke][i];
+      if (vn === null || vn === undefined || ve === null || ve === undefined) { continue; }
+      c.beginPath(); c.moveTo(x, y); c.lineTo(x + ve * px, y - vn * px);
+      c.strokeStyle = colour; c.lineWidth = 2; c.setLineDash(dash); c.stroke(); c.setLineDash([]);
+      text.push(`${kn.includes("est") ? "estimated" : "true"} ${Math.hypot(vn, ve).toFixed(2)}`);
+    }
+    if (text.length) { this.label(`current at the vehicle (m/s): ${text.join(", ")}`, 12, this.canvas.clientHeight - 38); }
   }
 
   drawScaleBar() {

@@ -133,6 +133,8 @@ def test_import_a_plan_see_it_on_the_chart_run_and_export(
     assert float(page.input_value("#wp-2-east")) == pytest.approx(after[1], abs=0.01)
     page.wait_for_selector("#save-state[data-state=unsaved]")
 
+    page.select_option("#field-navigation-model", "dead_reckoning")  # the DVL and AHRS, not the truth
+    page.wait_for_function("S.doc.navigation && S.doc.navigation.model === 'dead_reckoning'")
     page.fill("#field-sim-max_time_s", "60")
     page.dispatch_event("#field-sim-max_time_s", "change")
     page.wait_for_function("S.doc.sim && S.doc.sim.max_time_s === 60")
@@ -157,6 +159,8 @@ def test_import_a_plan_see_it_on_the_chart_run_and_export(
     run_id = page.get_attribute("#run-status", "data-run-id")
     steps = http.get(f"/api/runs/{run_id}").json()["steps"]
     page.wait_for_function("document.getElementById('chart').dataset.tracks === '1'")
+    # dead reckoning: the chart shows where the vehicle believed it was beside the truth
+    assert page.get_attribute("#chart", "data-believed") == "1"
 
     with page.expect_download() as track_download:
         page.click("#export-track")

@@ -1,0 +1,86 @@
+"""Every example flown with ideal navigation and with dead reckoning, many seeds each
+(``--doc`` rewrites the table in docs/navigation.md).
+
+Per example and navigation model: the task's headline metric (mean and 95 % bootstrap interval over
+the seeds), collisions (total), the goal reached (share of seeds), the navigation error (median of
+each run's RMS and worst) and the current estimate's RMS error. Seeds 1000.. are used: no rule set
+was trained on them. It asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from missions import load_mission  # noqa: E402
+from missions.compile import compile_mission  # noqa: E402
+from planner.navigation import NavigationParams  # noqa: E402
+from planner.run_metrics import compute_metrics  # noqa: E402
+from planner.simulator import simulate  # noqa: E402
+
+DOC = ROOT / "docs" / "navigation.md"
+DOC_BEGIN, DOC_END = "<!-- table: bench/navigation.py --doc -->", "<!-- end of table -->"
+HEADLINE = {"wall_following": "wall_distance_rmse_m", "target_following": "target_band_frac",
+            "waypoints": "min_clearance_m", "coverage": "path_length_m"}
+
+
+def _interval(values: np.ndarray) -> str:
+    if values.size < 2 or np.ptp(values) == 0.0:
+        return f"{values.mean():.3f}"
+    low, high = stats.bootstrap((values,), np.mean, confidence_level=0.95, n_resamples=2000,
+                                random_state=np.random.default_rng(0)).confidence_interval
+    return f"{values.mean():.3f} [{low:.3f}, {high:.3f}]"
+
+
+def _row(name: str, model: str, seeds: range) -> str:
+    mission = load_mission(ROOT / "missions" / "examples" / f"{name}.json")
+    scenario = compile_mission(mission)
+    navigation = NavigationParams(model=model)  # the datasheet defaults of docs/navigation.md
+    result = simulate(dataclasses.replace(scenario, navigation=navigation),
+                      rngs=[np.random.default_rng(s) for s in seeds])
+    metrics = [compute_metrics(result, b) for b in range(len(seeds))]
+    key = HEADLINE[mission.task.kind]
+    headline = np.array([m[key] for m in metrics if m[key] is not None], dtype=float)
+    pick = lambda k: np.array([m[k] for m in metrics], dtype=float)  # noqa: E731
+    return (f"| {name} | {model} | {key} {_interval(headline)} | {int(pick('collisions').sum())} | "
+            f"{pick('reached_goal').mean():.0%} | {np.median(pick('nav_error_rmse_m')):.2f} / "
+            f"{np.median(pick('nav_error_max_m')):.2f} | {np.median(pick('current_error_rmse_mps')):.3f} | "
+            f"{pick('mean_speed_mps').mean():.3f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--doc", action="store_true", help="rewrite the table in docs/navigation.md")
+    args = parser.parse_args()
+    seeds = range(1000, 1000 + args.seeds)
+    lines = ["| example | navigation | headline, mean [95 % CI] | collisions | goal "
+             "| nav error RMS / max (m, median) | current error RMS (m/s, median) | mean speed (m/s) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in ("canal_wall_following", "target_following", "cluttered_transit", "coverage_survey"):
+        for model in ("ideal", "dead_reckoning"):
+            lines.append(_row(name, model, seeds))
+            print(lines[-1], flush=True)
+    if args.doc:
+        cores = len(os.sched_getaffinity(0))
+        machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
+        text = DOC.read_text()
+        head, rest = text.split(DOC_BEGIN, 1)
+        _, tail = rest.split(DOC_END, 1)
+        body = ["", f"Measured by `bench/navigation.py --doc` ({machine}):", "", *lines, ""]
+        DOC.write_text(head + DOC_BEGIN + "\n".join(body) + "\n" + DOC_END + tail)
+        print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
