@@ -8,6 +8,7 @@ towards), headings degrees clockwise from north in [0, 360).
 
 from __future__ import annotations
 
+import re
 from typing import Annotated
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -83,6 +84,22 @@ Polygon = Annotated[list[Point2], Field(min_length=3, max_length=MAX_POLYLINE_PO
                     AfterValidator(_check_area)]
 """A closed polygon with non-zero area (the last point joins back to the first; do not repeat it)."""
 
-Name = Annotated[str, Field(strict=True, min_length=1, max_length=MAX_NAME_CHARS)]
+# control characters (NUL, newlines, escapes) and the bidirectional overrides that make a name read
+# other than it is (``"invoice\u202efdp.exe"``): a name is shown as it is, so it must say what it is
+_HIDDEN_CHARACTERS = "\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069"
+_HIDDEN = re.compile(f"[{_HIDDEN_CHARACTERS}]")
+
+
+def _visible(text: str) -> str:
+    found = _HIDDEN.search(text)
+    if found is not None:
+        raise ValueError(f"must not contain control or bidirectional-override characters "
+                         f"(U+{ord(found.group()):04X} at {found.start()})")
+    return text
+
+
+Name = Annotated[str, Field(strict=True, min_length=1, max_length=MAX_NAME_CHARS,
+                            json_schema_extra={"pattern": f"^[^{_HIDDEN_CHARACTERS}]*$"}),
+                 AfterValidator(_visible)]
 
 Seed = Annotated[int, Field(strict=True, ge=0, le=SEED_MAX)]

@@ -145,6 +145,7 @@ _DESCRIPTIONS = {
     409: "Conflicts with the resource's state",
     412: "If-Match names another revision",
     413: "Body larger than the service accepts",
+    415: "Body not sent as application/json",
     422: "Invalid request: each problem with its place",
     429: "Too much work queued; retry later",
 }
@@ -159,6 +160,8 @@ def error_responses(*codes: int, json_refs: bool = False) -> dict[int | str, dic
     from server.api_models import Problem, ValidationProblem
 
     out: dict[int | str, dict[str, Any]] = {}
+    if 413 in codes and 415 not in codes:  # an operation with a body: server.hardening checks its type
+        codes = (*codes, 415)
     for code in codes:
         model = ValidationProblem if code == 422 else Problem
         if json_refs:

@@ -21,11 +21,15 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException
+from starlette.responses import Response
+from starlette.types import Scope
 
 import web_assets
 from server.api_errors import install_error_handlers
 from server.dependencies import Studio
 from server.executors import make_executor
+from server.hardening import LOOPBACK_HOSTS, Hardening
 from server.job_runner import JobRunner
 from server.live_view import LiveView
 from server.routes import examples, formats, health, jobs, live, missions, rules, runs
@@ -45,6 +49,15 @@ Errors: 422 lists every problem as `{"in", "path", "message"}` (the JSON path in
 other errors carry one sentence in `detail`. Long work (runs, jobs) answers 202 with a `Location`
 to poll; statuses are `queued`, `running`, `succeeded`, `failed`, `cancelled`, `interrupted`.
 When the service has a token, every write needs `Authorization: Bearer <token>`."""
+
+
+class StudioFiles(StaticFiles):
+    """The studio's page assets only: HTML, JavaScript and CSS (not the package's Python files)."""
+
+    async def get_response(self, path: str, scope: Scope) -> Response:
+        if Path(path).suffix not in (".html", ".js", ".css"):
+            raise HTTPException(status_code=404)
+        return await super().get_response(path, scope)
 
 
 def create_app(settings: Settings | None = None, *, executor: Executor | None = None) -> FastAPI:
@@ -86,8 +99,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         version="1",
         description=DESCRIPTION,
         lifespan=lifespan,
-        max_body_size=settings.max_body_bytes,
-    )
+    )  # the body limit is server.hardening's (a JSON 413, declared or counted)
     install_error_handlers(app)
     if settings.token is not None:
         app.add_middleware(WriteGuard, token=settings.token)
@@ -102,7 +114,9 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     for module in (health, missions, formats, examples, runs, jobs, rules, live):
         app.include_router(module.router)
 
-    app.mount("/studio", StaticFiles(directory=WEB_ASSETS), name="studio")
+    app.add_middleware(Hardening, allowed_hosts=(*LOOPBACK_HOSTS, settings.host, *settings.allowed_hosts),
+                       max_body_bytes=settings.max_body_bytes)
+    app.mount("/studio", StudioFiles(directory=WEB_ASSETS), name="studio")
     if settings.tiles_dir is not None:  # the chart's offline basemap; StaticFiles keeps requests inside it
         app.mount("/tiles", StaticFiles(directory=settings.tiles_dir), name="tiles")
 

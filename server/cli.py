@@ -113,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--dask-scheduler", metavar="ADDRESS", help="the Dask scheduler (tcp://host:8786)")
     serve.add_argument("--workers", type=_bounded(1, 64, "workers"), default=2,
                        help="local worker processes / work items in flight (default 2)")
+    serve.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
+                       help="also answer to this Host name (repeatable; default: loopback names and --host)")
     serve.add_argument("--tiles", type=Path, metavar="DIR",
                        help="an offline basemap for the chart: XYZ tiles laid out DIR/{z}/{x}/{y}.png")
     serve.add_argument("--cors-origin", action="append", default=[],

@@ -292,12 +292,16 @@ def _serve(args: argparse.Namespace) -> int:
         settings = Settings.from_env(host=args.host, port=args.port, data_dir=args.data,
                                      executor=args.executor, dask_scheduler=args.dask_scheduler,
                                      workers=args.workers, tiles_dir=args.tiles,
+                                     allowed_hosts=tuple(args.allowed_host),
                                      cors_origins=tuple(args.cors_origin))
         settings.data_dir.mkdir(parents=True, exist_ok=True)
     except ValueError as exc:
         return _error(str(exc))
     except OSError as exc:
         return _error(f"--data: cannot use {args.data}: {exc.strerror}")
+    if settings.host in ("0.0.0.0", "::") and not settings.allowed_hosts:
+        sys.stderr.write("auv-studio: warning: listening on every address, but answering only to loopback "
+                         "names: give --allowed-host NAME for the names clients use\n")
     if settings.host not in ("127.0.0.1", "localhost", "::1") and settings.token is None:
         sys.stderr.write("auv-studio: warning: listening beyond loopback without AUV_STUDIO_TOKEN; anyone "
                          "who can reach the port can write\n")

@@ -43,6 +43,8 @@ class Settings:
         max_missions, max_rules: stored documents above this get 409.
         chunk_s: seconds of work per job chunk (checkpoint, progress and cancel granularity).
         live_view: run the 3-D live view (a viser server on a free loopback port).
+        allowed_hosts: host names the service answers to besides the loopback names and ``host``
+            (``serve --allowed-host``; a request for any other ``Host`` gets 400).
         tiles_dir: an offline basemap for the chart, XYZ tiles as ``DIR/{z}/{x}/{y}.png`` (Web Mercator,
             as OpenStreetMap tile servers and tile downloaders lay them out), served at ``/tiles``.
     """
@@ -63,6 +65,7 @@ class Settings:
     chunk_s: float = 1.0
     live_view: bool = True
     tiles_dir: Path | None = None
+    allowed_hosts: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not 1 <= self.workers <= 64:

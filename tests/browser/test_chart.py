@@ -96,7 +96,7 @@ def test_import_a_plan_see_it_on_the_chart_run_and_export(
     mapped_service: Service, browser: Browser, tmp_path: Path
 ) -> None:
     http = mapped_service.http
-    page = browser.new_page(viewport={"width": 1600, "height": 1000}, accept_downloads=True)
+    page = browser.new_page(viewport={"width": 1600, "height": 1000}, accept_downloads=True, bypass_csp=True)
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"http://127.0.0.1:{mapped_service.port}/")
@@ -182,7 +182,7 @@ def test_import_a_plan_see_it_on_the_chart_run_and_export(
 
 
 def test_a_bad_file_is_listed_not_opened(service: Service, browser: Browser, tmp_path: Path) -> None:
-    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    page = browser.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
     page.goto(f"http://127.0.0.1:{service.port}/")
     page.wait_for_function("document.getElementById('examples').children.length > 0")
     bad = tmp_path / "survey.plan"

@@ -17,6 +17,9 @@ from tests.server.api_helpers import Service, example
 
 # a real browser against a real service process: about 2.5 minutes (./scripts/test --quick skips it)
 pytestmark = pytest.mark.slow
+# The tests read the page's state with Playwright's string expressions, which the studio's
+# Content-Security-Policy (no eval) would refuse: they bypass it, and
+# test_the_studio_works_under_its_content_security_policy checks the page under it.
 
 
 def _change(page: Page, selector: str, value: str) -> None:
@@ -25,7 +28,7 @@ def _change(page: Page, selector: str, value: str) -> None:
 
 
 def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> None:
-    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    page = browser.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"http://127.0.0.1:{service.port}/")
@@ -97,7 +100,7 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
                       ("canal-b", example("canal_wall_following", max_time_s=30.0)),
                       ("target", example("target_following", max_time_s=30.0))):
         ids[name] = http.post("/api/missions", json={**doc, "name": name}).json()["id"]
-    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    page = browser.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"http://127.0.0.1:{service.port}/")
@@ -129,9 +132,29 @@ def test_names_from_the_api_show_as_text_never_as_markup(service: Service, brows
     name = '<img src=x onerror="window.__injected = 1">canal'
     stored = service.http.post("/api/missions", json={**example("canal_wall_following"), "name": name})
     assert stored.status_code == 201
-    page = browser.new_page()
+    page = browser.new_page(bypass_csp=True)
     page.goto(f"http://127.0.0.1:{service.port}/")
     page.wait_for_selector("#missions li")
     assert page.text_content("#missions li") == name + "wall_following, rev 1"
     assert page.locator("#missions li img").count() == 0
     assert page.evaluate("window.__injected === undefined")
+
+
+def test_the_studio_works_under_its_content_security_policy(service: Service, browser: Browser) -> None:
+    """The page as a user gets it, policy enforced: the library loads, an example opens into the
+    editor, the chart and the 3-D view, and the browser reports no policy violation."""
+    page = browser.new_page(viewport={"width": 1600, "height": 1000})
+    messages: list[str] = []
+    errors: list[str] = []
+    page.on("console", lambda m: messages.append(m.text))
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    response = page.goto(f"http://127.0.0.1:{service.port}/")
+    assert response is not None and "script-src 'self'" in response.headers["content-security-policy"]
+    page.click("li[data-example=cluttered_transit]")
+    page.wait_for_selector("#save-state[data-state=unsaved]")
+    page.wait_for_selector("#field-name")
+    page.wait_for_selector("#chart:not([data-waypoints='0'])")
+    page.wait_for_selector("#waypoints tbody tr")
+    assert page.input_value("#field-name") == "cluttered-transit"
+    assert not [m for m in messages if "Content Security Policy" in m], messages
+    assert errors == []

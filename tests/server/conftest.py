@@ -40,7 +40,8 @@ class Clients:
 
     def open(self, inject: Executor | None | Literal["pool"] = "pool", **overrides: Any) -> TestClient:
         """A started app; ``inject`` is the executor it uses (None: the one its settings make)."""
-        settings = Settings(**{"data_dir": self.data_dir, "chunk_s": 0.2, **overrides})
+        settings = Settings(**{"data_dir": self.data_dir, "chunk_s": 0.2, "allowed_hosts": ("testserver",),
+                               **overrides})
         client = TestClient(create_app(settings, executor=self.pool if inject == "pool" else inject))
         client.__enter__()
         self.opened.append(client)

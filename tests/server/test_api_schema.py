@@ -23,7 +23,8 @@ from server.settings import Settings
 from tests.server.api_helpers import IdleExecutor
 
 _DATA = Path(tempfile.mkdtemp(prefix="auv-studio-schemathesis-"))
-app = create_app(Settings(data_dir=_DATA, max_active=8), executor=IdleExecutor())
+app = create_app(Settings(data_dir=_DATA, max_active=8, allowed_hosts=("testserver",)),
+                 executor=IdleExecutor())
 schema = schemathesis.openapi.from_asgi("/openapi.json", app)
 
 CHECKS = [
