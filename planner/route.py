@@ -320,13 +320,16 @@ def _prune_m(points: NDArray[np.float64], segments: NDArray[np.float64], circles
 
 
 def a_star_waypoints(waypoints_m: ArrayLike, segments: ArrayLike, circles: ArrayLike, cell_m: float,
-                     clearance_m: float, *, max_cells: int = 2_000_000) -> NDArray[np.float64]:
+                     clearance_m: float, *, max_cells: int = 2_000_000,
+                     max_total_cells: int = 1_000_000) -> NDArray[np.float64]:
     """Route through ``waypoints_m (W, 2)`` around ``segments (S, 4)`` and ``circles (C, 3)``.
 
     Returns ``(W', 2)``, ``W' >= W``: the waypoints in order with detour points spliced into the legs
     that pass nearer than ``clearance_m`` to an obstacle (a leg touching one counts as blocked even at
     ``clearance_m = 0``). Raises ``PlannerError`` for bad inputs, a leg needing more than
-    ``max_cells`` raster cells, or a leg with no path.
+    ``max_cells`` raster cells, legs needing more than ``max_total_cells`` together (the search
+    takes about 5 s per million cells on a laptop core: a mission of many legs stays bounded), or a
+    leg with no path.
     """
     points = _as_rows(waypoints_m, 2, "route.waypoints_m", 1)
     walls = _as_rows(segments, 4, "route.a_star.segments", 0)
@@ -342,6 +345,7 @@ def a_star_waypoints(waypoints_m: ArrayLike, segments: ArrayLike, circles: Array
     margin_m = blocked_within_m + 3.0 * cell  # leaves a free ring of >= 2 cells inside the box
     boxes = _obstacle_boxes_m(walls, discs)
     route = [points[:1]]
+    searched = 0  # cells over every leg: a mission of many short legs is bounded too
     for i in range(points.shape[0] - 1):
         start, end = points[i], points[i + 1]
         clearance = _leg_clearance_m(start, end, walls, discs)
@@ -358,6 +362,12 @@ def a_star_waypoints(waypoints_m: ArrayLike, segments: ArrayLike, circles: Array
                 raise PlannerError(
                     f"route.a_star.cell_m = {cell} m needs {n_cells} cells for waypoint {i} to {i + 1}, "
                     f"more than max_cells = {max_cells}; use a larger cell"
+                )
+            searched += n_cells
+            if searched > max_total_cells:
+                raise PlannerError(
+                    f"route.a_star.cell_m = {cell} m needs more than {max_total_cells} cells over the legs "
+                    f"up to waypoint {i + 1}; use a larger cell or fewer legs round charted obstacles"
                 )
             path = _search_leg_m(start, end, box, walls, discs, cell, blocked_within_m)
             if path is not None:

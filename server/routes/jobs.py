@@ -179,9 +179,11 @@ async def submit_job(
         if seen is not None:
             return _replayed(seen, digest, response)
     refuse_if_busy(studio)
-    request, progress = (
-        _optimisation(studio, body) if isinstance(body, OptimizeJobRequest) else _sweep(studio, body)
-    )
+    # the missions' checks (A*, compile) run off the event loop
+    if isinstance(body, OptimizeJobRequest):
+        request, progress = await asyncio.to_thread(_optimisation, studio, body)
+    else:
+        request, progress = await asyncio.to_thread(_sweep, studio, body)
     row, created = studio.store.insert_job(body.kind, request, progress, digest, idempotency_key)
     if not created:
         return _replayed(row, digest, response)

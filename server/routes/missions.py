@@ -6,6 +6,7 @@ Each stored mission has a ``revision`` (also its ``ETag``); ``PUT`` and ``DELETE
 
 from __future__ import annotations
 
+import asyncio
 import json
 from typing import Annotated
 
@@ -71,7 +72,7 @@ def _record_response(row: dict[str, object], status_code: int = 200) -> Response
     openapi_extra=MISSION_BODY_DOC,
 )
 async def create_mission(mission: MissionBody, studio: StudioDep) -> Response:
-    _checked(mission, studio.store)
+    await asyncio.to_thread(_checked, mission, studio.store)  # A* and compile: off the event loop
     if studio.store.count("missions") >= studio.settings.max_missions:
         raise ApiError(
             409, f"the store holds its limit of {studio.settings.max_missions} missions; delete some"
@@ -94,7 +95,7 @@ async def list_missions(studio: StudioDep, limit: Limit = 50, cursor: Cursor = N
     openapi_extra=MISSION_BODY_DOC,
 )
 async def validate_mission(mission: MissionBody, studio: StudioDep) -> ValidationReport:
-    _checked(mission, studio.store)
+    await asyncio.to_thread(_checked, mission, studio.store)  # A* and compile: off the event loop
     return ValidationReport(
         valid=True, name=mission.name, task_kind=mission.task.kind, planner_kind=mission.planner.kind
     )
@@ -124,7 +125,7 @@ async def replace_mission(
     mission_id: Id, mission: MissionBody, studio: StudioDep, if_match: IfMatch = None
 ) -> Response:
     expected = _revision(if_match)
-    _checked(mission, studio.store)
+    await asyncio.to_thread(_checked, mission, studio.store)  # A* and compile: off the event loop
     row = studio.store.replace_mission(
         mission_id, mission.name, mission.task.kind, mission_text(mission), expected
     )

@@ -79,7 +79,7 @@ async def submit_run(body: RunRequest, studio: StudioDep, response: Response) ->
         )
     planner = planner or ref.mission.planner.kind
     seed = ref.mission.sim.seed if body.seed is None else body.seed
-    check_compiles(ref, planner, rules_text)
+    await asyncio.to_thread(check_compiles, ref, planner, rules_text)  # A* and compile: off the event loop
     row = store.insert_run(
         {
             "mission_id": ref.mission_id,
@@ -184,9 +184,10 @@ async def read_trajectory(
     blob = studio.store.run_trajectory(run_id)
     if row["status"] != "succeeded" or blob is None:
         raise ApiError(409, f"run {run_id} is {row['status']}; only a succeeded run has a trajectory")
-    table = decode_table(blob)
-    if format == "json":
-        return Response(_trajectory_json(run_id, table), media_type="application/json")
+    table = await asyncio.to_thread(decode_table, blob)
+    if format == "json":  # tens of MB for a long run: serialised off the event loop
+        text = await asyncio.to_thread(_trajectory_json, run_id, table)
+        return Response(text, media_type="application/json")
     work = studio.store.run_work(run_id)
     if work is None:
         raise ApiError(404, f"no run {run_id}")
