@@ -17,9 +17,11 @@ from contextlib import asynccontextmanager
 from functools import partial
 from pathlib import Path
 
+import fastapi_offline
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import FileResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException
 from starlette.responses import Response
@@ -42,6 +44,7 @@ __all__ = ["create_app"]
 log = logging.getLogger("auv_studio")
 
 WEB_ASSETS = Path(web_assets.__file__).resolve().parent
+DOCS_ASSETS = Path(fastapi_offline.__file__).resolve().parent / "static"  # Swagger UI 5, package data
 
 DESCRIPTION = """Plan, simulate and compare AUV missions (`auv-mission/1`).
 
@@ -99,6 +102,8 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         version="1",
         description=DESCRIPTION,
         lifespan=lifespan,
+        docs_url=None,  # served below from local files, not a CDN
+        redoc_url=None,
     )  # the body limit is server.hardening's (a JSON 413, declared or counted)
     install_error_handlers(app)
     if settings.token is not None:
@@ -117,6 +122,14 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.add_middleware(Hardening, allowed_hosts=(*LOOPBACK_HOSTS, settings.host, *settings.allowed_hosts),
                        max_body_bytes=settings.max_body_bytes)
     app.mount("/studio", StudioFiles(directory=WEB_ASSETS), name="studio")
+    app.mount("/docs-assets", StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    async def api_docs() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url="/openapi.json", title="AUV Mission Studio API",
+                                   swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs-assets/swagger-ui.css",
+                                   swagger_favicon_url="/docs-assets/favicon.png")
     if settings.tiles_dir is not None:  # the chart's offline basemap; StaticFiles keeps requests inside it
         app.mount("/tiles", StaticFiles(directory=settings.tiles_dir), name="tiles")
 
