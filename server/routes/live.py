@@ -18,7 +18,7 @@ from functools import lru_cache
 from typing import Annotated, Any, Literal
 from urllib.parse import urlsplit
 
-from fastapi import APIRouter, Response, WebSocket
+from fastapi import APIRouter, Response, WebSocket, WebSocketDisconnect
 from pydantic import BaseModel, Field
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
@@ -260,14 +260,17 @@ async def relay(websocket: WebSocket) -> None:
             await upstream.send(data if data is not None else message.get("text", ""))
 
     tasks = [asyncio.create_task(downstream()), asyncio.create_task(upstream_pump())]
+    # a tab that closes ends one side mid-send: that is the end of the relay, not an error to log
+    gone = (asyncio.CancelledError, ConnectionClosed, RuntimeError, WebSocketDisconnect, OSError)
     try:
         await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     finally:
         for task in tasks:
             task.cancel()
         for task in tasks:
-            with contextlib.suppress(asyncio.CancelledError, ConnectionClosed, RuntimeError):
+            with contextlib.suppress(*gone):
                 await task
-        await upstream.close()
-        with contextlib.suppress(RuntimeError):
+        with contextlib.suppress(*gone):
+            await upstream.close()
+        with contextlib.suppress(*gone):
             await websocket.close()

@@ -7,6 +7,7 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import msgspec
@@ -189,3 +190,34 @@ def test_bad_live_requests(client: TestClient) -> None:
     assert client.get("/viser/").headers["content-type"].startswith("text/html")
     assert b"/studio/viser_panel.js" in client.get("/viser/").content
     assert json.loads(client.get("/api/live").text)["clients"] == 0
+
+
+@pytest.mark.slow  # a real service process
+def test_a_tab_that_vanishes_leaves_no_traceback(tmp_path: Path) -> None:
+    """A browser tab closed mid-stream drops its connection; the relay ends quietly (F10: it logged
+    a traceback each time)."""
+    import socket
+
+    from websockets.sync.client import connect
+
+    from tests.server.api_helpers import Service, example
+
+    service = Service(tmp_path / "data", tmp_path / "service.log")
+    try:
+        url = f"ws://127.0.0.1:{service.port}/viser"
+        origin = f"http://127.0.0.1:{service.port}"
+        mission = example("target_following", max_time_s=40.0)
+        run = service.http.post("/api/runs", json={"mission": mission}).json()
+        assert service.wait_until_over(f"/api/runs/{run['id']}")["status"] == "succeeded"
+        for _ in range(3):
+            ws = connect(url, subprotocols=[PROTOCOL], origin=origin, max_size=None)
+            service.http.post("/api/live/play", json={"run_id": run["id"], "speed": 10})
+            ws.recv(timeout=10)
+            ws.socket.shutdown(socket.SHUT_RDWR)  # gone, no closing handshake
+            ws.socket.close()
+        time.sleep(2.0)
+        assert service.http.get("/api/health").status_code == 200
+    finally:
+        service.kill_group()
+    log = (tmp_path / "service.log").read_text()
+    assert "Traceback" not in log, log[-2000:]
