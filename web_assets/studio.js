@@ -111,12 +111,26 @@ async function loadLibrary() {
   $("rules").replaceChildren(...options);
 }
 
-async function loadSaved() {
-  const saved = await api("GET", "/api/missions?limit=200");
-  S.saved = saved.data.items;
+async function loadSaved() {  // every stored mission, page by page (the API gives 200 at a time)
+  const items = [];
+  let cursor = null;
+  do {
+    const page = await api("GET", "/api/missions?limit=200" + (cursor ? `&cursor=${encodeURIComponent(cursor)}` : ""));
+    if (!page.ok) { break; }
+    items.push(...page.data.items);
+    cursor = page.data.next_cursor;
+  } while (cursor && items.length < 20000);
+  S.saved = items;
   fillAlsoTrainOn();
+  showSaved();
+}
+
+function showSaved() {  // the saved missions whose name holds the filter's text
+  const needle = $("mission-filter").value.trim().toLowerCase();
+  const shown = (S.saved || []).filter((m) => !needle || m.name.toLowerCase().includes(needle));
   $("missions").replaceChildren();
-  for (const m of saved.data.items) {
+  $("missions").dataset.count = String(shown.length);
+  for (const m of shown) {
     const li = document.createElement("li");
     li.dataset.missionId = m.id;
     li.append(m.name, labelled("small", `${m.task_kind}, rev ${m.revision}`));
@@ -578,6 +592,7 @@ window.studioChart = chart;  // the browser tests read chart.project()
 
 function wire() {
   $("import-file").onchange = importFile;
+  $("mission-filter").oninput = showSaved;
   $("import-current").onchange = importCurrent;
   $("export").onclick = exportMission;
   $("export-track").onclick = exportTrack;

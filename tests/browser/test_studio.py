@@ -143,6 +143,9 @@ def test_names_from_the_api_show_as_text_never_as_markup(service: Service, brows
 def test_the_studio_works_under_its_content_security_policy(service: Service, browser: Browser) -> None:
     """The page as a user gets it, policy enforced: the library loads, an example opens into the
     editor, the chart and the 3-D view, and the browser reports no policy violation."""
+    for k in range(205):  # more than one page of the API: the studio lists them all (F10)
+        doc = {**example("cluttered_transit"), "name": f"survey {k:03d}"}
+        assert service.http.post("/api/missions", json=doc).status_code == 201
     page = browser.new_page(viewport={"width": 1600, "height": 1000})
     messages: list[str] = []
     errors: list[str] = []
@@ -156,5 +159,8 @@ def test_the_studio_works_under_its_content_security_policy(service: Service, br
     page.wait_for_selector("#chart:not([data-waypoints='0'])")
     page.wait_for_selector("#waypoints tbody tr")
     assert page.input_value("#field-name") == "cluttered-transit"
+    page.wait_for_selector("#missions[data-count='205']")
+    page.fill("#mission-filter", "survey 20")
+    page.wait_for_selector("#missions[data-count='5']")  # survey 200 .. survey 204
     assert not [m for m in messages if "Content Security Policy" in m], messages
     assert errors == []
