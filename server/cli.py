@@ -10,6 +10,8 @@ answer at once; ``server.commands`` (numpy, numba, pydantic, the planner) loads 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -21,9 +23,22 @@ __all__ = ["main", "build_parser"]
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` shows each option's default, where it has one worth saying."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default in (None, False, [], argparse.SUPPRESS) or "default" in text:
+            return text
+        return super()._get_help_string(action) or text
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="auv-studio", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="auv-studio", description=__doc__.splitlines()[0],
+                                     formatter_class=_Help)
     sub = parser.add_subparsers(dest="command", required=True)
+    add_parser = sub.add_parser
+    sub.add_parser = lambda *a, **k: add_parser(*a, formatter_class=_Help, **k)  # type: ignore[method-assign]
     validate = sub.add_parser("validate", help="check a mission against auv-mission/1")
     validate.add_argument("mission", help="mission JSON file")
     run = sub.add_parser("run", help="fly a mission headless and print its metrics")
@@ -41,9 +56,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"mission JSON file; up to {MAX_TRAINING_MISSIONS} of one task kind train one "
                           "rule set on all of them (the mean fitness, each relative to the hand-written "
                           "rules')")
-    opt.add_argument("--method", choices=("aco_pso", "pso", "aco"), default="aco_pso")
-    opt.add_argument("--population", type=_bounded(4, 1000, "population"), default=60)
-    opt.add_argument("--iterations", type=_bounded(1, 10_000, "iterations"), default=150)
+    opt.add_argument("--method", choices=("aco_pso", "pso", "aco"), default="aco_pso",
+                     help="the adaptive ACO-PSO hybrid (the paper's), PSO, or ACO_R")
+    opt.add_argument("--population", type=_bounded(4, 1000, "population"), default=60,
+                     help="candidates per iteration")
+    opt.add_argument("--iterations", type=_bounded(1, 10_000, "iterations"), default=150,
+                     help="iterations of the optimiser")
     opt.add_argument("--seed", type=_seed, default=0, help="the optimiser's seed")
     opt.add_argument("--episodes", type=_bounded(1, 20, "episodes"), default=2,
                      help="seeds every candidate flies (common random numbers), default 2")
@@ -72,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("mission", nargs="?", help="mission JSON file (default: the canal example)")
     bench.add_argument("--batch", type=_bounded(1, 1000, "batch"), action="append",
                        help="vehicles per batch (repeatable; default 1 and 60)")
-    bench.add_argument("--repeats", type=_bounded(1, 20, "repeats"), default=3)
+    bench.add_argument("--repeats", type=_bounded(1, 20, "repeats"), default=3,
+                       help="runs per batch size; the best is reported")
     bench.add_argument("--json", action="store_true",
                        help='print the figures as JSON: {"steps_per_s": {"1": ..., "60": ...}, ...}')
     imp = sub.add_parser("import", help="read a GeoJSON, QGroundControl .plan or QGC WPL 110 file into a "
@@ -105,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "once per install)")
     serve = sub.add_parser("serve", help="run the studio service (REST API under /api, docs at /docs)")
     serve.add_argument("--host", default="127.0.0.1", help="address to listen on (default: loopback only)")
-    serve.add_argument("--port", type=_bounded(0, 65535, "port"), default=8000)
+    serve.add_argument("--port", type=_bounded(0, 65535, "port"), default=8000, help="port to listen on")
     serve.add_argument("--data", type=Path, default=None,
                        help="SQLite store folder (default: $AUV_STUDIO_DATA or ~/.local/share/auv-studio)")
     serve.add_argument("--executor", choices=("local", "dask"), default="local",
@@ -149,10 +168,16 @@ def _seed(text: str) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command in ("import", "export", "import-current"):  # no simulator to load
-        from server.format_commands import dispatch_format_command
+    try:
+        if args.command in ("import", "export", "import-current"):  # no simulator to load
+            from server.format_commands import dispatch_format_command
 
-        return dispatch_format_command(args)
-    from server.commands import dispatch
+            return dispatch_format_command(args)
+        from server.commands import dispatch
 
-    return dispatch(args)
+        return dispatch(args)
+    except BrokenPipeError:
+        # the reader went away (``| head``): nothing more to say, and no traceback at exit either
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED

@@ -64,15 +64,31 @@ class _Progress:
     def __call__(self, progress: SimProgress) -> bool:
         if self.enabled:
             frac = progress.step / max(progress.n_steps, 1)
-            bar = "#" * int(30 * frac)
-            line = f"[{bar:<30}] {100 * frac:5.1f}% step {progress.step}/{progress.n_steps}"
-            self.stream.write(("\r" + line) if self.tty else (line + "\n"))
-            self.stream.flush()
+            self._line(frac, f"step {progress.step}/{progress.n_steps}")
         return True
 
-    def finish(self) -> None:
-        if self.enabled and self.tty:
-            self.stream.write("\n")
+    def _line(self, frac: float, what: str) -> None:
+        bar = "#" * int(30 * frac)
+        line = f"[{bar:<30}] {100 * frac:5.1f}% {what}"
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+
+    def finish(self, reason: str) -> None:
+        """The bar full, with why the run stopped (a run that reaches its goal early is done too)."""
+        if self.enabled:
+            self._line(1.0, reason + (" " * 20 if self.tty else ""))
+            if self.tty:
+                self.stream.write("\n")
+
+
+def _stop_reason(result: Any) -> str:
+    """Why the run stopped: its goal, the end of its task, or the mission's time."""
+    steps = int(result.n_rows[0] - 1)
+    if result.reached_goal[0]:
+        return f"goal reached after {steps} steps"
+    if steps < result.scenario.sim.n_steps:
+        return f"stopped after {steps} steps, goal not reached (the vehicle believed it was there)"
+    return f"time up after {steps} steps (sim.max_time_s), goal not reached"
 
 
 def _error(message: str) -> int:
@@ -101,7 +117,7 @@ def _run(args: argparse.Namespace) -> int:
     progress = _Progress(sys.stderr, enabled=not args.quiet)
     started = time.perf_counter()
     result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], on_frame=progress)
-    progress.finish()
+    progress.finish(_stop_reason(result))
     wall_s = time.perf_counter() - started
     metrics = compute_metrics(result, 0)
     payload: dict[str, Any] = {

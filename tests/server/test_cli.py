@@ -284,3 +284,35 @@ def test_compile_finds_the_kernels_a_bench_compiled(tmp_path: Path,
     capsys.readouterr()
     assert main(["compile"]) == 0
     assert capsys.readouterr().out == "auv-studio: the simulator's kernels are compiled (cached)\n"
+
+
+def test_help_shows_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["optimize", "--help"])
+    text = capsys.readouterr().out
+    assert "(default: 60)" in text and "(default: 150)" in text and "(default: aco_pso)" in text
+    assert "(default: None)" not in text
+
+
+def test_a_reader_that_goes_away_is_no_traceback() -> None:
+    """``auv-studio ... | head`` closes the pipe early: the command stops quietly."""
+    with subprocess.Popen([sys.executable, "-m", "server", "validate", str(TARGET)],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
+        assert process.stdout is not None and process.stderr is not None
+        process.stdout.close()  # before the command has written anything
+        err = process.stderr.read().decode()
+        process.wait(timeout=60)
+    assert process.returncode == 1
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_the_progress_bar_ends_full_with_why_it_stopped(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    doc = json.loads((EXAMPLES / "cluttered_transit.json").read_text())
+    path = tmp_path / "transit.json"
+    path.write_text(json.dumps(doc))
+    assert main(["run", str(path)]) == 0
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines[-1].startswith("[" + "#" * 30 + "] 100.0% goal reached after ")
+    steps = int(lines[-1].split("after ")[1].split()[0])
+    assert steps < round(doc["sim"]["max_time_s"] / doc["sim"].get("dt_s", 0.2))  # it ended early
