@@ -44,6 +44,15 @@ def _distance(result: SimResult) -> tuple[np.ndarray, str] | None:
     return None
 
 
+def break_at_wrap(heading_deg: np.ndarray) -> np.ndarray:
+    """Headings with a gap (NaN) where they cross north: 359 -> 1 deg is a small turn, not a line
+    drawn across the plot."""
+    out = np.asarray(heading_deg, dtype=float).copy()
+    jumps = np.flatnonzero(np.abs(np.diff(out)) > 180.0) + 1
+    out[jumps] = np.nan
+    return out
+
+
 def plot_comparison(mission: Mission, planners: Sequence[str], out_dir: Path, *, seed: int = 0,
                     rules: Mapping[str, FuzzyRules] | None = None) -> list[Path]:
     """Fly each planner once (``seed``) and write :data:`PLOT_FILES` into ``out_dir``."""
@@ -80,7 +89,8 @@ def plot_comparison(mission: Mission, planners: Sequence[str], out_dir: Path, *,
     written.append(_save(fig, out_dir / PLOT_FILES[0]))
 
     series = {
-        PLOT_FILES[1]: ("heading (deg)", lambda r: heading_deg_from_yaw_rad(r.trajectory(0)[:, _YAW])),
+        PLOT_FILES[1]: ("heading (deg)",
+                        lambda r: break_at_wrap(heading_deg_from_yaw_rad(r.trajectory(0)[:, _YAW]))),
         PLOT_FILES[3]: ("speed through the water (m/s)", lambda r: r.trajectory(0)[:, _SPEED]),
     }
     for name, (axis_label, column) in series.items():
@@ -89,7 +99,7 @@ def plot_comparison(mission: Mission, planners: Sequence[str], out_dir: Path, *,
             ax.plot(result.trajectory(0)[:, _T], column(result), label=kind)
         ax.set_xlabel("time (s)")
         ax.set_ylabel(axis_label)
-        ax.legend()
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the curves, not over them
         written.append(_save(fig, out_dir / name))
 
     fig, ax = plt.subplots(figsize=(9, 4))

@@ -1,6 +1,6 @@
 "use strict";
 // Line plots on a <canvas>: drawPlot(canvas, series, options). series: [{x: [...], y: [...], colour, label}].
-// Nulls break a line. options: {cursor: x, band: [lo, hi]}. canvas.dataset.points says how many points
+// Nulls break a line. options: {cursor: x, band: [lo, hi], xTitle, yTitle}. canvas.dataset.points says how many points
 // were drawn (tests read it).
 
 const PLOT_COLOURS = ["#e8590c", "#1c7ed6", "#2f9e44", "#ae3ec9", "#f08c00", "#5c7cfa"];
@@ -13,6 +13,12 @@ function niceTicks(lo, hi, n) {
   const ticks = [];
   for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9; v += step) { ticks.push(v); }
   return ticks;
+}
+
+function tickLabel(value, ticks) {  // as many decimals as the ticks' step needs (0.6105 and 0.6110 differ)
+  const step = ticks.length > 1 ? Math.abs(ticks[1] - ticks[0]) : 1;
+  const digits = Math.min(8, Math.max(0, -Math.floor(Math.log10(step) + 1e-9)));
+  return value.toFixed(digits);
 }
 
 function drawPlot(canvas, series, options = {}) {
@@ -35,11 +41,14 @@ function drawPlot(canvas, series, options = {}) {
   const px = (x) => left + (x - x0) / (x1 - x0) * (w - left - right);
   const py = (y) => top + (1 - (y - y0) / (y1 - y0)) * (h - top - bottom);
   ctx.strokeStyle = "#d9dee7"; ctx.fillStyle = "#5b6678"; ctx.lineWidth = 1; ctx.font = "10px sans-serif";
-  for (const t of niceTicks(y0, y1, 4)) {
+  const yTicks = niceTicks(y0, y1, 4), xTicks = niceTicks(x0, x1, 6);
+  for (const t of yTicks) {
     ctx.beginPath(); ctx.moveTo(left, py(t)); ctx.lineTo(w - right, py(t)); ctx.stroke();
-    ctx.fillText(String(+t.toFixed(2)), 2, py(t) + 3);
+    ctx.fillText(tickLabel(t, yTicks), 2, py(t) + 3);
   }
-  for (const t of niceTicks(x0, x1, 6)) { ctx.fillText(String(+t.toFixed(1)), px(t) - 8, h - 6); }
+  for (const t of xTicks) { ctx.fillText(tickLabel(t, xTicks), px(t) - 8, h - 6); }
+  if (options.xTitle) { ctx.textAlign = "right"; ctx.fillText(options.xTitle, w - right, h - 6 - 10); ctx.textAlign = "left"; }
+  if (options.yTitle) { ctx.fillText(options.yTitle, left + 4, top + 10); }
   if (options.band) {
     ctx.fillStyle = "rgba(47, 158, 68, 0.12)";
     ctx.fillRect(left, py(options.band[1]), w - left - right, py(options.band[0]) - py(options.band[1]));

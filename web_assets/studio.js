@@ -431,9 +431,10 @@ function drawRunPlots(entries, cursor) {
   const dist = entries.map((e) => ({ x: e.table.series.t_s, y: distanceSeries(e.table).y, label: e.label }));
   const first = distanceSeries(entries[0].table);
   $("distance-title").textContent = first.title;
-  drawPlot($("plot-distance"), dist, { cursor, band: first.band });
-  drawPlot($("plot-heading"), entries.map((e) => ({ x: e.table.series.t_s, y: breakAtWrap(e.table.series.heading_deg), label: e.label })), { cursor });
-  drawPlot($("plot-speed"), entries.map((e) => ({ x: e.table.series.t_s, y: e.table.series.speed_mps, label: e.label })), { cursor });
+  const xTitle = "time (s)";
+  drawPlot($("plot-distance"), dist, { cursor, band: first.band, xTitle });
+  drawPlot($("plot-heading"), entries.map((e) => ({ x: e.table.series.t_s, y: breakAtWrap(e.table.series.heading_deg), label: e.label })), { cursor, xTitle });
+  drawPlot($("plot-speed"), entries.map((e) => ({ x: e.table.series.t_s, y: e.table.series.speed_mps, label: e.label })), { cursor, xTitle });
 }
 
 async function loadRuns() {
@@ -579,7 +580,8 @@ async function optimise() {
     const p = job.progress;
     $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +
       (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "") + (job.note ? ` (${job.note})` : "");
-    drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }]);
+    drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }],
+             { xTitle: "iteration", yTitle: "best fitness (lower is better)" });
     if (ev.type === "status") { source.close(); loadLibrary(); }
   };
   source.addEventListener("progress", onEvent);

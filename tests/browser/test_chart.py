@@ -176,6 +176,10 @@ def test_import_a_plan_see_it_on_the_chart_run_and_export(
     lon, lat = route["geometry"]["coordinates"][2]
     moved = pymap3d.geodetic2ned(lat, lon, 0.0, *HOME, 0.0)
     assert math.dist(moved[:2], after) < 1e-3  # the dragged waypoint, exported where it was dropped
+    # plot ticks carry the digits their step needs (0.61, 0.61, 0.61 was the optimise panel's axis)
+    assert page.evaluate("[0.6100, 0.6105, 0.6110].map((t, _, a) => tickLabel(t, a))") == ["0.6100", "0.6105",
+                                                                                            "0.6110"]
+    assert page.evaluate("[0, 20, 40].map((t, _, a) => tickLabel(t, a))") == ["0", "20", "40"]
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "studio-chart.png"))
     assert errors == []
