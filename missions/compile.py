@@ -146,6 +146,8 @@ def _route(mission: Mission) -> Route:
 
     start = _array(mission.start.position_m)
     waypoints = _array(mission.route.waypoints_m or []).reshape(-1, 2)
+    if waypoints.shape[0] == 0 and isinstance(mission.task, TargetFollowingTask):
+        waypoints = start[None]  # the target leads: no route of its own (the start, as a route of one)
     if isinstance(mission.task, CoverageTask):
         lanes_from = waypoints[-1] if waypoints.shape[0] else start
         with _at("task.area_m"):

@@ -117,7 +117,8 @@ class AStar(MissionModel):
 
 class Route(MissionModel):
     """Waypoints to visit in order (the last is the goal). Optional for coverage tasks, where the
-    lawnmower is generated (after any waypoints given here)."""
+    lawnmower is generated (after any waypoints given here), and for target-following tasks, where
+    the target leads (the route is then the start alone)."""
 
     waypoints_m: Annotated[list[Point2], Field(min_length=1, max_length=MAX_WAYPOINTS)] | None = None
     goal_tolerance_m: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = 5.0
@@ -194,9 +195,9 @@ class Mission(MissionModel):
     @model_validator(mode="after")
     def _cross_checks(self) -> Mission:
         problems: list[tuple[Loc, str]] = []
-        if self.route.waypoints_m is None and not isinstance(self.task, CoverageTask):
+        if self.route.waypoints_m is None and not isinstance(self.task, CoverageTask | TargetFollowingTask):
             problems.append((("route", "waypoints_m"), f"required for a {self.task.kind} task "
-                             "(only coverage tasks may omit it)"))
+                             "(coverage and target-following tasks may omit it)"))
         if isinstance(self.task, WallFollowingTask):
             names = [wall.name for wall in self.environment.walls]
             if not names:

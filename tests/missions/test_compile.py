@@ -275,3 +275,22 @@ def test_the_collision_guard_s_settings_reach_the_planner() -> None:
     doc["planner"]["guard"] = {"enabled": False, "clearance_m": 4.5, "detour": False}
     config = compile_mission(load_mission(doc)).planner.guard
     assert not config.enabled and config.clearance_m == 4.5 and not config.detour
+
+
+def test_a_target_mission_needs_no_route() -> None:
+    """The target leads: without a route the mission flies as it did with the start as a route of one
+    (the dummy waypoint the example used to carry)."""
+    import json as _json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "missions" / "examples" / "target_following.json"
+    with_dummy = _json.loads(path.read_text())  # its route: the start alone
+    assert with_dummy["route"] == {"waypoints_m": [with_dummy["start"]["position_m"]]}
+    doc = {k: v for k, v in with_dummy.items() if k != "route"}
+    without, with_dummy = compile_mission(load_mission(doc)), compile_mission(load_mission(with_dummy))
+    assert np.array_equal(without.route.waypoints_m, with_dummy.route.waypoints_m)
+    wall = _json.loads((path.parent / "canal_wall_following.json").read_text())
+    del wall["route"]
+    with pytest.raises(MissionError) as caught:
+        load_mission(wall)
+    assert caught.value.errors[0]["path"] == "route.waypoints_m"
