@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -31,7 +32,7 @@ from planner.run_metrics import compute_metrics
 from planner.simulator import SimProgress, simulate
 from server.comparison import compare_planners, headline_metrics
 from server.kernel_warm_up import warm_up_kernels
-from server.worker_tasks import optimisation_provenance, optimisation_scenario
+from server.worker_tasks import optimisation_provenance, optimisation_scenario, rule_set_name
 
 __all__ = ["dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
 
@@ -189,7 +190,8 @@ def _optimize(args: argparse.Namespace) -> int:
                                          population=args.population, iterations=args.iterations,
                                          result=result, training_time_s=time.perf_counter() - started,
                                          trust=args.trust, tune=args.tune, also=also)
-    text = json.dumps(rules_document(rules, provenance), indent=2, allow_nan=False) + "\n"
+    named = replace(rules, name=rule_set_name(args.method, mission.name))
+    text = json.dumps(rules_document(named, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
         return EXIT_OK

@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -173,6 +174,12 @@ def optimisation_scenario(mission: Mission, train_time_s: float | None) -> Scena
     return scenario
 
 
+def rule_set_name(method: str, mission_name: str) -> str:
+    """What an optimised rule set is called: its method, the mission it was trained on, and when
+    (``aco_pso on canal-wall-following, 2026-12-23 23:30 UTC``), so that a list of them reads."""
+    return f"{method} on {mission_name[:120]}, {datetime.now(UTC):%Y-%m-%d %H:%M} UTC"
+
+
 def optimisation_provenance(
     mission: Mission,
     *,
@@ -275,7 +282,8 @@ def optimise_chunk(
             tune=request.get("tune", "all"),
             also=also,
         )
-        out["rules_document"] = rules_document(rules, provenance)
+        named = replace(rules, name=rule_set_name(method, mission.name))
+        out["rules_document"] = rules_document(named, provenance)
         out["result"] = {
             "best_fitness": result.cost,
             "evaluations": result.evaluations,

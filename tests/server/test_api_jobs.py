@@ -4,6 +4,7 @@ idempotent submission and resume after a restart, checked against the same work 
 from __future__ import annotations
 
 import json
+import re
 import time
 from typing import Any
 
@@ -65,6 +66,8 @@ def test_an_optimisation_in_chunks_equals_the_uninterrupted_one(clients: Clients
     stored = client.get(f"/api/rules/{job['result']['rules_id']}").json()
     assert stored["format"] == "auv-rules/1" and stored["rules"] == {**rules, "name": stored["rules"]["name"]}
     assert stored["provenance"]["evaluations"] == 24 and stored["provenance"]["method"] == "pso"
+    # named by its method, its mission and when, not "pso-optimised" like every other
+    assert re.fullmatch(rf"pso on {re.escape(doc['name'])}, \d{{4}}-\d\d-\d\d \d\d:\d\d UTC", stored["name"])
     listed = client.get("/api/rules").json()["items"]
     assert [r["id"] for r in listed] == [job["result"]["rules_id"]] and listed[0]["job_id"] == job_id
 
