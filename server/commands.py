@@ -244,6 +244,7 @@ def _compare(args: argparse.Namespace) -> int:
     if args.json:
         payload = {"mission": mission.name, "seeds": seeds, "planners": [
             {"planner": s.planner, "median": s.median, "iqr": s.iqr, "p_value_vs_fixed": s.p_value_vs_fixed,
+             "speed_ratio_vs_fixed": s.speed_ratio_vs_fixed, "speed_mismatch": s.speed_mismatch,
              "per_seed": s.per_seed} for s in summaries]}
         sys.stdout.write(json.dumps(payload, indent=2, allow_nan=False) + "\n")
         return EXIT_OK
@@ -255,7 +256,11 @@ def _compare(args: argparse.Namespace) -> int:
             m, q = s.median.get(c), s.iqr.get(c)
             cells.append(f"{'-' if m is None else f'{m:.3f} [{q:.3f}]':>28}")
         p = "-" if s.p_value_vs_fixed is None else f"{s.p_value_vs_fixed:.3g}"
-        sys.stdout.write(f"{s.planner:<15}" + "".join(cells) + f"{p:>12}\n")
+        flag = "  speed differs > 5 %" if s.speed_mismatch else ""
+        sys.stdout.write(f"{s.planner:<15}" + "".join(cells) + f"{p:>12}{flag}\n")
+    if any(s.speed_mismatch for s in summaries):
+        sys.stdout.write("(a planner flagged flies at a mean speed more than 5 % from fixed_fuzzy's: "
+                         "compare its accuracy with care)\n")
     return EXIT_OK
 
 

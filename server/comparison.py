@@ -3,13 +3,15 @@
 Every planner flies the same seeds (paired: seed ``k`` means the same sonar noise, dropouts and
 gust for each planner), in one batch per planner. Each metric is summarised by its median and
 inter-quartile range; a planner's headline metric is compared with ``fixed_fuzzy``'s by the
-Wilcoxon signed-rank test over the seeds (two-sided; None when it cannot be computed).
+Wilcoxon signed-rank test over the seeds (two-sided; None when it cannot be computed). Every table
+shows ``mean_speed_mps``, and a planner whose median mean speed differs from ``fixed_fuzzy``'s by
+more than 5 % is flagged: a gain in accuracy may then be one of slowness.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -20,16 +22,19 @@ from planner.fuzzy import FuzzyRules
 from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
 
-__all__ = ["PlannerSummary", "compare_planners", "fly_seeds", "summarise_planners", "headline_metrics"]
+__all__ = ["PlannerSummary", "compare_planners", "fly_seeds", "summarise_planners", "headline_metrics",
+           "SPEED_MISMATCH"]
 
 HEADLINES = {
     "wall_following": ("wall_distance_rmse_m", "wall_distance_max_err_m", "heading_rate_rms_dps",
-                       "duration_s", "collisions", "reached_goal"),
+                       "duration_s", "collisions", "reached_goal", "mean_speed_mps"),
     "target_following": ("target_band_frac", "target_distance_rmse_m", "target_distance_min_m",
-                         "target_distance_max_m", "track_losses", "heading_rate_rms_dps"),
+                         "target_distance_max_m", "track_losses", "heading_rate_rms_dps", "mean_speed_mps"),
     "waypoints": ("path_length_m", "duration_s", "min_clearance_m", "collisions", "reached_goal",
-                  "heading_rate_rms_dps"),
+                  "heading_rate_rms_dps", "mean_speed_mps"),
 }
+# mean speeds further apart than this (relative): accuracy may have been bought with speed
+SPEED_MISMATCH = 0.05
 
 
 def headline_metrics(task_kind: str) -> tuple[str, ...]:
@@ -46,6 +51,12 @@ class PlannerSummary:
     median: dict[str, float | None]
     iqr: dict[str, float | None]
     p_value_vs_fixed: float | None
+    speed_ratio_vs_fixed: float | None = None  # median mean speed over fixed_fuzzy's
+
+    @property
+    def speed_mismatch(self) -> bool:
+        """Its mean speed differs from fixed_fuzzy's by more than ``SPEED_MISMATCH``: compare with care."""
+        return self.speed_ratio_vs_fixed is not None and abs(self.speed_ratio_vs_fixed - 1.0) > SPEED_MISMATCH
 
 
 def _numbers(runs: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
@@ -97,4 +108,9 @@ def summarise_planners(runs: Mapping[str, Sequence[dict[str, Any]]], task_kind: 
 
                 p_value = float(wilcoxon([a for a, _ in pairs], [b for _, b in pairs]).pvalue)
         summaries.append(PlannerSummary(kind, list(per_seed), median, iqr, p_value))
+    fixed = next((s for s in summaries if s.planner == "fixed_fuzzy"), None)
+    base_speed = fixed.median.get("mean_speed_mps") if fixed is not None else None
+    if base_speed:
+        summaries = [replace(s, speed_ratio_vs_fixed=(s.median["mean_speed_mps"] or 0.0) / base_speed)
+                     for s in summaries]
     return summaries

@@ -89,6 +89,8 @@ def _sweep_result(request: dict[str, Any], done: dict[str, list[dict[str, Any]]]
                         "median": s.median,
                         "iqr": s.iqr,
                         "p_value_vs_fixed": s.p_value_vs_fixed,
+                        "speed_ratio_vs_fixed": s.speed_ratio_vs_fixed,
+                        "speed_mismatch": s.speed_mismatch,
                         "per_seed": s.per_seed,
                     }
                     for s in summaries

@@ -196,6 +196,12 @@ def test_compare_pairs_seeds_and_reports_median_iqr(tmp_path: Path,
     assert by_planner["los"]["median"]["target_band_frac"] == pytest.approx(float(np.median(bands)))
     q1, q3 = np.percentile(bands, [25, 75])
     assert by_planner["los"]["iqr"]["target_band_frac"] == pytest.approx(q3 - q1)
+    # mean speeds side by side: the ratio to fixed_fuzzy's, flagged beyond 5 %
+    speeds = {k: np.median([r["mean_speed_mps"] for r in p["per_seed"]]) for k, p in by_planner.items()}
+    ratio = speeds["los"] / speeds["fixed_fuzzy"]
+    assert by_planner["los"]["speed_ratio_vs_fixed"] == pytest.approx(ratio)
+    assert by_planner["los"]["speed_mismatch"] == (abs(ratio - 1.0) > 0.05)
+    assert by_planner["fixed_fuzzy"]["speed_ratio_vs_fixed"] == 1.0
     # the same seed is the same run: compare's fixed_fuzzy seed 3 equals a plain run with seed 3
     assert main(["run", path, "--seed", "3", "--json", "--quiet"]) == 0
     single = json.loads(capsys.readouterr().out)["metrics"]
