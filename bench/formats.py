@@ -27,6 +27,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.doc_table import replace_between  # noqa: E402
 from missions.formats import export_mission, import_mission  # noqa: E402
 from missions.formats.netcdf_current import current_from_netcdf  # noqa: E402
 from missions.geodetic import GeoFrame  # noqa: E402
@@ -177,11 +178,8 @@ def main() -> None:
             f"{platform.machine()}, {len(os.sched_getaffinity(0))} cores, {args.origins} origins x "
             f"{args.points} points, median of {args.repeats}"
         )
-        text = DOC.read_text()
-        head, rest = text.split(DOC_BEGIN, 1)
-        _, tail = rest.split(DOC_END, 1)
-        body = ["", f"Measured by `bench/formats.py --doc` ({machine}):", "", *lines, ""]
-        DOC.write_text(head + DOC_BEGIN + "\n".join(body) + "\n" + DOC_END + tail)
+        replace_between(DOC, DOC_BEGIN, DOC_END, [f"Measured by `bench/formats.py --doc` ({machine}):", "",
+                                                  *lines])
         print(f"wrote {DOC.relative_to(ROOT)}")
 
 

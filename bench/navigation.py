@@ -22,6 +22,7 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.doc_table import replace_between  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from planner.navigation import NavigationParams  # noqa: E402
@@ -74,11 +75,8 @@ def main() -> None:
     if args.doc:
         cores = len(os.sched_getaffinity(0))
         machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
-        text = DOC.read_text()
-        head, rest = text.split(DOC_BEGIN, 1)
-        _, tail = rest.split(DOC_END, 1)
-        body = ["", f"Measured by `bench/navigation.py --doc` ({machine}):", "", *lines, ""]
-        DOC.write_text(head + DOC_BEGIN + "\n".join(body) + "\n" + DOC_END + tail)
+        replace_between(DOC, DOC_BEGIN, DOC_END, [f"Measured by `bench/navigation.py --doc` ({machine}):", "",
+                                                  *lines])
         print(f"wrote {DOC.relative_to(ROOT)}")
 
 
