@@ -50,6 +50,45 @@ function setPath(obj, path, value) {
   o[keys[keys.length - 1]] = value;
 }
 
+// ---- what an omitted field is: its default and its range, from the API's schema of auv-mission/1 ----
+async function loadSchema() {
+  const r = await api("GET", "/openapi.json");
+  if (r.ok && r.data && r.data.components) { S.schemas = r.data.components.schemas; }
+}
+
+function schemaAt(path) {  // the JSON schema of a field, through the $refs of its sections
+  let schema = S.schemas && S.schemas.Mission;
+  for (const key of path.split(".")) {
+    if (!schema) { return undefined; }
+    if (/^\d+$/.test(key)) { schema = schema.prefixItems ? schema.prefixItems[Number(key)] : schema.items; }
+    else { schema = schema.properties ? schema.properties[key] : undefined; }
+    const ref = schema && (schema.$ref || (schema.anyOf && (schema.anyOf.find((s) => s.$ref) || {}).$ref));
+    if (ref) { schema = { ...S.schemas[ref.split("/").pop()], default: schema.default }; }
+  }
+  return schema;
+}
+
+function defaultOf(path) {  // a section's default holds its fields' defaults
+  const [head, ...rest] = path.split(".");
+  let value = schemaAt(head) ? schemaAt(head).default : undefined;
+  for (const key of rest) { value = value === undefined || value === null ? undefined : value[key]; }
+  return value === undefined ? (schemaAt(path) || {}).default : value;
+}
+
+function describeField(input, path, shown) {  // an omitted field shows its default; every field its range
+  const schema = schemaAt(path) || {};
+  const fallback = defaultOf(path);
+  const low = schema.minimum !== undefined ? schema.minimum : schema.exclusiveMinimum;
+  const high = schema.maximum !== undefined ? schema.maximum : schema.exclusiveMaximum;
+  const parts = [];
+  if (fallback !== undefined && fallback !== null && typeof fallback !== "object") {
+    if (!shown) { input.placeholder = String(fallback); }
+    parts.push(`default ${fallback}${shown ? "" : " (omitted: the default applies)"}`);
+  }
+  if (low !== undefined || high !== undefined) { parts.push(`range ${low ?? "-inf"} .. ${high ?? "inf"}`); }
+  input.title = parts.join("; ");
+}
+
 function jsonPathOf(fieldPath) {  // environment.current.velocity_mps.0 -> environment.current.velocity_mps[0]
   return fieldPath.replace(/\.(\d+)/g, "[$1]");
 }
@@ -218,6 +257,7 @@ function renderEditor() {
       input.onchange = () => { setPath(S.doc, path, input.checked); edited(); };
     } else {
       input.value = value === undefined || value === null ? "" : String(value);
+      describeField(input, path, !(value === undefined || value === null));
       input.onchange = () => {
         const raw = input.value;
         const v = kind === "number" ? (raw === "" ? undefined : Number(raw)) : raw;
@@ -656,5 +696,6 @@ function wire() {
 }
 
 wire();
+loadSchema().then(() => { if (S.doc) { renderEditor(); } });
 api("GET", "/api/health").then((r) => { chart.tiles = Boolean(r.ok && r.data.tiles); chart.draw(); });
 loadLibrary().catch((e) => say(`cannot reach the studio API: ${e}`, true));

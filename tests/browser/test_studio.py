@@ -159,6 +159,11 @@ def test_the_studio_works_under_its_content_security_policy(service: Service, br
     page.wait_for_selector("#chart:not([data-waypoints='0'])")
     page.wait_for_selector("#waypoints tbody tr")
     assert page.input_value("#field-name") == "cluttered-transit"
+    # a field the mission leaves out shows its default and range (from the API's schema)
+    page.wait_for_selector("#field-vehicle-cruise_speed_mps[placeholder='1.5']")
+    title = page.get_attribute("#field-vehicle-cruise_speed_mps", "title") or ""
+    assert "default 1.5 (omitted" in title and "range 0 .. 20" in title
+    assert page.input_value("#field-vehicle-cruise_speed_mps") == ""  # omitted stays omitted
     page.wait_for_selector("#missions[data-count='205']")
     page.fill("#mission-filter", "survey 20")
     page.wait_for_selector("#missions[data-count='5']")  # survey 200 .. survey 204
