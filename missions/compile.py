@@ -22,6 +22,7 @@ from missions.errors import MissionError
 from missions.navigation import navigation_params
 from missions.planner_settings import InlineRules, PlannerSettings
 from missions.schema import Mission
+from missions.sonar_returns import echo_params
 from missions.task import CoverageTask, TargetFollowingTask, WallFollowingTask
 from missions.types import SEED_MAX
 from missions.units import radians_from_degrees, rate_rad_s_from_dps, yaw_rad_from_heading_deg
@@ -170,7 +171,8 @@ def _target(mission: Mission) -> TargetTrack | None:
     target = mission.task.target
     with _at("task.target"):
         times = _array([sample.t_s for sample in target.track])
-        return TargetTrack(times, _array([sample.position_m for sample in target.track]), target.radius_m)
+        return TargetTrack(times, _array([sample.position_m for sample in target.track]), target.radius_m,
+                           target.target_strength_db)
 
 
 def _task(mission: Mission, target: TargetTrack | None) -> Task:
@@ -275,7 +277,8 @@ def compile_mission(mission: Mission, *, planner_kind: str | None = None, seed: 
             vertical_beam_rad=radians_from_degrees(sonar.vertical_beam_deg),
             sector_rad=radians_from_degrees(sonar.sector_deg), step_rad=radians_from_degrees(sonar.step_deg),
             range_noise_m=sonar.range_noise_m, dropout_prob=sonar.dropout_prob,
-            rays_per_beam=sonar.rays_per_beam, target_scan=sonar.target_scan)
+            rays_per_beam=sonar.rays_per_beam, target_scan=sonar.target_scan,
+            echo=echo_params(sonar.returns))
     with _at("grid"):
         grid = GridParams(cell_m=mission.grid.cell_m, discount=mission.grid.discount)
     with _at("environment.current"):

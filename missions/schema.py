@@ -23,6 +23,7 @@ from missions.errors import ErrorItem, Loc, MissionError, located_error, validat
 from missions.loading import parse_mission_source
 from missions.navigation import Navigation
 from missions.planner_settings import PlannerSettings
+from missions.sonar_returns import SonarReturns
 from missions.task import CoverageTask, TargetFollowingTask, Task, WallFollowingTask
 from missions.types import (
     MAX_DESCRIPTION_CHARS,
@@ -93,6 +94,7 @@ class Sonar(MissionModel):
         description="following a target, sweep only the water between the bow and the tracked target "
                     "(the whole sector while searching): always, never, or auto: where a sweep of the "
                     f"sector takes longer than {SCAN_AUTO_SWEEP_S:g} s")] = "auto"
+    returns: SonarReturns = SonarReturns()
 
     @model_validator(mode="after")
     def _step_within_sector(self) -> Sonar:

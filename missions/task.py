@@ -40,6 +40,8 @@ class Target(MissionModel):
 
     track: Annotated[list[TrackSample], Field(min_length=1, max_length=MAX_SAMPLES)]
     radius_m: Annotated[FiniteFloat, Field(gt=0.0, le=50.0)] = 1.0
+    target_strength_db: Annotated[FiniteFloat, Field(
+        ge=-100.0, le=100.0, description="what its echoes say of it (sonar.returns), dB")] = -15.0
 
     @model_validator(mode="after")
     def _times_increase(self) -> Target:

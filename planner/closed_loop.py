@@ -39,12 +39,22 @@ import numpy as np
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
+from planner.association import (
+    ECHO_CANDIDATE_NEAR,
+    ECHO_FOLLOWED,
+    ECHO_NONE,
+    ECHO_STATIC,
+    behind_static,
+    classify_echo,
+    drop_silent_candidates,
+)
 from planner.collision_guard import MAX_SAMPLES as GUARD_SAMPLES
 from planner.collision_guard import guard_course
 from planner.current import current_at_vehicle, step_gust
 from planner.detour import HEAP_PER_CELL, REACH_LOOKAHEADS, plan_cell_m, update_detour
 from planner.detour import MAX_SIDE as DETOUR_SIDE
-from planner.echoes import perceive_echo
+from planner.echo_model import ECHO_UNLABELLED, HIT_TARGET
+from planner.echoes import perceive_echo, perceive_unlabelled, push_confirmed_point
 from planner.guidance import choose_course, keep_target_in_view, reference_speed
 from planner.jit import borrowed, claim_next, jit, jit_parallel, jit_phase, prange
 from planner.local_planner import (
@@ -61,12 +71,13 @@ from planner.occupancy_grid import (
     PING_MASS_ROWS,
     BeamModel,
     fuse_ping,
+    occupied_near,
     ray_starts,
 )
 from planner.perception import N_SECTORS, N_WALL, W_FOUND, recheck_points, usable_points
 from planner.recorder import record_navigation, record_ping, record_step
 from planner.sonar import steer_head
-from planner.sonar_returns import cast_ping, ping_echo, ping_pose
+from planner.sonar_returns import cast_ping, ping_echo, ping_pose, unlabelled_echo
 from planner.state import (
     A_DETOUR_E,
     A_DETOUR_N,
@@ -83,6 +94,8 @@ from planner.state import (
     NV_CUR_E,
     NV_CUR_N,
     NV_PREV,
+    PING_BEHIND,
+    PING_TRACKED,
     V_E,
     V_N,
     V_YAW,
@@ -115,6 +128,67 @@ DETOUR_EVERY_S = 2.0  # a detour is re-planned this often
 
 
 @jit
+def _labelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, best, best_kind, noise_value,
+                   uniform_value):
+    """Map and perceive a labelled echo (the simulator says whether it is the target's):
+    ``(measured range, flags)``."""
+    is_target = best_kind == HIT_TARGET
+    measured, flags, dropout = ping_echo(cfg, best, is_target, noise_value, uniform_value)
+    if not dropout:
+        axis_n = math.cos(axis)
+        axis_e = math.sin(axis)
+        has_return = best < math.inf
+        fuse_ping(grid, model, int(veh.loop[A_PING_ID]), s_n, s_e, axis, axis_n, axis_e,
+                  measured if has_return else cfg[L.C_SONAR_RANGE], has_return, not is_target,
+                  ping.ray_starts, ping.cells, ping.masses)
+        perceive_echo(cfg, veh, grid, grid_ok, tp, s_n, s_e, axis_n, axis_e, measured, has_return, is_target)
+    return measured, flags, math.nan
+
+
+@jit
+def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, best, best_kind, noise_value,
+                     uniform_value, echo_draws):
+    """Map and perceive an unlabelled echo (range and intensity only, ``planner.echo_model``):
+    classified against the grid as it was before the ping (``planner.association``), then fused,
+    unless it comes from behind a wall the grid has mapped (``association.behind_static``: the
+    ping is then ignored, as a lost one): ``(measured range, flags, excess dB)``."""
+    measured, excess, flags, dropout, kind = unlabelled_echo(cfg, best, best_kind, noise_value, uniform_value,
+                                                             echo_draws)
+    if dropout:
+        return measured, flags, excess
+    ping_id = veh.loop[A_PING_ID]
+    axis_n = math.cos(axis)
+    axis_e = math.sin(axis)
+    has_return = measured == measured
+    echo_class = ECHO_STATIC
+    tracking = int(cfg[L.C_TASK]) == L.TASK_TARGET
+    hit_n = s_n + measured * axis_n
+    hit_e = s_e + measured * axis_e
+    if has_return and tracking:
+        centre = measured + cfg[L.C_TARGET_RADIUS]
+        echo_class = classify_echo(cfg, veh.track, grid, tp, ping_id, s_n + centre * axis_n,
+                                   s_e + centre * axis_e, hit_n, hit_e)
+    trusted = echo_class == ECHO_FOLLOWED or echo_class == ECHO_CANDIDATE_NEAR  # near a track
+    if has_return and not trusted and behind_static(grid, cfg, s_n, s_e, axis_n, axis_e, measured):
+        return measured, flags + PING_BEHIND, excess  # from behind a mapped wall: ignored as a ghost
+    # an obstacle point needs a second echo from its cell or a neighbour (echoes.push_confirmed_point)
+    confirmed = has_return and occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
+                                             cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
+    fuse_ping(grid, model, int(ping_id), s_n, s_e, axis, axis_n, axis_e,
+              measured if has_return else cfg[L.C_SONAR_RANGE], has_return, echo_class != ECHO_FOLLOWED,
+              ping.ray_starts, ping.cells, ping.masses)
+    if tracking:
+        perceive_unlabelled(cfg, veh, grid, grid_ok, tp, ping_id, s_n, s_e, axis_n, axis_e, measured, excess,
+                            has_return, echo_class if has_return else ECHO_NONE, kind == HIT_TARGET,
+                            confirmed)
+    elif confirmed:  # nothing to track: every echo is an obstacle's or a wall's, or false
+        push_confirmed_point(veh, grid_ok, tp, hit_n, hit_e)
+    if echo_class == ECHO_FOLLOWED:
+        flags += PING_TRACKED
+    return measured, flags, excess
+
+
+@jit
 def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, draws, records):
     """Sense, map and perceive: the sonar pings during step ``k_step`` of the call (from ``t_s`` to
     ``t_s + dt_s``), each with its own pose, a fraction through the step: the true one (``veh``)
@@ -126,6 +200,7 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, dr
     noise, uniform = draws.noise, draws.uniform
     model = BeamModel(cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_SONAR_RANGE],
                       cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
+    unlabelled = cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED
     slot = 0
     t_end = t_s + dt_s
     while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[1]:
@@ -133,24 +208,20 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, dr
         s_n, s_e, s_yaw = ping_pose(veh.prev, veh.vs, (tp - t_s) / dt_s)
         head = ax[A_HEAD]
         axis = s_yaw + head
-        best, best_target = cast_ping(cfg, env, s_n, s_e, axis, math.cos(axis), math.sin(axis), tp, ping)
+        best, best_kind = cast_ping(cfg, env, s_n, s_e, axis, math.cos(axis), math.sin(axis), tp, ping)
         s_n, s_e, s_yaw = ping_pose(pveh.prev, pveh.vs, (tp - t_s) / dt_s)  # registered where it believes
         axis = s_yaw + head
-        axis_n = math.cos(axis)
-        axis_e = math.sin(axis)
-        measured, flags, dropout = ping_echo(cfg, best, best_target, noise[k_step, slot],
-                                             uniform[k_step, slot])
         ax[A_PING_ID] += 1.0  # from 1: a stamp of 0 means no ping yet
-        if not dropout:
-            has_return = best < math.inf
-            sonar_range = cfg[L.C_SONAR_RANGE]
-            fuse_ping(grid, model, int(ax[A_PING_ID]), s_n, s_e, axis, axis_n, axis_e,
-                      measured if has_return else sonar_range, has_return, not best_target, ping.ray_starts,
-                      ping.cells, ping.masses)
-            perceive_echo(cfg, veh, grid, grid_ok, tp, s_n, s_e, axis_n, axis_e, measured, has_return,
-                          best_target)
+        if unlabelled:
+            measured, flags, excess = _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e,
+                                                       axis, best, best_kind, noise[k_step, slot],
+                                                       uniform[k_step, slot], draws.echo[k_step, slot])
+        else:
+            measured, flags, excess = _labelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e,
+                                                     axis, best, best_kind, noise[k_step, slot],
+                                                     uniform[k_step, slot])
         if records.record_pings:
-            record_ping(records.pings, ax, tp, s_n, s_e, s_yaw, head, measured, flags)
+            record_ping(records.pings, ax, tp, s_n, s_e, s_yaw, head, measured, flags, excess)
         steer_head(cfg, ax, veh.track, s_n, s_e, s_yaw, head)
         ax[A_NEXT_PING] = tp + cfg[L.C_PING_PERIOD]
         slot += 1
@@ -248,11 +319,13 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
+            if cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED:
+                drop_silent_candidates(trk, t_end, cfg[L.C_TRK_TIMEOUT])
         step_gust(cfg, ax, draws, k_step)
         # --- record, progress ---
         record_step(records.history, step + 1, t_end, vs, ax, trk, (course, speed_cmd, heading_cmd),
                     wall_sensed_m(wall), wall_mode(wall, slow_for_end), c_n, c_e, cfg[L.C_TRK_REF_RADIUS])
-        record_navigation(records.history, step + 1, nav, est_c_n, est_c_e)
+        record_navigation(records.history, step + 1, nav, est_c_n, est_c_e, trk)
         update_progress(cfg, task, ax, est, route, t_end, step)
 
 
@@ -400,7 +473,7 @@ def _advance_vehicle(b, step0, n_steps, cfg, batch, grid, route, env, current, r
     src = draws.streams[b]  # checked by ``advance``: compiled code checks no index
     own_draws = VehicleDraws(borrowed(draws.noise[src]), borrowed(draws.uniform[src]),
                              borrowed(draws.gust_noise[src]), borrowed(draws.explore[src]),
-                             borrowed(draws.nav_noise[src]))
+                             borrowed(draws.nav_noise[src]), borrowed(draws.echo[src]))
     cfg, route, env, current, scales = _shared_inputs(cfg, route, env, current, rules.scales)
     own_rules = RuleArrays(borrowed(rules.centres[b]), borrowed(rules.widths[b]),
                            borrowed(rules.consequents[b]), scales)
@@ -457,7 +530,7 @@ def advance(step0, n_steps, cfg, batch, grid, route, env, current, rules, draws,
     """
     streams = draws.streams
     rows = min(a.shape[0] for a in (draws.noise, draws.uniform, draws.gust_noise, draws.explore,
-                                    draws.nav_noise))
+                                    draws.nav_noise, draws.echo))
     n_vehicles = batch.vehicle.shape[0]
     if streams.shape != (n_vehicles,) or not 0 <= streams.min() <= streams.max() < rows:
         raise ValueError("advance: streams must give each vehicle a row of the drawn blocks")

@@ -41,7 +41,14 @@ C_SCAN_TARGET = 73
 # (rad), the current filter's time constant (s), position fixes' period (s, 0: none) and noise (m)
 C_NAV_MODEL, C_NAV_DVL, C_NAV_DROPOUT_Z, C_NAV_WATER, C_NAV_AHRS, C_NAV_CUR_TAU = range(74, 80)
 C_NAV_FIX_PERIOD, C_NAV_FIX_NOISE = range(80, 82)
-N_CONFIG = 82
+# the sonar's echoes (planner.echo_model): model (0 labelled, 1 unlabelled), figure of merit (dB),
+# absorption (dB/m), target strengths of walls, obstacles and the target (dB), clutter per ping and
+# its mean excess (dB), surface multipath per wall echo and its loss (dB), the sonar's depth (m)
+C_ECHO_MODEL, C_ECHO_FOM, C_ECHO_ABSORB, C_ECHO_TS_WALL, C_ECHO_TS_OBSTACLE, C_ECHO_TS_TARGET = range(82, 88)
+C_ECHO_CLUTTER, C_ECHO_CLUTTER_DB, C_ECHO_MULTIPATH, C_ECHO_MP_LOSS, C_ECHO_DEPTH = range(88, 93)
+# unlabelled echoes: the widest burst of contacts that can be the target (m)
+C_TRK_MAX_EXTENT = 93
+N_CONFIG = 94
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

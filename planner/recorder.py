@@ -29,6 +29,7 @@ from planner.state import (
     H_TGT_N,
     H_THETA_UR,
     H_TRACK,
+    H_TRACK_SOURCE,
     H_VG_E,
     H_VG_N,
     H_WALL_MODE,
@@ -37,6 +38,7 @@ from planner.state import (
     P_BEAM,
     P_E,
     P_FLAGS,
+    P_INTENSITY,
     P_N,
     P_RANGE,
     P_T,
@@ -80,7 +82,7 @@ def record_step(hist, row, t_s, vs, ax, trk, commands, wall_sensed_m, wall_mode,
 
 
 @jit
-def record_ping(pings, loop, t_s, s_n, s_e, s_yaw, head_rad, measured_m, flags):
+def record_ping(pings, loop, t_s, s_n, s_e, s_yaw, head_rad, measured_m, flags, excess_db):
     """Append a ping row to ``pings (P, N_PING)`` (while there is room; ``loop[A_N_PINGS]`` counts)."""
     row = int(loop[A_N_PINGS])
     if row < pings.shape[0]:
@@ -91,15 +93,18 @@ def record_ping(pings, loop, t_s, s_n, s_e, s_yaw, head_rad, measured_m, flags):
         pings[row, P_BEAM] = head_rad
         pings[row, P_RANGE] = measured_m
         pings[row, P_FLAGS] = flags
+        pings[row, P_INTENSITY] = excess_db
         loop[A_N_PINGS] += 1.0
 
 
 @jit
-def record_navigation(hist, row, nav, current_est_n, current_est_e):
+def record_navigation(hist, row, nav, current_est_n, current_est_e, trk):
     """Write what the vehicle believed into history row ``row``: its position and heading (the
-    navigation row ``nav``, ``planner.state.NV_*``) and the current it corrected for."""
+    navigation row ``nav``, ``planner.state.NV_*``) and the current it corrected for; and what its
+    followed track truly followed (``trk``'s source, for the metrics)."""
     hist[row, H_NAV_N] = nav[V_N]
     hist[row, H_NAV_E] = nav[V_E]
     hist[row, H_NAV_YAW] = nav[V_YAW]
     hist[row, H_CUR_EST_N] = current_est_n
     hist[row, H_CUR_EST_E] = current_est_e
+    hist[row, H_TRACK_SOURCE] = trk[T.T_SOURCE] if trk[T.T_STATUS] != T.STATUS_NONE else T.SOURCE_NONE

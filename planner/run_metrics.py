@@ -34,6 +34,7 @@ from planner.state import (
     H_RATE,
     H_T,
     H_TRACK,
+    H_TRACK_SOURCE,
 )
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M, TargetFollowingTask, WallFollowingTask
 
@@ -120,6 +121,7 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
             values["wall_band_frac"] = float(np.mean(np.abs(err) <= WALL_BAND_M))
     if isinstance(task, TargetFollowingTask):
         values["track_losses"] = int(result.track_losses[b])
+        values["target_track_switches"] = track_switches(rows[:, H_TRACK_SOURCE])
         acquired = np.nonzero(rows[:, H_TRACK] != T.STATUS_NONE)[0]
         if acquired.size:
             k0 = int(acquired[0])
@@ -143,6 +145,14 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
     truth_cells = true_occupancy(north_c, east_c, layout.cell_m, world.segments, world.circles, observed)
     values["grid_iou"] = grid_iou(believed, truth_cells, observed)
     return summary_dict(_finite(values))
+
+
+def track_switches(source: NDArray[np.float64]) -> int:
+    """Times the followed track went over to something other than the target: steps whose track
+    source (``target_tracker.SOURCE_*``, the simulator's truth) is another object's after one that
+    was not (the target's, or no track)."""
+    other = source == T.SOURCE_OTHER
+    return int(np.count_nonzero(other[1:] & ~other[:-1]) + (1 if other.size and other[0] else 0))
 
 
 def _navigation_errors(rows: NDArray[np.float64]) -> dict[str, float]:

@@ -33,6 +33,7 @@ from planner import target_tracker as T
 from planner.closed_loop import VALIDITY_EVERY_STEPS, advance
 from planner.current import gust_decay
 from planner.detour import WINDOW_LOOKAHEADS
+from planner.echo_model import ECHO_DRAWS, ECHO_LABELLED, ECHO_UNLABELLED
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
@@ -59,6 +60,7 @@ from planner.state import (
     H_NAV_YAW,
     H_T,
     H_TRACK,
+    H_TRACK_SOURCE,
     H_WALL_MODE,
     N_HISTORY,
     N_LOOP,
@@ -207,11 +209,13 @@ def _stream_rows(sources: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray
 
 
 def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64], steps: int, slots: int,
-                n_explore: int, learning: bool, navigating: bool) -> tuple[NDArray[np.float64], ...]:
+                n_explore: int, learning: bool, navigating: bool,
+                unlabelled: bool) -> tuple[NDArray[np.float64], ...]:
     """One block of random numbers per drawing Generator (``_stream_rows``): sonar range noise and
     dropout draws ``(S, steps, slots)``, gust noise ``(S, steps, 2)``, when learning exploration
-    draws ``(S, steps, n_explore)`` and, when dead reckoning, the navigation sensors' draws
-    ``(S, steps, NAV_DRAWS)``, each row drawn from its own stream in that order.
+    draws ``(S, steps, n_explore)``, when dead reckoning the navigation sensors' draws
+    ``(S, steps, NAV_DRAWS)`` and, with unlabelled echoes, the echo model's uniform draws
+    ``(S, steps, slots, ECHO_DRAWS)``, each row drawn from its own stream in that order.
     The vehicles whose Generators were in the same state read that row: no copy per vehicle (for an
     optimiser's 60 candidates on common random numbers one row is drawn, not 60 copied)."""
     n = drawing.shape[0]
@@ -220,6 +224,7 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
     gust_noise = np.empty((n, steps, 2))
     explore = np.zeros((n, steps if learning else 1, n_explore))
     nav_noise = np.zeros((n, steps if navigating else 1, NAV_DRAWS))
+    echo = np.zeros((n, steps, slots, ECHO_DRAWS) if unlabelled else (n, 1, 1, ECHO_DRAWS))
     for row, b in enumerate(drawing):
         rng = rngs[b]
         noise[row] = rng.standard_normal((steps, slots))
@@ -229,7 +234,9 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
             explore[row] = rng.random((steps, n_explore))
         if navigating:  # likewise: ideal navigation draws nothing
             nav_noise[row] = rng.standard_normal((steps, NAV_DRAWS))
-    return noise, uniform, gust_noise, explore, nav_noise
+        if unlabelled:  # likewise: labelled echoes draw nothing more
+            echo[row] = rng.random((steps, slots, ECHO_DRAWS))
+    return noise, uniform, gust_noise, explore, nav_noise, echo
 
 
 def rules_for(scenario: Scenario) -> FuzzyRules | None:
@@ -379,7 +386,27 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_DT] = sim.dt_s
     cfg[L.C_GUST_A], cfg[L.C_GUST_B] = gust_decay(scenario.current.gust, sim.dt_s)
     _pack_navigation(cfg, scenario.navigation)
+    _pack_echo(cfg, scenario)
     return cfg
+
+
+def _pack_echo(cfg: NDArray[np.float64], scenario: Scenario) -> None:
+    """The echo model's slots of ``cfg`` (``planner.echo_model``) and the size gate of a target burst:
+    two diameters of the target and two cells, the wider a burst (a wall) is not the target."""
+    echo, task = scenario.sonar.echo, scenario.task
+    cfg[L.C_ECHO_MODEL] = ECHO_UNLABELLED if echo.unlabelled else ECHO_LABELLED
+    cfg[L.C_ECHO_FOM] = echo.figure_of_merit_db
+    cfg[L.C_ECHO_ABSORB] = echo.absorption_db_per_m
+    cfg[L.C_ECHO_TS_WALL] = echo.wall_strength_db
+    cfg[L.C_ECHO_TS_OBSTACLE] = echo.obstacle_strength_db
+    cfg[L.C_ECHO_CLUTTER] = echo.clutter_prob
+    cfg[L.C_ECHO_CLUTTER_DB] = echo.clutter_mean_db
+    cfg[L.C_ECHO_MULTIPATH] = echo.multipath_prob
+    cfg[L.C_ECHO_MP_LOSS] = echo.multipath_loss_db
+    cfg[L.C_ECHO_DEPTH] = scenario.start.depth_m
+    if isinstance(task, TargetFollowingTask):
+        cfg[L.C_ECHO_TS_TARGET] = task.target.strength_db
+        cfg[L.C_TRK_MAX_EXTENT] = 4.0 * task.target.radius_m + 2.0 * scenario.grid.cell_m
 
 
 def _pack_navigation(cfg: NDArray[np.float64], nav: NavigationParams) -> None:
@@ -527,6 +554,7 @@ def _records(scenario: Scenario, vstate: NDArray[np.float64], record_pings: bool
     history[:, 0, H_N:H_N + N_VEHICLE] = vstate  # north, east, yaw, speed, yaw rate: as the vehicle state
     history[:, 0, H_NAV_N:H_NAV_YAW + 1] = vstate[:, V_N:V_YAW + 1]  # the estimate starts at the truth
     history[:, 0, H_TRACK] = 0.0  # track status: none
+    history[:, 0, H_TRACK_SOURCE] = 0.0
     history[:, 0, H_WALL_MODE] = 0.0
     pings = np.full((n_vehicles, (n_steps * _ping_slots(scenario)) if record_pings else 0, N_PING), np.nan)
     return Records(history, pings, record_pings)
@@ -579,20 +607,23 @@ def _fly(flight: _Flight, rngs: Sequence[np.random.Generator], sources: NDArray[
     loop = flight.batch.loop
     step, block_start, block_len = 0, 0, 0
     navigating = flight.cfg[L.C_NAV_MODEL] == NAV_DEAD_RECKONING
+    unlabelled = flight.cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED
     noise = uniform = gust_noise = explore = nav_noise = np.empty((drawing.shape[0], 0, 0))
+    echo = no_echo = np.zeros((drawing.shape[0], 1, 1, ECHO_DRAWS))
     no_explore = np.zeros((drawing.shape[0], 1, n_explore))
     no_nav = np.zeros((drawing.shape[0], 1, NAV_DRAWS))
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore, nav_noise = _draw_block(rngs, drawing, block_len, slots,
-                                                                         n_explore, learning, navigating)
+            noise, uniform, gust_noise, explore, nav_noise, echo = _draw_block(
+                rngs, drawing, block_len, slots, n_explore, learning, navigating, unlabelled)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         draws = Draws(streams, np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
                       np.ascontiguousarray(gust_noise[:, lo:hi]),
                       np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore,
-                      np.ascontiguousarray(nav_noise[:, lo:hi]) if navigating else no_nav)
+                      np.ascontiguousarray(nav_noise[:, lo:hi]) if navigating else no_nav,
+                      np.ascontiguousarray(echo[:, lo:hi]) if unlabelled else no_echo)
         advance(step, chunk, flight.cfg, flight.batch, flight.grid, flight.route, flight.env, flight.current,
                 flight.rules, draws, flight.records)
         step += chunk

@@ -11,11 +11,12 @@ time. The vertical beam is wide (20 deg) and the world is 2-D, so it only docume
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
+from planner.echo_model import EchoParams
 from planner.errors import PlannerError
 from planner.jit import jit
 from planner.state import A_HEAD, A_HEAD_DIR
@@ -33,7 +34,7 @@ class SonarParams:
     sweeps only the water between the bow and the target while a track is held
     (``target_scan_window``; the whole sector while searching, and without a target): ``"always"``,
     ``"never"``, or ``"auto"``, where a sweep of the sector takes longer than ``SCAN_AUTO_SWEEP_S``
-    (``scans_target``)."""
+    (``scans_target``). ``echo``: what an echo tells the planner (``planner.echo_model``)."""
 
     range_m: float = 60.0
     horizontal_beam_rad: float = math.radians(3.0)
@@ -45,6 +46,7 @@ class SonarParams:
     rays_per_beam: int = 3
     min_ping_period_s: float = 0.0
     target_scan: str = "auto"
+    echo: EchoParams = field(default_factory=EchoParams)
 
     def __post_init__(self) -> None:
         if not self.range_m > 0.0:

@@ -3,7 +3,9 @@
 The ping is registered with the pose at its own time (between the poses before and after the step);
 its beam is sampled by rays (``Scratch.ray_offsets`` across the beam width), each cast against the
 wall segments, the circle obstacles where they are at that time and the target; the nearest hit
-within range is the echo, with Gaussian range noise, unless the ping drops out.
+within range is the echo, with Gaussian range noise, unless the ping drops out. With labelled echoes
+the planner is told whether the echo came from the target; unlabelled ones
+(``planner.echo_model``) carry range and intensity only, and may be false.
 """
 
 from __future__ import annotations
@@ -14,11 +16,12 @@ import numpy as np
 
 from planner import config_layout as L
 from planner.angles import wrap_pi
+from planner.echo_model import HIT_CLUTTER, HIT_NONE, HIT_OBSTACLE, HIT_TARGET, HIT_WALL, strongest_echo
 from planner.geometry import candidate_range, ray_circle, ray_segment_hit
 from planner.jit import jit, jit_phase
-from planner.state import PING_DROPOUT, PING_NO_RETURN, PING_TARGET, V_E, V_N, V_YAW
+from planner.state import PING_DROPOUT, PING_FALSE, PING_NO_RETURN, PING_TARGET, V_E, V_N, V_YAW
 
-__all__ = ["target_position", "cast_beam", "ping_pose", "cast_ping", "ping_echo"]
+__all__ = ["target_position", "cast_beam", "ping_pose", "cast_ping", "ping_echo", "unlabelled_echo"]
 
 
 @jit
@@ -62,35 +65,37 @@ def _nearest_segment_hits(o_n, o_e, dirs, n_rays, env, hits):
 @jit
 def cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range_m, env, tgt_n, tgt_e, tgt_radius_m, hits):
     """First hit of the beam's rays ``dirs (R, 2)`` (unit north, east; ``n_rays`` of them), the
-    nearest over the rays (the first ray of equal ones): ``(range, is_target)``; range ``inf`` if
-    nothing within reach. ``hits (R,)`` scratch."""
+    nearest over the rays (the first ray of equal ones): ``(range, what it hit)`` (``HIT_*`` of
+    ``planner.echo_model``); range ``inf`` (``HIT_NONE``) if nothing within reach. ``hits (R,)``
+    scratch."""
     _nearest_segment_hits(o_n, o_e, dirs, n_rays, env, hits)
     circles = env.circles
     best = math.inf
-    best_target = False
+    best_kind = HIT_NONE
     for k in range(n_rays):
         d_n = dirs[k, 0]
         d_e = dirs[k, 1]
         ray_best = hits[k]
+        kind = HIT_WALL
         for c in range(circles.shape[0]):
             c_n = circles[c, 0] + circles[c, 3] * t_s
             c_e = circles[c, 1] + circles[c, 4] * t_s
             t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, circles[c, 2])
             if t < ray_best:
                 ray_best = t
-        is_target = False
+                kind = HIT_OBSTACLE
         if env.has_target:
             t = ray_circle(o_n, o_e, d_n, d_e, tgt_n, tgt_e, tgt_radius_m)
             if t < ray_best:
                 ray_best = t
-                is_target = True
+                kind = HIT_TARGET
         if ray_best > max_range_m:
             ray_best = math.inf
-            is_target = False
+            kind = HIT_NONE
         if ray_best < best:
             best = ray_best
-            best_target = is_target
-    return best, best_target
+            best_kind = kind
+    return best, best_kind
 
 
 @jit
@@ -105,7 +110,7 @@ def ping_pose(prev, vs, frac):
 @jit_phase
 def cast_ping(cfg, env, s_n, s_e, axis_rad, axis_n, axis_e, t_s, ping):
     """The noiseless echo of a ping along ``axis_rad`` (unit ``axis_n, axis_e``) from ``(s_n, s_e)``
-    at ``t_s``: ``(range, is_target)`` as ``cast_beam``; ``ping.ray_dirs``, ``ping.ray_hits`` scratch
+    at ``t_s``: ``(range, what it hit)`` as ``cast_beam``; ``ping.ray_dirs``, ``ping.ray_hits`` scratch
     (``PingScratch``)."""
     tgt_n = 0.0
     tgt_e = 0.0
@@ -138,3 +143,20 @@ def ping_echo(cfg, best_m, is_target, noise_value, uniform_value):
         measured = min(max(best_m + cfg[L.C_RANGE_NOISE] * noise_value, 0.0), cfg[L.C_SONAR_RANGE])
         return measured, PING_TARGET if is_target else 0.0, False
     return math.nan, PING_NO_RETURN, False
+
+
+@jit
+def unlabelled_echo(cfg, best_m, hit_kind, noise_value, uniform_value, echo_draws):
+    """What a sonar without labels reports of a nearest hit ``best_m`` on ``hit_kind``: the
+    strongest detected echo (``planner.echo_model.strongest_echo``, ``echo_draws`` its uniform
+    draws) with range noise and dropouts as ``ping_echo``: ``(measured range (nan: none), excess dB,
+    flags, dropped out, what it came from)``. The flags are the truth, for the records and the
+    viewer: the planner reads the range and the excess only."""
+    if uniform_value < cfg[L.C_DROPOUT]:
+        return math.nan, math.nan, PING_DROPOUT, True, HIT_NONE
+    range_m, excess, kind = strongest_echo(cfg, best_m, hit_kind, echo_draws)
+    if range_m < math.inf:
+        measured = min(max(range_m + cfg[L.C_RANGE_NOISE] * noise_value, 0.0), cfg[L.C_SONAR_RANGE])
+        flags = PING_TARGET if kind == HIT_TARGET else (PING_FALSE if kind >= HIT_CLUTTER else 0.0)
+        return measured, excess, flags, False, kind
+    return math.nan, math.nan, PING_NO_RETURN, False, HIT_NONE

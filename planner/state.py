@@ -25,7 +25,9 @@ from collections import namedtuple
 __all__ = [
     "V_N", "V_E", "V_YAW", "V_SPEED", "V_RATE", "N_VEHICLE",
     "HISTORY_COLUMNS", "N_HISTORY", "PING_COLUMNS", "N_PING", "N_LOOP",
-    "PING_TARGET", "PING_DROPOUT", "PING_NO_RETURN",
+    "PING_TARGET", "PING_DROPOUT", "PING_NO_RETURN", "PING_FALSE", "PING_TRACKED", "PING_BEHIND",
+    "LEGACY_PING_COLUMNS",
+    "P_INTENSITY", "H_TRACK_SOURCE",
     "WALL_MODE_NONE", "WALL_MODE_LINE", "WALL_MODE_ROUNDING", "WALL_MODE_CORNER", "WALL_MODE_SLOWING",
     "Environment", "CurrentArrays", "RuleArrays", "Draws", "BatchState", "BatchGrid", "Records",
     "RouteArrays",
@@ -51,13 +53,15 @@ HISTORY_COLUMNS = (
     "speed_cmd_mps", "heading_cmd_rad", "wall_sensed_m", "target_est_north_m", "target_est_east_m",
     "theta_ur", "track_status", "current_north_mps", "current_east_mps", "ground_velocity_north_mps",
     "ground_velocity_east_mps", "wall_mode", "nav_north_m", "nav_east_m", "nav_yaw_rad",
-    "current_est_north_mps", "current_est_east_mps",
+    "current_est_north_mps", "current_est_east_mps", "track_source",
 )
 H_T, H_N, H_E, H_YAW, H_SPEED, H_RATE, H_COURSE_CMD, H_SPEED_CMD, H_HEADING_CMD = range(9)
 H_WALL_SENSED, H_TGT_N, H_TGT_E, H_THETA_UR, H_TRACK, H_CUR_N, H_CUR_E, H_VG_N, H_VG_E = range(9, 18)
 H_WALL_MODE = 18
 # what the vehicle believed: its position and heading (navigation), the current it corrected for
 H_NAV_N, H_NAV_E, H_NAV_YAW, H_CUR_EST_N, H_CUR_EST_E = range(19, 24)
+# what the followed track followed by the simulator's truth (target_tracker.SOURCE_*: metrics only)
+H_TRACK_SOURCE = 24
 N_HISTORY = len(HISTORY_COLUMNS)
 # the columns recorded before navigation was simulated (the golden histories hold these)
 LEGACY_HISTORY_COLUMNS = HISTORY_COLUMNS[:19]
@@ -68,10 +72,17 @@ WALL_MODE_CORNER, WALL_MODE_SLOWING = 3.0, 4.0
 
 # --- pings -----------------------------------------------------------------------------------------
 # time, sensor north/east and yaw at the ping, beam angle relative to the bow, range (nan: none), flags
-PING_COLUMNS = ("t_s", "sensor_north_m", "sensor_east_m", "yaw_rad", "beam_rad", "range_m", "flags")
-P_T, P_N, P_E, P_YAW, P_BEAM, P_RANGE, P_FLAGS = range(7)
+# and, for unlabelled echoes, the echo's excess over the detection threshold (dB; nan: labelled)
+PING_COLUMNS = ("t_s", "sensor_north_m", "sensor_east_m", "yaw_rad", "beam_rad", "range_m", "flags",
+                "intensity_db")
+P_T, P_N, P_E, P_YAW, P_BEAM, P_RANGE, P_FLAGS, P_INTENSITY = range(8)
 N_PING = len(PING_COLUMNS)
+LEGACY_PING_COLUMNS = PING_COLUMNS[:7]
+# flags: from the target, lost ping, no echo (the truth: the records and viewer read them); a false
+# echo (clutter, multipath: the truth); taken by the vehicle for the followed target's, and ignored
+# by it as coming from behind a wall it has mapped (its beliefs)
 PING_TARGET, PING_DROPOUT, PING_NO_RETURN = 1.0, 2.0, 4.0
+PING_FALSE, PING_TRACKED, PING_BEHIND = 8.0, 16.0, 32.0
 
 # --- loop state ------------------------------------------------------------------------------------
 # gust (m/s); sonar head angle (rad, rel. bow) and sweep direction; time of the next ping; LOS
@@ -104,7 +115,7 @@ CurrentArrays = namedtuple("CurrentArrays", ["times_s", "origin_m", "cell_m", "n
 # per vehicle rule bases (B, R, ...) and the Q-learning candidates' consequent scales
 RuleArrays = namedtuple("RuleArrays", ["centres", "widths", "consequents", "scales"])
 # the drawn random numbers, one row per stream (``planner.simulator``), and each vehicle's stream
-Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore", "nav_noise"])
+Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore", "nav_noise", "echo"])
 # the batch's per-vehicle state rows
 BatchState = namedtuple("BatchState", ["vehicle", "loop", "track", "points", "point_meta", "q_learning",
                                        "nav"])
@@ -126,7 +137,7 @@ VehicleRows = namedtuple("VehicleRows", ["vs", "prev", "loop", "track", "points"
                                          "nav"])
 GridRows = namedtuple("GridRows", ["occupied", "empty", "stamp", "dirty"])
 # its draws for the steps of this call, its rule base, its records
-VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore", "nav_noise"])
+VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore", "nav_noise", "echo"])
 VehicleRecords = namedtuple("VehicleRecords", ["history", "pings", "record_pings"])
 # the step's scratch, in small bundles so that a phase takes only what it uses (numba counts references
 # of every array of a bundle handed on, even of borrowed ones: a null check each)

@@ -18,7 +18,9 @@ one they read as a cross-range velocity (over 0.5 m/s for a still target), and b
 ``end_contact_burst``): the contacts' centroid, which lies on the bearing of the target's centre,
 moved on from the burst's mean time.
 
-Tracker row layout ``(N_TRACK,)``: see the ``T_*`` indices.
+Tracker row layout ``(N_TRACK,)``: the followed track (the ``T_*`` indices), then what
+``planner.association`` keeps to find it among unlabelled echoes: the bursts being gathered and the
+candidate tracks.
 """
 
 from __future__ import annotations
@@ -30,14 +32,34 @@ from planner.jit import jit
 __all__ = ["N_TRACK", "T_N", "T_E", "T_VN", "T_VE", "T_LAST", "T_STATUS", "T_LOSSES", "T_FIRST",
            "STATUS_NONE", "STATUS_TRACKING", "STATUS_LOST", "predict_track", "update_track",
            "uncertainty_radius", "uncertainty_rate", "check_timeout", "add_contact", "end_contact_burst",
-           "BURST_MAX_SWEEP_RAD", "velocity_known"]
+           "BURST_MAX_SWEEP_RAD", "velocity_known", "T_HITS", "T_STRENGTH", "T_STRENGTH_K", "T_SOURCE",
+           "T_START_N", "T_START_E", "T_VACATED",
+           "TRACK_SLOT", "SOURCE_NONE", "SOURCE_TARGET", "SOURCE_OTHER", "N_BURST", "FOLLOWED_BURST",
+           "CANDIDATE_BURST", "CANDIDATES", "N_CANDIDATES"]
 
 T_N, T_E, T_VN, T_VE = 0, 1, 2, 3
 T_PN, T_PNV, T_VVN, T_PE, T_PEV, T_VVE = 4, 5, 6, 7, 8, 9
 T_LAST, T_STATUS, T_LOSSES, T_FIRST, T_TIME = 10, 11, 12, 13, 14
 # the burst of contacts being gathered: sums of north, east and time, and their count
 T_BURST_N, T_BURST_E, T_BURST_T, T_BURST_K = 15, 16, 17, 18
-N_TRACK = 19
+# unlabelled echoes (planner.association): bursts fused, the mean target strength read off the
+# contacts (dB) and how many contacts it averages, and what the track last followed by the
+# simulator's truth (SOURCE_*: the metrics read it, the planner never does)
+T_HITS, T_STRENGTH, T_STRENGTH_K, T_SOURCE = 19, 20, 21, 22
+# the centroid of the track's first burst, and 1 once the grid read free water there with the object
+# gone (a moving object vacates where it was; a wall seen anew at the range's edge does not)
+T_START_N, T_START_E, T_VACATED = 23, 24, 25
+TRACK_SLOT = 26
+SOURCE_NONE, SOURCE_TARGET, SOURCE_OTHER = 0.0, 1.0, 2.0
+# the tracker's row: the followed track (the T_* above, the planner reads it), then, for unlabelled
+# echoes, two bursts being gathered (planner.association.B_*: the followed track's and the
+# candidates') and N_CANDIDATES candidate tracks of TRACK_SLOT each
+N_BURST = 14
+FOLLOWED_BURST = TRACK_SLOT
+CANDIDATE_BURST = FOLLOWED_BURST + N_BURST
+CANDIDATES = CANDIDATE_BURST + N_BURST
+N_CANDIDATES = 4
+N_TRACK = CANDIDATES + N_CANDIDATES * TRACK_SLOT
 STATUS_NONE, STATUS_TRACKING, STATUS_LOST = 0.0, 1.0, 2.0
 INITIAL_SPEED_STD_MPS = 1.0
 # a burst over more pings than the head takes to sweep this angle is fused as it stands (a sector

@@ -25,11 +25,13 @@ __all__ = ["World", "TargetTrack", "build_world"]
 @dataclass(frozen=True, eq=False)
 class TargetTrack:
     """A target moving along ``positions_m (T, 2)`` at ``times_s (T,)``, linear between samples,
-    holding its last position after the last sample; a disc of ``radius_m``."""
+    holding its last position after the last sample; a disc of ``radius_m`` and target strength
+    ``strength_db`` (what its echoes say of it: ``planner.echo_model``)."""
 
     times_s: NDArray[np.float64]
     positions_m: NDArray[np.float64]
     radius_m: float = 1.0
+    strength_db: float = -15.0
 
     def __post_init__(self) -> None:
         times = np.ascontiguousarray(self.times_s, dtype=np.float64).reshape(-1)

@@ -29,7 +29,8 @@ HEADLINES = {
     "wall_following": ("wall_distance_rmse_m", "wall_distance_max_err_m", "heading_rate_rms_dps",
                        "duration_s", "collisions", "reached_goal", "mean_speed_mps"),
     "target_following": ("target_band_frac", "target_distance_rmse_m", "target_distance_min_m",
-                         "target_distance_max_m", "track_losses", "heading_rate_rms_dps", "mean_speed_mps"),
+                         "target_distance_max_m", "track_losses", "target_track_switches",
+                         "heading_rate_rms_dps", "mean_speed_mps"),
     "waypoints": ("path_length_m", "duration_s", "min_clearance_m", "collisions", "reached_goal",
                   "heading_rate_rms_dps", "mean_speed_mps"),
 }

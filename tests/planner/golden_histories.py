@@ -54,9 +54,9 @@ LEGACY_METRICS = ("collisions", "duration_s", "grid_iou", "heading_rate_rms_dps"
 
 def run_digests(result: Any, b: int) -> dict[str, str]:
     """The digests of vehicle ``b`` of a ``SimResult`` flown with ``record_pings=True``."""
-    from planner.state import HISTORY_COLUMNS, LEGACY_HISTORY_COLUMNS
+    from planner.state import HISTORY_COLUMNS, LEGACY_HISTORY_COLUMNS, LEGACY_PING_COLUMNS
 
-    pings = result.pings[b] if result.pings is not None else np.zeros(0)
+    pings = (result.pings[b][:, : len(LEGACY_PING_COLUMNS)] if result.pings is not None else np.zeros(0))
     legacy = [HISTORY_COLUMNS.index(name) for name in LEGACY_HISTORY_COLUMNS]
     metrics = compute_metrics(result, b)
     return {
@@ -72,11 +72,17 @@ def run_digests(result: Any, b: int) -> dict[str, str]:
 def example_scenarios() -> dict[str, Any]:
     from missions import load_mission
     from missions.compile import compile_mission
+    from planner.echo_model import EchoParams
     from planner.navigation import NavigationParams
 
-    # the digests were taken with ideal navigation (the truth as the estimate): they hold for it still
-    return {path.stem: dataclasses.replace(compile_mission(load_mission(path)), navigation=NavigationParams())
-            for path in sorted(EXAMPLES_DIR.glob("*.json"))}
+    # the digests were taken with ideal navigation (the truth as the estimate) and labelled echoes
+    # (the simulator says which is the target's): they hold for them still
+    scenarios = {}
+    for path in sorted(EXAMPLES_DIR.glob("*.json")):
+        scenario = compile_mission(load_mission(path))
+        sonar = dataclasses.replace(scenario.sonar, echo=EchoParams(model="labelled"))
+        scenarios[path.stem] = dataclasses.replace(scenario, navigation=NavigationParams(), sonar=sonar)
+    return scenarios
 
 
 def fly(scenario: Any, seeds: tuple[int, ...]) -> Any:

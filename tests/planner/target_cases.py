@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -82,3 +83,57 @@ def unseen_track_scenarios() -> dict[str, Scenario]:
     """Each unseen track without and with a 0.3 m/s cross current."""
     return {f"{name} cross {cross}": target_scenario(times, positions, current_mps=(0.0, cross))
             for name, (times, positions) in UNSEEN_TRACKS.items() for cross in (0.0, 0.3)}
+
+
+def crossing_boat(times: NDArray[np.float64], positions: NDArray[np.float64], meet_s: float, miss_m: float,
+                  speed_mps: float, radius_m: float = 2.0) -> tuple[NDArray[np.float64], float,
+                                                                     NDArray[np.float64]]:
+    """A boat (a circle moving at constant velocity) crossing the target's track at right angles,
+    its centre on the track ``miss_m`` ahead of the target's at ``meet_s``: ``(centre at t = 0,
+    radius, velocity)``, as ``build_world`` takes circles."""
+    north = np.interp(meet_s, times, positions[:, 0])
+    east = np.interp(meet_s, times, positions[:, 1])
+    k = min(int(np.searchsorted(times, meet_s)), times.shape[0] - 1)
+    d = positions[k] - positions[k - 1]
+    along = d / np.hypot(d[0], d[1])
+    across = np.array([-along[1], along[0]])
+    meet_m = np.array([north, east]) + miss_m * along
+    velocity = speed_mps * across
+    return meet_m - velocity * meet_s, radius_m, velocity
+
+
+def crossing_scenario(times: NDArray[np.float64], positions: NDArray[np.float64], *, meet_s: float,
+                      miss_m: float, boat_speed_mps: float, walls: list[NDArray[np.float64]] | None = None,
+                      kind: str = "fixed_fuzzy", current_mps: tuple[float, float] = (0.0, 0.0)) -> Scenario:
+    """``target_scenario`` with a boat crossing the target's track (``crossing_boat``) and, if
+    given, walls (a quay or a canal's banks)."""
+    base = target_scenario(times, positions, kind=kind, current_mps=current_mps)
+    track = base.task.target
+    boat = crossing_boat(times, positions, meet_s, miss_m, boat_speed_mps)
+    return dataclasses.replace(base, world=build_world(walls or [], circles=[boat], target=track),
+                               name="target crossing")
+
+
+# a boat crossing near the target (4-6 m ahead of it, 0.8-1.5 m/s), in open water and in a canal
+# 40 m wide; the target's tracks differ from the shipped mission's
+CROSSING_CASES = {
+    "open, boat 1.0 m/s 4 m ahead": dict(track=curving_track(1.0, 250.0, [(60.0, 1.5), (150.0, -1.5)]),
+                                         meet_s=100.0, miss_m=4.0, boat_speed_mps=1.0),
+    "open, boat 1.5 m/s 6 m ahead": dict(track=curving_track(1.2, 250.0, [(40.0, -2.0), (120.0, 1.0)]),
+                                         meet_s=80.0, miss_m=6.0, boat_speed_mps=1.5),
+    "canal, boat 0.8 m/s 5 m ahead": dict(track=curving_track(1.0, 250.0, []), meet_s=120.0, miss_m=5.0,
+                                          boat_speed_mps=0.8,
+                                          walls=[np.array([[-20.0, -20.0], [400.0, -20.0]]),
+                                                 np.array([[-20.0, 20.0], [400.0, 20.0]])]),
+}
+
+
+def crossing_scenarios(kind: str = "fixed_fuzzy") -> dict[str, Scenario]:
+    """``CROSSING_CASES`` as Scenarios flown by ``kind``."""
+    out = {}
+    for name, case in CROSSING_CASES.items():
+        times, positions = case["track"]
+        out[name] = crossing_scenario(times, positions, meet_s=case["meet_s"], miss_m=case["miss_m"],
+                                      boat_speed_mps=case["boat_speed_mps"], walls=case.get("walls"),
+                                      kind=kind)
+    return out

@@ -1,0 +1,182 @@
+"""Finding the target among unlabelled echoes (``planner.association``), scored against the
+simulator's truth: which object each echo came from."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from planner import association as A
+from planner import config_layout as L
+from planner import target_tracker as T
+from planner.echo_model import EchoParams
+from planner.run_metrics import compute_metrics
+from planner.simulator import simulate
+from planner.state import H_T, H_TGT_E, H_TGT_N, H_TRACK, GridRows
+from planner.world import TargetTrack, build_world
+from tests.planner.target_cases import crossing_scenario, curving_track, target_scenario
+
+SEEDS = range(6)
+
+
+def _unlabelled(scenario, **echo):
+    echo_params = EchoParams(model="unlabelled", **echo)
+    return dataclasses.replace(scenario, sonar=dataclasses.replace(scenario.sonar, echo=echo_params))
+
+
+def _crossing(miss_m, **echo):
+    """The scripted crossing (see the first test), without the collision guard: the guard takes a
+    boat's trail of echoes for still obstacles and swerves along it (docs/RESULTS.md, "Obstacles";
+    bench/crossing_traffic.py), which labelled echoes suffer alike; here only the association is
+    under test."""
+    times, positions = curving_track(1.0, 160.0, [])
+    crossing = crossing_scenario(times, positions, meet_s=80.0, miss_m=miss_m, boat_speed_mps=1.0)
+    scenario = _unlabelled(crossing, **echo)
+    guard = dataclasses.replace(scenario.planner.guard, enabled=False)
+    return dataclasses.replace(scenario, planner=dataclasses.replace(scenario.planner, guard=guard))
+
+
+def _fly(scenario):
+    result = simulate(scenario, rngs=[np.random.default_rng(100 + s) for s in SEEDS], record_pings=False)
+    return result, [compute_metrics(result, b) for b in range(len(SEEDS))]
+
+
+def test_a_boat_crossing_just_ahead_of_the_target_does_not_take_the_track():
+    """Scripted crossing: the target runs north at 1 m/s; at 80 s a boat (radius 2 m, 0 dB against
+    the target's -15 dB) crosses its track at right angles 3.5 m ahead of it, their echoes a metre
+    or two apart. The followed track stays on the target through it (by the simulator's truth)."""
+    scenario = _crossing(3.5)
+    result, metrics = _fly(scenario)
+    for b, m in enumerate(metrics):
+        assert m["target_track_switches"] == 0, (b, m)
+        assert m["target_band_frac"] > 0.9, (b, m)
+        rows = result.trajectory(b)
+        window = (rows[:, H_T] >= 70.0) & (rows[:, H_T] <= 100.0)
+        truth = scenario.task.target.position_at(rows[window, H_T])
+        error = np.hypot(rows[window, H_TGT_N] - truth[:, 0], rows[window, H_TGT_E] - truth[:, 1])
+        assert error.max() < 2.0, (b, error.max())
+
+
+def test_a_boat_alike_the_target_in_strength_is_told_apart_only_by_motion_and_we_say_so():
+    """The same crossing with the boat as strong as the target: strength no longer tells them apart.
+    The switches are counted by the truth; here we only check the metric sees what happened (the
+    track's source at the end matches which object the estimate sits on)."""
+    scenario = _crossing(3.5, obstacle_strength_db=-15.0)
+    result, metrics = _fly(scenario)
+    boat = scenario.world.circles[0]
+    for b, m in enumerate(metrics):
+        rows = result.trajectory(b)
+        end = rows[-1]
+        truth = scenario.task.target.position_at(end[H_T])
+        boat_at = boat[:2] + boat[3:5] * end[H_T]
+        on_target = math.hypot(end[H_TGT_N] - truth[0], end[H_TGT_E] - truth[1])
+        on_boat = math.hypot(end[H_TGT_N] - boat_at[0], end[H_TGT_E] - boat_at[1])
+        if on_boat < 3.0 and on_target > 6.0:
+            assert m["target_track_switches"] >= 1, (b, m)
+        if m["target_track_switches"] == 0:
+            assert on_target < 3.0, (b, on_target)
+
+
+def test_no_target_in_range_means_no_track_on_walls_clutter_or_ghosts():
+    """A canal 30 m wide, multipath and clutter above their defaults, and the target out of range
+    (behind the start): the vehicle holds its course, then turns to search, sweeping both banks;
+    nothing the sonar hears may become the followed track. (At five times the default multipath,
+    bench/sonar_returns.py measures the rate at which a bank seen anew is still taken.)"""
+    times = np.array([0.0, 200.0])
+    track = TargetTrack(times, np.array([[-300.0, 0.0], [-300.0, 0.0]]), 1.0)  # behind, never in view
+    base = target_scenario(times, track.positions_m)
+    walls = [np.array([[-50.0, -15.0], [600.0, -15.0]]), np.array([[-50.0, 15.0], [600.0, 15.0]])]
+    scenario = dataclasses.replace(base, world=build_world(walls, target=track),
+                                   task=dataclasses.replace(base.task, target=track),
+                                   start=dataclasses.replace(base.start, yaw_rad=0.0))
+    scenario = _unlabelled(scenario, clutter_prob=0.05, multipath_prob=0.1)
+    result, _ = _fly(scenario)
+    for b in range(len(SEEDS)):
+        rows = result.trajectory(b)
+        mapped = (result.grid_occupied[b] >= 0.4) & (result.grid_occupied[b] > result.grid_empty[b])
+        assert mapped.sum() > 40  # the banks were seen
+        assert np.all(rows[:, H_TRACK] == T.STATUS_NONE), b
+
+
+def test_the_shipped_target_is_found_and_held_without_labels():
+    """Open water, the paper's S-curve: found from its echoes within seconds and held in the band."""
+    from missions import load_mission
+    from missions.compile import compile_mission
+    from tests.planner.golden_histories import EXAMPLES_DIR
+
+    scenario = _unlabelled(compile_mission(load_mission(EXAMPLES_DIR / "target_following.json")))
+    result, metrics = _fly(scenario)
+    for b, m in enumerate(metrics):
+        rows = result.trajectory(b)
+        found_s = rows[np.argmax(rows[:, H_TRACK] != T.STATUS_NONE), H_T]
+        assert found_s < 15.0, (b, found_s)
+        assert m["target_track_switches"] == 0 and m["target_band_frac"] > 0.9, (b, m)
+
+
+def _row():
+    return np.zeros(T.N_TRACK)
+
+
+def _grid(empty_mass):
+    """A 200 x 200 grid of 1 m cells from (-50, -50), every cell with ``empty_mass`` of m(E)."""
+    shape = (200, 200)
+    return GridRows(np.zeros(shape), np.full(shape, empty_mass), np.zeros(shape), np.zeros((4, 4), np.uint8))
+
+
+def _cfg():
+    cfg = np.zeros(L.N_CONFIG)
+    cfg[L.C_GRID_N0] = cfg[L.C_GRID_E0] = -50.0
+    cfg[L.C_CELL] = 1.0
+    cfg[L.C_TRK_R] = 0.5
+    cfg[L.C_TRK_Q] = 0.15
+    cfg[L.C_TRK_MAX_EXTENT] = 6.0
+    cfg[L.C_TARGET_RADIUS] = 1.0
+    cfg[L.C_TOLERANCE] = 0.75
+    cfg[L.C_SONAR_RANGE] = 60.0
+    return cfg
+
+
+def _burst(trk, points, t_s=1.0, strength_db=-15.0, grid=None):
+    acc = trk[T.CANDIDATE_BURST:T.CANDIDATE_BURST + T.N_BURST]
+    for k, (n, e) in enumerate(points):
+        A.add_to_burst(acc, t_s + 0.04 * k, n, e, strength_db, True, 1.0 + k, math.hypot(n, e) - 1.0)
+    A.end_candidate_burst(_cfg(), trk, _grid(0.9) if grid is None else grid, 0.0, 0.0)
+
+
+def _candidates(trk):
+    return [A.candidate(trk, c) for c in range(T.N_CANDIDATES)
+            if A.candidate(trk, c)[T.T_STATUS] == T.STATUS_TRACKING]
+
+
+def test_a_single_echo_or_a_wide_run_of_echoes_starts_no_track():
+    trk = _row()
+    _burst(trk, [(10.0, 0.0)])  # one contact: clutter
+    _burst(trk, [(10.0, 0.5 * k) for k in range(20)])  # 9.5 m wide: a wall's run
+    assert _candidates(trk) == []
+    _burst(trk, [(10.0, 0.0), (10.1, 0.4), (10.0, 0.8)])
+    assert len(_candidates(trk)) == 1
+
+
+def test_a_moving_candidate_is_confirmed_and_promoted_a_still_one_dropped():
+    moving, still = _row(), _row()
+    for k in range(6):
+        t_s = 2.0 * k
+        _burst(moving, [(10.0 + 1.0 * t_s, 0.0), (10.0 + 1.0 * t_s, 0.5)], t_s=t_s)
+        _burst(still, [(10.0, 0.0), (10.0, 0.5)], t_s=t_s)
+    assert moving[T.T_STATUS] == T.STATUS_TRACKING  # promoted: the followed track
+    assert math.hypot(moving[T.T_VN], moving[T.T_VE]) > 0.5
+    assert still[T.T_STATUS] == T.STATUS_NONE and _candidates(still) == []
+
+
+def test_a_moving_candidate_that_never_leaves_water_behind_it_is_not_confirmed():
+    """Bursts marching along as a wall seen anew at the edge of the range would: where the last one
+    was, the grid reads no water (here: nothing seen), so nothing is confirmed or followed."""
+    ghost = _row()
+    unseen = _grid(0.0)
+    for k in range(12):
+        t_s = 2.0 * k
+        _burst(ghost, [(10.0 + 1.0 * t_s, 0.0), (10.0 + 1.0 * t_s, 0.5)], t_s=t_s, grid=unseen)
+    assert ghost[T.T_STATUS] == T.STATUS_NONE
+    assert not any(A._moving(track)[0] for track in _candidates(ghost))
