@@ -84,7 +84,10 @@ def test_kill_9_mid_job_then_restart_and_resume(tmp_path: Path, services: list[S
     rules = [
         second.http.get(f"/api/rules/{job['result']['rules_id']}").json()["rules"] for job in (resumed, fresh)
     ]
-    assert rules[0] == rules[1]
+    # the same rules; their names say when each job finished (the two may straddle a minute)
+    assert [{k: v for k, v in r.items() if k != "name"} for r in rules] == [
+        {k: v for k, v in rules[1].items() if k != "name"}] * 2
+    assert all(r["name"].startswith("aco_pso on ") for r in rules)
 
     second.process.send_signal(signal.SIGTERM)  # a clean stop (uvicorn re-raises the signal once done)
     assert second.process.wait(timeout=30) in (0, -signal.SIGTERM)
