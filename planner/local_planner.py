@@ -241,7 +241,9 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, wall, waypoints, aux_wp, start_n, star
     goal_e = waypoints[n_wp - 1, 1]
     if task == L.TASK_WALL:
         to_goal = math.hypot(goal_n - pos_n, goal_e - pos_e)
-        if wall[W_FOUND] > 0.5 and to_goal > cfg[L.C_GOAL_CAPTURE]:
+        # the wall, sensed where the vehicle is, leads it to the goal: the goal itself, where the
+        # vehicle believes it to be, only sets where the run ends (planner.task_progress)
+        if wall[W_FOUND] > 0.5:
             error = wall[W_DIST] - cfg[L.C_WALL_DISTANCE]  # > 0: too far from the wall
             shift = error + sigma_int * integral
             foot_n = pos_n - shift * wall[W_NN]

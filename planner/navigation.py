@@ -14,7 +14,10 @@ Per step, with measured heading ``psi_m = psi + b + sigma_psi z`` at mid-step an
 ``R(psi_m) v_dvl dt``. With ``s = b = 0`` and ``sigma_psi = 0`` the position error is a random walk,
 ``E |e|^2 = 2 sigma_v^2 dt t`` (both axes); the current estimate, a first-order filter
 ``c <- c + a (c_meas - c)`` with ``a = dt / tau`` of white measurement noise of standard deviation
-``sigma_c`` per axis, errs in steady state by ``sigma_c sqrt(a / (2 - a))`` per axis.
+``sigma_c`` per axis, errs in steady state by ``sigma_c sqrt(a / (2 - a))`` per axis. Until ``tau``
+has passed, ``a = dt / t``: the estimate is the mean of the measurements so far, so it starts from
+the first one rather than from still water (a cross current unknown for the first ``tau`` set the
+vehicle onto a bank as it turned to follow it).
 
 ``model = "ideal"`` copies the truth into the estimate each step (the planner then flies exactly as
 with perfect sensing, draws no extra random numbers, and earlier results reproduce bit for bit).
@@ -144,7 +147,9 @@ def navigate(cfg, vs, prev, nav, loop, z, t_end_s, c_n, c_e, dt_s):
     wt_y = cfg[L.C_NAV_WATER] * z[_Z_WT_Y]
     meas_n = est_vg_n - (cos_m * wt_x - sin_m * wt_y)
     meas_e = est_vg_e - (sin_m * wt_x + cos_m * wt_y)
-    gain = min(dt_s / cfg[L.C_NAV_CUR_TAU], 1.0)
+    # the mean of the measurements so far until the time constant has passed, then the first-order
+    # filter: the estimate starts from the first measurement, not from still water
+    gain = min(max(dt_s / cfg[L.C_NAV_CUR_TAU], dt_s / max(t_end_s, dt_s)), 1.0)
     nav[NV_CUR_N] += gain * (meas_n - nav[NV_CUR_N])
     nav[NV_CUR_E] += gain * (meas_e - nav[NV_CUR_E])
     if cfg[L.C_NAV_FIX_PERIOD] > 0.0 and t_end_s >= nav[NV_NEXT_FIX] - 1e-9:

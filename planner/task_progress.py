@@ -47,8 +47,16 @@ def update_progress(cfg, task, loop, vs, route, t_end_s, step):
                                 cfg[L.C_WAYPOINT_ACCEPT]):
                 loop[A_WAYPOINT] = idx + 1.0
                 loop[A_INTEGRAL] = 0.0
-        elif (math.hypot(waypoints[n_wp - 1, 0] - vs[V_N], waypoints[n_wp - 1, 1] - vs[V_E])
-              <= cfg[L.C_GOAL_TOL]):
-            loop[A_DONE] = 1.0
+        else:
+            to_goal = math.hypot(waypoints[n_wp - 1, 0] - vs[V_N], waypoints[n_wp - 1, 1] - vs[V_E])
+            if to_goal <= cfg[L.C_GOAL_TOL]:
+                loop[A_DONE] = 1.0
+            elif task == L.TASK_WALL and to_goal <= cfg[L.C_GOAL_CAPTURE]:
+                # following the wall, the vehicle passes beside the goal rather than through it (the
+                # goal lies where it believes, the wall where it senses): past the line through the
+                # goal square to the route's last leg, the run is over
+                if waypoint_reached(waypoints, n_wp - 1, route.start[0], route.start[1], vs[V_N], vs[V_E],
+                                    cfg[L.C_GOAL_TOL]):
+                    loop[A_DONE] = 1.0
     if loop[A_DONE] > 0.5:
         loop[A_DONE_STEP] = step + 1.0
