@@ -44,6 +44,7 @@ from server.scene_geometry import (
     enu,
     fan_mesh,
     grid_tile_rgba,
+    ping_colours,
     ping_returns,
     polyline_segments,
     torpedo_mesh,
@@ -621,10 +622,8 @@ class LiveView:
             return
         p.pings_shown = upto
         recent = pings[max(upto - PINGS_SHOWN, 0) : upto]
-        points, from_target = ping_returns(recent)
-        colours = np.where(
-            from_target[:, None], np.array([[200, 0, 200]], np.uint8), np.array([[255, 200, 0]], np.uint8)
-        ).astype(np.uint8)
+        points, _ = ping_returns(recent)
+        colours = ping_colours(recent)
         if len(points) == 0:
             points, colours = np.zeros((1, 2)), np.zeros((1, 3), np.uint8)
         cloud = p.nodes["pings"]

@@ -12,7 +12,18 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.state import P_BEAM, P_E, P_FLAGS, P_N, P_RANGE, P_YAW, PING_TARGET
+from planner.state import (
+    P_BEAM,
+    P_E,
+    P_FLAGS,
+    P_N,
+    P_RANGE,
+    P_YAW,
+    PING_BEHIND,
+    PING_FALSE,
+    PING_TARGET,
+    PING_TRACKED,
+)
 
 __all__ = [
     "enu",
@@ -24,6 +35,8 @@ __all__ = [
     "grid_tile_rgba",
     "TILE_CELLS",
     "ping_returns",
+    "ping_colours",
+    "PING_COLOURS",
 ]
 
 TILE_CELLS = 64
@@ -118,9 +131,34 @@ def ping_returns(pings: NDArray[np.float32]) -> tuple[NDArray[np.float64], NDArr
     hit = np.isfinite(pings[:, P_RANGE])
     p = pings[hit].astype(np.float64)
     bearing = p[:, P_YAW] + p[:, P_BEAM]
-    points = np.column_stack([p[:, P_N] + p[:, P_RANGE] * np.cos(bearing),
-                              p[:, P_E] + p[:, P_RANGE] * np.sin(bearing)])
+    points = np.column_stack(
+        [p[:, P_N] + p[:, P_RANGE] * np.cos(bearing), p[:, P_E] + p[:, P_RANGE] * np.sin(bearing)]
+    )
     return points, (p[:, P_FLAGS].astype(np.int64) & int(PING_TARGET)) != 0
+
+
+# echo colours, first match wins: taken by the vehicle for the followed target's (its belief),
+# ignored by it as from behind a mapped wall, false (clutter, multipath: the truth), from the target
+# (the truth), any other (walls, obstacles)
+PING_COLOURS = (
+    (PING_TRACKED, (230, 0, 230)),
+    (PING_BEHIND, (90, 90, 90)),
+    (PING_FALSE, (150, 150, 150)),
+    (PING_TARGET, (150, 0, 200)),
+)
+OTHER_ECHO_COLOUR = (255, 200, 0)
+
+
+def ping_colours(pings: NDArray[np.float32]) -> NDArray[np.uint8]:
+    """RGB ``(P, 3)`` of the pings' echoes that ``ping_returns`` keeps (``PING_COLOURS``)."""
+    flags = pings[np.isfinite(pings[:, P_RANGE]), P_FLAGS].astype(np.int64)
+    colours = np.tile(np.array(OTHER_ECHO_COLOUR, np.uint8), (flags.shape[0], 1))
+    done = np.zeros(flags.shape[0], dtype=bool)
+    for flag, colour in PING_COLOURS:
+        hit = ((flags & int(flag)) != 0) & ~done
+        colours[hit] = colour
+        done |= hit
+    return colours
 
 
 def grid_tile_rgba(occupied: NDArray[np.float32], empty: NDArray[np.float32]) -> NDArray[np.uint8]:

@@ -11,8 +11,18 @@ import pytest
 from missions.compile import compile_mission
 from missions.schema import load_mission
 from planner.simulator import simulate
+from planner.state import PING_BEHIND, PING_FALSE, PING_NO_RETURN, PING_TARGET, PING_TRACKED
 from server.replay import GRID_EVERY_STEPS, GridPlayer, GridRecorder, decode_replay, encode_replay
-from server.scene_geometry import enu, grid_tile_rgba, ping_returns, torpedo_mesh, yaw_quaternion
+from server.scene_geometry import (
+    OTHER_ECHO_COLOUR,
+    PING_COLOURS,
+    enu,
+    grid_tile_rgba,
+    ping_colours,
+    ping_returns,
+    torpedo_mesh,
+    yaw_quaternion,
+)
 from tests.server.api_helpers import short_target
 
 
@@ -71,6 +81,19 @@ def test_ping_returns_lie_at_range_along_the_beam() -> None:
     points, from_target = ping_returns(pings)
     np.testing.assert_allclose(points, [[-8.0, 3.0]], atol=1e-5)
     assert from_target.tolist() == [True]
+
+
+def test_echoes_are_coloured_by_what_the_vehicle_made_of_them_then_by_the_truth() -> None:
+    flags = [PING_TRACKED + PING_TARGET, PING_TARGET, PING_FALSE, PING_FALSE + PING_BEHIND, 0.0,
+             PING_NO_RETURN]
+    pings = np.zeros((len(flags), 8), np.float32)
+    pings[:, 5] = [5.0, 5.0, 5.0, 5.0, 5.0, np.nan]
+    pings[:, 6] = flags
+    colours = ping_colours(pings)
+    assert colours.shape == (5, 3)  # the ping without an echo is dropped, as ping_returns drops it
+    expected = [dict(PING_COLOURS)[f] for f in (PING_TRACKED, PING_TARGET, PING_FALSE, PING_BEHIND)]
+    assert [tuple(c) for c in colours[:4]] == expected
+    assert tuple(colours[4]) == OTHER_ECHO_COLOUR
 
 
 def test_a_replayed_grid_ends_as_the_simulators_grid() -> None:
