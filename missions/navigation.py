@@ -9,6 +9,9 @@ as their makers' datasheets give them (values rounded; per step of the simulatio
   ``velocity_noise_mps`` 0.01 per sample, ``scale_error_sigma`` 0.002 (an episode's scale error is
   drawn with this standard deviation), ``dropout_prob`` 0.01 (lost bottom lock per sample; the last
   velocity is held), ``water_track_noise_mps`` 0.02 (water track is noisier than bottom track).
+  The four beams lean 30 degrees from the vertical (a Janus array), so at ``altitude_m`` (3 m: a
+  small AUV working near structures) they meet the bottom 1.7 m out; nearer a wall than that a beam
+  strikes the wall and bottom lock is lost with ``near_wall_dropout_prob`` (0.5) per sample.
 - AHRS heading (Xsens MTi-600 / SBG Ellipse class, magnetic heading): about 0.5-1 deg RMS. Hence
   ``heading_noise_deg`` 0.5 per sample and ``heading_bias_sigma_deg`` 0.5 (an episode's bias).
   A fibre-optic gyrocompass (e.g. iXblue Octans, 0.1 deg sec(latitude)) is ``0.05`` / ``0.1``.
@@ -41,6 +44,11 @@ class Dvl(MissionModel):
     dropout_prob: Annotated[FiniteFloat, Field(ge=0.0, lt=1.0,
                                                description="lost bottom lock per sample")] = 0.01
     water_track_noise_mps: Annotated[FiniteFloat, Field(ge=0.0, le=1.0, description="per sample, m/s")] = 0.02
+    altitude_m: Annotated[FiniteFloat, Field(
+        ge=0.0, le=200.0,
+        description="height held above the bottom, m; the beams meet it altitude tan 30 deg out")] = 3.0
+    near_wall_dropout_prob: Annotated[FiniteFloat, Field(
+        ge=0.0, lt=1.0, description="lost bottom lock per sample with a wall within the beams' reach")] = 0.5
 
 
 class Ahrs(MissionModel):
@@ -80,6 +88,8 @@ def navigation_params(navigation: Navigation) -> NavigationParams:
         dvl_noise_mps=navigation.dvl.velocity_noise_mps,
         dvl_scale_sigma=navigation.dvl.scale_error_sigma,
         dvl_dropout_prob=navigation.dvl.dropout_prob,
+        dvl_altitude_m=navigation.dvl.altitude_m,
+        dvl_near_wall_dropout_prob=navigation.dvl.near_wall_dropout_prob,
         water_track_noise_mps=navigation.dvl.water_track_noise_mps,
         ahrs_noise_rad=math.radians(navigation.ahrs.heading_noise_deg),
         ahrs_bias_sigma_rad=math.radians(navigation.ahrs.heading_bias_sigma_deg),

@@ -64,7 +64,7 @@ from planner.local_planner import (
     heading_for_course,
     sector_obstacles,
 )
-from planner.navigation import NAV_IDEAL, navigate
+from planner.navigation import NAV_IDEAL, dvl_near_wall, navigate
 from planner.occupancy_grid import (
     MAX_RAYS_PER_PING,
     PING_BLOCK_CELLS,
@@ -313,7 +313,9 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
         heading_error = 0.0 if ideal else wrap_pi(est[V_YAW] - vs[V_YAW])
         move_vehicle(cfg, vs, veh.prev, ax, speed_cmd, heading_cmd - heading_error, c_n, c_e, dt)
         t_end = t + dt
-        navigate(cfg, vs, veh.prev, nav, ax, draws.nav_noise[0 if ideal else k_step], t_end, c_n, c_e, dt)
+        near_wall = not ideal and dvl_near_wall(cfg, env, vs[V_N], vs[V_E])  # the truth: it is physics
+        navigate(cfg, vs, veh.prev, nav, ax, draws.nav_noise[0 if ideal else k_step], t_end, c_n, c_e, dt,
+                 near_wall)
         # --- sense, map, perceive: the pings during the step ---
         _sonar_pings(k_step, t, dt, cfg, veh, pveh, grid, env, ping, grid_ok, draws, records)
         if task == L.TASK_TARGET:

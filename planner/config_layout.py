@@ -48,7 +48,10 @@ C_ECHO_MODEL, C_ECHO_FOM, C_ECHO_ABSORB, C_ECHO_TS_WALL, C_ECHO_TS_OBSTACLE, C_E
 C_ECHO_CLUTTER, C_ECHO_CLUTTER_DB, C_ECHO_MULTIPATH, C_ECHO_MP_LOSS, C_ECHO_DEPTH = range(88, 93)
 # unlabelled echoes: the widest burst of contacts that can be the target (m)
 C_TRK_MAX_EXTENT = 93
-N_CONFIG = 94
+# navigation: how far from the vehicle its DVL's beams meet the bottom (m; 0: never near a wall), the
+# DVL dropout draw's threshold when a wall is nearer than that
+C_NAV_DVL_REACH, C_NAV_DROPOUT_NEAR_Z = 94, 95
+N_CONFIG = 96
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -36,7 +36,8 @@ from typing import Literal
 from planner import config_layout as L
 from planner.angles import wrap_pi
 from planner.errors import PlannerError
-from planner.jit import jit_phase
+from planner.geometry import candidate_range, point_segment_distance
+from planner.jit import jit, jit_phase
 from planner.state import (
     A_VG_E,
     A_VG_N,
@@ -55,9 +56,12 @@ from planner.state import (
     V_YAW,
 )
 
-__all__ = ["NavigationParams", "navigate", "NAV_IDEAL", "NAV_DEAD_RECKONING"]
+__all__ = ["NavigationParams", "navigate", "NAV_IDEAL", "NAV_DEAD_RECKONING", "dvl_near_wall",
+           "DVL_BEAM_ANGLE_RAD"]
 
 NAV_IDEAL, NAV_DEAD_RECKONING = 0.0, 1.0
+# a Janus DVL's four beams lean this far from the vertical (Teledyne RDI Pathfinder, Nortek DVL1000)
+DVL_BEAM_ANGLE_RAD = math.radians(30.0)
 # draws per step (``planner.state.NAV_DRAWS``): AHRS, DVL x, y, water track x, y, fix n, e, dropout
 _Z_AHRS, _Z_DVL_X, _Z_DVL_Y, _Z_WT_X, _Z_WT_Y, _Z_FIX_N, _Z_FIX_E, _Z_DROPOUT = range(8)
 
@@ -70,6 +74,8 @@ class NavigationParams:
     dvl_noise_mps: float = 0.01
     dvl_scale_sigma: float = 0.002
     dvl_dropout_prob: float = 0.01
+    dvl_altitude_m: float = 3.0
+    dvl_near_wall_dropout_prob: float = 0.5
     water_track_noise_mps: float = 0.02
     ahrs_noise_rad: float = math.radians(0.5)
     ahrs_bias_sigma_rad: float = math.radians(0.5)
@@ -84,8 +90,17 @@ class NavigationParams:
                      "ahrs_bias_sigma_rad", "fix_period_s", "fix_noise_m"):
             if not getattr(self, name) >= 0.0:
                 raise PlannerError(f"navigation.{name} must be >= 0, got {getattr(self, name)}")
-        if not 0.0 <= self.dvl_dropout_prob < 1.0:
-            raise PlannerError("navigation.dvl_dropout_prob must be in [0, 1)")
+        if not 0.0 <= self.dvl_dropout_prob < 1.0 or not 0.0 <= self.dvl_near_wall_dropout_prob < 1.0:
+            raise PlannerError("navigation.dvl_dropout_prob and dvl_near_wall_dropout_prob must be in [0, 1)")
+        if self.dvl_altitude_m < 0.0:
+            raise PlannerError("navigation.dvl_altitude_m must be >= 0")
+
+    @property
+    def dvl_reach_m(self) -> float:
+        """How far from the vehicle, horizontally, its DVL's beams meet the bottom: ``altitude tan 30
+        deg`` (a Janus array's beams lean 30 degrees from the vertical). A wall nearer than that stands
+        in a beam's way."""
+        return self.dvl_altitude_m * math.tan(DVL_BEAM_ANGLE_RAD)
         if not self.current_filter_tau_s > 0.0:
             raise PlannerError("navigation.current_filter_tau_s must be > 0")
 
@@ -105,12 +120,13 @@ def _copy_truth(vs, prev, nav, c_n, c_e):
 
 
 @jit_phase
-def _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s):
-    """The DVL's bottom-track velocity in the body frame over the step (held through a dropout)."""
+def _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s, near_wall):
+    """The DVL's bottom-track velocity in the body frame over the step (held through a dropout, more
+    likely ``near_wall``: ``dvl_near_wall``)."""
     yaw_mid = prev[V_YAW] + 0.5 * wrap_pi(vs[V_YAW] - prev[V_YAW])
     vg_n = (vs[V_N] - prev[V_N]) / dt_s
     vg_e = (vs[V_E] - prev[V_E]) / dt_s
-    if z[_Z_DROPOUT] >= cfg[L.C_NAV_DROPOUT_Z]:
+    if z[_Z_DROPOUT] >= (cfg[L.C_NAV_DROPOUT_NEAR_Z] if near_wall else cfg[L.C_NAV_DROPOUT_Z]):
         scale = 1.0 + nav[NV_SCALE]
         body_x = math.cos(yaw_mid) * vg_n + math.sin(yaw_mid) * vg_e
         body_y = -math.sin(yaw_mid) * vg_n + math.cos(yaw_mid) * vg_e
@@ -120,16 +136,17 @@ def _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s):
 
 
 @jit_phase
-def navigate(cfg, vs, prev, nav, loop, z, t_end_s, c_n, c_e, dt_s):
+def navigate(cfg, vs, prev, nav, loop, z, t_end_s, c_n, c_e, dt_s, near_wall):
     """Update the estimate ``nav`` after the vehicle moved from ``prev`` to ``vs`` through the true
-    current ``(c_n, c_e)``; ``z`` are the step's ``NAV_DRAWS`` standard normal draws. Writes the
+    current ``(c_n, c_e)``; ``z`` are the step's ``NAV_DRAWS`` standard normal draws; ``near_wall``:
+    a wall stands in a DVL beam's way (``dvl_near_wall``). Writes the
     estimated ground velocity into ``loop`` (the planner's course over ground)."""
     if cfg[L.C_NAV_MODEL] == NAV_IDEAL:
         _copy_truth(vs, prev, nav, c_n, c_e)
         return
     for q in range(5):
         nav[NV_PREV + q] = nav[q]
-    yaw_mid = _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s)
+    yaw_mid = _dvl_body_velocity(cfg, vs, prev, nav, z, dt_s, near_wall)
     yaw_m = yaw_mid + nav[NV_BIAS] + cfg[L.C_NAV_AHRS] * z[_Z_AHRS]  # the AHRS at mid-step
     cos_m, sin_m = math.cos(yaw_m), math.sin(yaw_m)
     est_vg_n = cos_m * nav[NV_DVL_X] - sin_m * nav[NV_DVL_Y]
@@ -156,3 +173,20 @@ def navigate(cfg, vs, prev, nav, loop, z, t_end_s, c_n, c_e, dt_s):
         nav[V_N] = vs[V_N] + cfg[L.C_NAV_FIX_NOISE] * z[_Z_FIX_N]
         nav[V_E] = vs[V_E] + cfg[L.C_NAV_FIX_NOISE] * z[_Z_FIX_E]
         nav[NV_NEXT_FIX] += cfg[L.C_NAV_FIX_PERIOD]
+
+
+@jit
+def dvl_near_wall(cfg, env, north_m, east_m):
+    """Whether a wall or a polygon's edge lies within the DVL's reach (``NavigationParams.dvl_reach_m``)
+    of the vehicle at ``(north_m, east_m)``: a beam then strikes it instead of the bottom."""
+    reach = cfg[L.C_NAV_DVL_REACH]
+    if reach <= 0.0:
+        return False
+    segments = env.segments
+    first, last, use_items = candidate_range(env.seg_meta, env.seg_starts, segments.shape[0], north_m, east_m)
+    for q in range(first, last):
+        s = env.seg_items[q] if use_items else q
+        if point_segment_distance(north_m, east_m, segments[s, 0], segments[s, 1], segments[s, 2],
+                                  segments[s, 3]) < reach:
+            return True
+    return False

@@ -416,6 +416,9 @@ def _pack_navigation(cfg: NDArray[np.float64], nav: NavigationParams) -> None:
     # a standard normal draw below this is a dropout (probability dvl_dropout_prob)
     p = nav.dvl_dropout_prob
     cfg[L.C_NAV_DROPOUT_Z] = NormalDist().inv_cdf(p) if p > 0.0 else -1e300
+    near = nav.dvl_near_wall_dropout_prob
+    cfg[L.C_NAV_DROPOUT_NEAR_Z] = NormalDist().inv_cdf(near) if near > 0.0 else -1e300
+    cfg[L.C_NAV_DVL_REACH] = nav.dvl_reach_m
     cfg[L.C_NAV_WATER] = nav.water_track_noise_mps
     cfg[L.C_NAV_AHRS] = nav.ahrs_noise_rad
     cfg[L.C_NAV_CUR_TAU] = nav.current_filter_tau_s

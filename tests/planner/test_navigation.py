@@ -144,3 +144,50 @@ def test_dead_reckoning_alone_equals_in_a_batch() -> None:
     batched = simulate(scenario, rngs=[np.random.default_rng(k) for k in range(4)]).trajectory(3)
     assert np.array_equal(alone, batched, equal_nan=True)
     assert np.abs(alone[:, H_NAV_N] - alone[:, H_N]).max() > 0.0
+
+
+def test_a_wall_within_the_dvl_beams_reach_is_told_by_geometry():
+    """The beams lean 30 degrees from the vertical: at 3 m altitude they meet the bottom
+    3 tan 30 = 1.732 m out. A wall nearer than that stands in a beam's way, farther it does not."""
+    from planner import config_layout as L
+    from planner.geometry import build_segment_index
+    from planner.navigation import dvl_near_wall
+    from planner.state import Environment
+
+    segments = np.array([[0.0, 0.0, 100.0, 0.0]])  # a wall along the north axis
+    index = build_segment_index(segments, 60.0)
+    env = Environment(segments, index.meta, index.starts, index.items, np.zeros((0, 5)), False, np.zeros(1),
+                      np.zeros((1, 2)))
+    params = NavigationParams(model="dead_reckoning", dvl_altitude_m=3.0)
+    assert params.dvl_reach_m == pytest.approx(3.0 * math.tan(math.radians(30.0)))
+    cfg = np.zeros(L.N_CONFIG)
+    cfg[L.C_NAV_DVL_REACH] = params.dvl_reach_m
+    for east_m, near in ((1.70, True), (-1.70, True), (1.76, False), (10.0, False)):
+        assert dvl_near_wall(cfg, env, 50.0, east_m) is near, east_m
+    cfg[L.C_NAV_DVL_REACH] = 0.0  # altitude 0: the beams meet the bottom under the vehicle
+    assert not dvl_near_wall(cfg, env, 50.0, 0.5)
+
+
+def _along_wall(east_m: float, **navigation: Any) -> Any:
+    """``_open_water``'s leg with a wall ``east_m`` to starboard of it, the vehicle speeding up from
+    0.3 m/s (a held DVL velocity then lags the truth)."""
+    from planner.world import build_world
+
+    scenario = _open_water(60.0, **navigation)
+    wall = np.array([[-50.0, east_m], [2500.0, east_m]])
+    start = dataclasses.replace(scenario.start, speed_mps=0.3)
+    return dataclasses.replace(scenario, world=build_world([wall]), start=start)
+
+
+def test_dvl_dropouts_come_near_walls_only():
+    """All noise off but the near-wall dropouts (half the samples lost): beside a wall 1 m off the
+    track the held velocities lag the accelerating vehicle and the estimate falls behind; 10 m off,
+    beyond the beams' 1.7 m reach, nothing is lost and the estimate is the truth."""
+    near = _histories(_along_wall(1.0, model="dead_reckoning", dvl_near_wall_dropout_prob=0.5), 4)
+    far = _histories(_along_wall(10.0, model="dead_reckoning", dvl_near_wall_dropout_prob=0.5), 4)
+
+    def error(h: np.ndarray) -> np.ndarray:
+        return np.hypot(h[:, :, H_NAV_N] - h[:, :, H_N], h[:, :, H_NAV_E] - h[:, :, H_E]).max(axis=1)
+
+    assert np.all(error(far) < 1e-9)
+    assert np.all(error(near) > 0.05)
