@@ -178,9 +178,9 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, b
               measured if has_return else cfg[L.C_SONAR_RANGE], has_return, echo_class != ECHO_FOLLOWED,
               ping.ray_starts, ping.cells, ping.masses)
     if tracking:
-        perceive_unlabelled(cfg, veh, grid, grid_ok, tp, ping_id, s_n, s_e, axis_n, axis_e, measured, excess,
-                            has_return, echo_class if has_return else ECHO_NONE, kind == HIT_TARGET,
-                            confirmed)
+        beam = (s_n, s_e, axis_n, axis_e)
+        perceive_unlabelled(cfg, veh, grid, grid_ok, tp, ping_id, beam, measured, excess, has_return,
+                            echo_class if has_return else ECHO_NONE, kind == HIT_TARGET, confirmed)
     elif confirmed:  # nothing to track: every echo is an obstacle's or a wall's, or false
         push_confirmed_point(veh, grid_ok, tp, hit_n, hit_e)
     if echo_class == ECHO_FOLLOWED:

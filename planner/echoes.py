@@ -52,13 +52,14 @@ def perceive_echo(cfg, veh, grid, grid_ok, t_s, s_n, s_e, axis_n, axis_e, measur
 
 
 @jit_phase
-def perceive_unlabelled(cfg, veh, grid, grid_ok, t_s, ping_id, s_n, s_e, axis_n, axis_e, measured_m,
-                        excess_db, has_return, echo_class, from_target, confirmed):
+def perceive_unlabelled(cfg, veh, grid, grid_ok, t_s, ping_id, beam, measured_m, excess_db, has_return,
+                        echo_class, from_target, confirmed):
     """Feed an unlabelled echo of class ``echo_class`` (``planner.association.ECHO_*``) of a ping
-    ``ping_id`` at ``t_s`` from ``(s_n, s_e)`` (where the vehicle believes it is) along ``(axis_n,
-    axis_e)`` at ``measured_m`` with ``excess_db`` to the bursts, the tracks and, if ``confirmed``
-    (``push_confirmed_point``), the point buffer; ``from_target``, the truth, rides along for the
-    metrics only."""
+    ``ping_id`` at ``t_s`` along ``beam = (s_n, s_e, axis_n, axis_e)`` (from where the vehicle
+    believes it is) at ``measured_m`` with ``excess_db`` to the bursts, the tracks and, if
+    ``confirmed`` (``push_confirmed_point``), the point buffer; ``from_target``, the truth, rides
+    along for the metrics only."""
+    s_n, s_e, axis_n, axis_e = beam
     trk = veh.track
     followed = trk[T.FOLLOWED_BURST:T.FOLLOWED_BURST + T.N_BURST]
     candidates = trk[T.CANDIDATE_BURST:T.CANDIDATE_BURST + T.N_BURST]
