@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["replace_between"]
+import numpy as np
+
+__all__ = ["replace_between", "mean_interval"]
 
 
 def replace_between(doc: Path, begin: str, end: str, lines: list[str]) -> None:
@@ -13,3 +15,17 @@ def replace_between(doc: Path, begin: str, end: str, lines: list[str]) -> None:
     head, rest = text.split(begin, 1)
     _, tail = rest.split(end, 1)
     doc.write_text(head + begin + "\n".join(["", *lines, ""]) + "\n" + end + tail)
+
+
+def mean_interval(values: np.ndarray) -> str:
+    """``mean [low, high]``: the mean and its 95 % bootstrap interval (``-`` for no values, the mean
+    alone when they are all alike)."""
+    from scipy import stats
+
+    if values.size == 0:
+        return "-"
+    if values.size < 2 or np.ptp(values) == 0.0:
+        return f"{values.mean():.3f}"
+    low, high = stats.bootstrap((values,), np.mean, confidence_level=0.95, n_resamples=2000,
+                                random_state=np.random.default_rng(0)).confidence_interval
+    return f"{values.mean():.3f} [{low:.3f}, {high:.3f}]"

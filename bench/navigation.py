@@ -17,12 +17,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import replace_between  # noqa: E402
+from bench.doc_table import mean_interval, replace_between  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from planner.navigation import NavigationParams  # noqa: E402
@@ -35,14 +34,6 @@ HEADLINE = {"wall_following": "wall_distance_rmse_m", "target_following": "targe
             "waypoints": "min_clearance_m", "coverage": "path_length_m"}
 
 
-def _interval(values: np.ndarray) -> str:
-    if values.size < 2 or np.ptp(values) == 0.0:
-        return f"{values.mean():.3f}"
-    low, high = stats.bootstrap((values,), np.mean, confidence_level=0.95, n_resamples=2000,
-                                random_state=np.random.default_rng(0)).confidence_interval
-    return f"{values.mean():.3f} [{low:.3f}, {high:.3f}]"
-
-
 def _row(name: str, model: str, seeds: range) -> str:
     mission = load_mission(ROOT / "missions" / "examples" / f"{name}.json")
     scenario = compile_mission(mission)
@@ -53,7 +44,7 @@ def _row(name: str, model: str, seeds: range) -> str:
     key = HEADLINE[mission.task.kind]
     headline = np.array([m[key] for m in metrics if m[key] is not None], dtype=float)
     pick = lambda k: np.array([m[k] for m in metrics], dtype=float)  # noqa: E731
-    return (f"| {name} | {model} | {key} {_interval(headline)} | {int(pick('collisions').sum())} | "
+    return (f"| {name} | {model} | {key} {mean_interval(headline)} | {int(pick('collisions').sum())} | "
             f"{pick('reached_goal').mean():.0%} | {np.median(pick('nav_error_rmse_m')):.2f} / "
             f"{np.median(pick('nav_error_max_m')):.2f} | {np.median(pick('current_error_rmse_mps')):.3f} | "
             f"{pick('mean_speed_mps').mean():.3f} |")

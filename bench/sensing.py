@@ -27,8 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import replace_between  # noqa: E402
-from bench.sonar_returns import _interval  # noqa: E402
+from bench.doc_table import mean_interval, replace_between  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.bundled_rules import bundled_rules  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
@@ -86,7 +85,8 @@ def row(name: str, scenario: Scenario, task: str, kind: str, sensing: str, seeds
     values = np.array([m[key] for m in metrics if m[key] is not None], dtype=float)
     pick = lambda k: np.array([m[k] for m in metrics], dtype=float)  # noqa: E731
     switches = int(pick("target_track_switches").sum()) if task == "target_following" else "-"
-    return (f"| {name} | {kind} | {sensing} | {key} {_interval(values)} | {int(pick('collisions').sum())} | "
+    collisions = int(pick("collisions").sum())
+    return (f"| {name} | {kind} | {sensing} | {key} {mean_interval(values)} | {collisions} | "
             f"{pick('reached_goal').mean():.0%} | {switches} | {np.median(pick('nav_error_rmse_m')):.2f} | "
             f"{pick('mean_speed_mps').mean():.3f} |")
 

@@ -21,12 +21,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import replace_between  # noqa: E402
+from bench.doc_table import mean_interval, replace_between  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from planner import target_tracker as T  # noqa: E402
@@ -42,16 +41,6 @@ DOC = ROOT / "docs" / "sonar_returns.md"
 DOC_BEGIN, DOC_END = "<!-- table: bench/sonar_returns.py --doc -->", "<!-- end of table -->"
 HEADLINE = {"wall_following": "wall_distance_rmse_m", "target_following": "target_band_frac",
             "waypoints": "min_clearance_m", "coverage": "path_length_m"}
-
-
-def _interval(values: np.ndarray) -> str:
-    if values.size == 0:
-        return "-"
-    if values.size < 2 or np.ptp(values) == 0.0:
-        return f"{values.mean():.3f}"
-    low, high = stats.bootstrap((values,), np.mean, confidence_level=0.95, n_resamples=2000,
-                                random_state=np.random.default_rng(0)).confidence_interval
-    return f"{values.mean():.3f} [{low:.3f}, {high:.3f}]"
 
 
 def no_target_canal(multipath_prob: float) -> Scenario:
@@ -92,7 +81,7 @@ def row(name: str, scenario: Scenario, kind: str, model: str, seeds: range) -> s
     key = "-" if no_target else HEADLINE[kind]
     values = np.array([m[key] for m in metrics if not no_target and m[key] is not None], dtype=float)
     collisions = sum(int(m["collisions"]) for m in metrics)
-    line = f"| {name} | {model} | {key} {_interval(values)} | {collisions} |"
+    line = f"| {name} | {model} | {key} {mean_interval(values)} | {collisions} |"
     if kind != "target_following":
         return line + " - | - | - | " + f"{np.mean([m['mean_speed_mps'] for m in metrics]):.3f} |"
     switches = sum(int(m["target_track_switches"]) for m in metrics)
