@@ -71,7 +71,6 @@ __all__ = [
     "multipath_range_m",
     "strongest_echo",
     "target_strength_from_echo",
-    "detection_probability",
 ]
 
 ECHO_MODELS = ("labelled", "unlabelled")
@@ -128,12 +127,6 @@ def mean_excess_db(cfg, strength_db, range_m):
 def fading_db(uniform_value):
     """Rayleigh fading of one echo in dB, ``10 log10(E)``, from a uniform draw in [0, 1)."""
     return 10.0 * math.log10(max(-math.log1p(-uniform_value), 1e-300))
-
-
-@jit
-def detection_probability(mean_db):
-    """The probability that a Rayleigh-fading echo of mean excess ``mean_db`` is detected."""
-    return math.exp(-(10.0 ** (-mean_db / 10.0)))
 
 
 @jit
