@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import platform
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["replace_between", "mean_interval"]
+__all__ = ["replace_between", "mean_interval", "write_seeded_table"]
 
 
 def replace_between(doc: Path, begin: str, end: str, lines: list[str]) -> None:
@@ -15,6 +17,14 @@ def replace_between(doc: Path, begin: str, end: str, lines: list[str]) -> None:
     head, rest = text.split(begin, 1)
     _, tail = rest.split(end, 1)
     doc.write_text(head + begin + "\n".join(["", *lines, ""]) + "\n" + end + tail)
+
+
+def write_seeded_table(doc: Path, begin: str, end: str, script: str, seeds: range, lines: list[str]) -> None:
+    """``replace_between`` with a line saying which script measured the table, on what machine and
+    with which seeds."""
+    cores = len(os.sched_getaffinity(0))
+    machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
+    replace_between(doc, begin, end, [f"Measured by `{script} --doc` ({machine}):", "", *lines])
 
 
 def mean_interval(values: np.ndarray) -> str:

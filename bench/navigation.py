@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
 import sys
 from pathlib import Path
 
@@ -21,7 +19,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import mean_interval, replace_between  # noqa: E402
+from bench.doc_table import mean_interval, write_seeded_table  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from planner.navigation import NavigationParams  # noqa: E402
@@ -64,10 +62,7 @@ def main() -> None:
             lines.append(_row(name, model, seeds))
             print(lines[-1], flush=True)
     if args.doc:
-        cores = len(os.sched_getaffinity(0))
-        machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
-        replace_between(DOC, DOC_BEGIN, DOC_END, [f"Measured by `bench/navigation.py --doc` ({machine}):", "",
-                                                  *lines])
+        write_seeded_table(DOC, DOC_BEGIN, DOC_END, "bench/navigation.py", seeds, lines)
         print(f"wrote {DOC.relative_to(ROOT)}")
 
 

@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
 import sys
 from pathlib import Path
 
@@ -27,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import mean_interval, replace_between  # noqa: E402
+from bench.doc_table import mean_interval, write_seeded_table  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.bundled_rules import bundled_rules  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
@@ -111,10 +109,7 @@ def main() -> None:
     for name_lines in by_mission.values():
         lines += name_lines
     if args.doc:
-        cores = len(os.sched_getaffinity(0))
-        machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
-        replace_between(DOC, DOC_BEGIN, DOC_END, [f"Measured by `bench/sensing.py --doc` ({machine}):", "",
-                                                  *lines])
+        write_seeded_table(DOC, DOC_BEGIN, DOC_END, "bench/sensing.py", seeds, lines)
         print(f"wrote {DOC.relative_to(ROOT)}")
 
 

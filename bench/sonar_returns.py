@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
 import sys
 from pathlib import Path
 
@@ -25,7 +23,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.doc_table import mean_interval, replace_between  # noqa: E402
+from bench.doc_table import mean_interval, write_seeded_table  # noqa: E402
 from missions import load_mission  # noqa: E402
 from missions.compile import compile_mission  # noqa: E402
 from planner import target_tracker as T  # noqa: E402
@@ -110,10 +108,7 @@ def main() -> None:
             lines.append(row(name, scenario, kind, model, seeds))
             print(lines[-1], flush=True)
     if args.doc:
-        cores = len(os.sched_getaffinity(0))
-        machine = f"{platform.machine()}, {cores} cores, seeds {seeds.start}-{seeds.stop - 1}"
-        replace_between(DOC, DOC_BEGIN, DOC_END, [f"Measured by `bench/sonar_returns.py --doc` ({machine}):",
-                                                  "", *lines])
+        write_seeded_table(DOC, DOC_BEGIN, DOC_END, "bench/sonar_returns.py", seeds, lines)
         print(f"wrote {DOC.relative_to(ROOT)}")
 
 
