@@ -25,10 +25,9 @@ _DEFAULTS = EchoParams()
 class SonarReturns(MissionModel):
     """The echo model (``planner.echo_model``). ``model`` ``unlabelled``: the planner finds the
     target among its echoes itself; ``labelled``: the simulator tells it which echo is the target's.
-    ``labelled`` stays the default until the planner holds every generality case under unlabelled
-    echoes (docs/sonar_returns.md); then the default flips."""
+    ``unlabelled`` is the default: what a real sonar gives (docs/sonar_returns.md)."""
 
-    model: Literal["labelled", "unlabelled"] = "labelled"
+    model: Literal["labelled", "unlabelled"] = "unlabelled"
     figure_of_merit_db: Annotated[
         FiniteFloat,
         Field(

@@ -107,8 +107,13 @@ MIN_TARGET_SPEED_MPS = 0.2
 START_RANGE_FRACTION = 0.8  # no track is started beyond this share of the sonar's range
 VACATE_M = 2.0  # an object this far from where it was first seen has left that cell
 STATIC_AFTER_HITS = 8  # never seen to vacate a cell in this many bursts: a static object
-CHI2_GATE_2 = 9.2103  # chi-square 99 % quantiles, 2 and 3 degrees of freedom
+CHI2_GATE_1 = 6.6349  # chi-square 99 % quantiles, 1, 2 and 3 degrees of freedom
+CHI2_GATE_2 = 9.2103
 CHI2_GATE_3 = 11.3449
+# the change of velocity a followed object may make between two fixes and stay followed (m/s): a
+# diver or a small AUV stops, starts or turns within it. (Under dead reckoning the widened gate
+# took a boat crossing 3.5 m ahead of the target on 1 of 6 seeds: docs/sonar_returns.md.)
+MANOEUVRE_MPS = 1.0
 
 
 @jit
@@ -139,23 +144,17 @@ def static_near(grid, cfg, north_m, east_m, before_ping, reach):
 def behind_static(grid, cfg, s_n, s_e, axis_n, axis_e, range_m):
     """Whether the beam from ``(s_n, s_e)`` along ``(axis_n, axis_e)`` crosses a cell believed
     occupied short of ``range_m`` (a cell and a half short of it: the echo's own cell and its
-    neighbour are its business). An echo from behind a wall the grid has mapped came round it: a
-    multipath ghost or a false echo, not something the beam could see."""
+    neighbour are its business). An echo from behind a wall the grid has mapped came round it (a
+    multipath ghost) or runs along it (a beam grazing the wall passes the cells the nearest echoes
+    of earlier beams put in front of it): either way no candidate for the target."""
     occ, emp = grid.occupied, grid.empty
     cell = cfg[L.C_CELL]
     threshold = cfg[L.C_OCC_BELIEF]
     n_steps = int((range_m - 1.5 * cell) / cell)
     for k in range(1, n_steps + 1):
         d = k * cell
-        i, j = cell_of(
-            cfg[L.C_GRID_N0],
-            cfg[L.C_GRID_E0],
-            cell,
-            occ.shape[0],
-            occ.shape[1],
-            s_n + d * axis_n,
-            s_e + d * axis_e,
-        )
+        i, j = cell_of(cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cell, occ.shape[0], occ.shape[1],
+                       s_n + d * axis_n, s_e + d * axis_e)
         if i >= 0 and believed_occupied(occ[i, j], emp[i, j], threshold):
             return True
     return False
@@ -188,12 +187,29 @@ def classify_echo(cfg, trk, grid, t_s, ping_id, c_n, c_e, hit_n, hit_e):
 
 @jit
 def _predicted_within(cfg, track, t_s, c_n, c_e):
-    """Whether a contact centred at ``(c_n, c_e)`` at ``t_s`` lies within ``track``'s contact gate."""
+    """Whether a contact centred at ``(c_n, c_e)`` at ``t_s`` lies within ``track``'s contact gate
+    about its prediction, widened for a manoeuvre since its last fix, or about the last fix: the
+    object may have stopped since (``end_followed_burst``'s hypotheses)."""
     dt = t_s - track[T.T_TIME]
     d_n = c_n - (track[T.T_N] + track[T.T_VN] * dt)
     d_e = c_e - (track[T.T_E] + track[T.T_VE] * dt)
     gate = _contact_gate_m(cfg, track)
-    return d_n * d_n + d_e * d_e <= gate * gate
+    reach = gate + _start_allowance_m(track, t_s)
+    if d_n * d_n + d_e * d_e <= reach * reach:
+        return True
+    f_n = c_n - track[T.T_FIX_N]
+    f_e = c_e - track[T.T_FIX_E]
+    return track[T.T_HITS] > 0.0 and f_n * f_n + f_e * f_e <= gate * gate
+
+
+@jit
+def _start_allowance_m(track, t_s):
+    """How much further than its gate a contact may lie from a track's prediction at ``t_s``:
+    ``MANOEUVRE_MPS`` times the time since its last fix (it may have moved off, turned or sped
+    up); none for a track without fixes."""
+    if track[T.T_HITS] == 0.0:
+        return 0.0
+    return MANOEUVRE_MPS * max(t_s - track[T.T_LAST], 0.0)
 
 
 @jit
@@ -309,6 +325,8 @@ def _fuse(cfg, grid, track, t_s, z_n, z_e, k, strength_db, source):
     track[T.T_STRENGTH_K] = n + k
     track[T.T_HITS] += 1.0
     track[T.T_SOURCE] = source
+    track[T.T_FIX_N] = track[T.T_N]
+    track[T.T_FIX_E] = track[T.T_E]
 
 
 @jit
@@ -322,16 +340,44 @@ def end_followed_burst(cfg, trk, grid, t_s, v_n, v_e):
     kept, k, z_n, z_e, t_mean, ts, source = _take_burst(cfg, acc)
     if not kept or trk[T.T_STATUS] != T.STATUS_TRACKING:
         return False
-    z_n += trk[T.T_VN] * (t_s - t_mean)
-    z_e += trk[T.T_VE] * (t_s - t_mean)
+    last_n, last_e = trk[T.T_FIX_N], trk[T.T_FIX_E]
     T.predict_track(trk, t_s, cfg[L.C_TRK_Q])
     r2 = cfg[L.C_TRK_R] * cfg[L.C_TRK_R] / k
-    d2 = _position_d2(trk, z_n, z_e, r2) + strength_d2(trk, ts, k)
-    if d2 <= (CHI2_GATE_3 if trk[T.T_STRENGTH_K] > 0.0 else CHI2_GATE_2):
-        _fuse(cfg, grid, trk, t_s, z_n, z_e, k, ts, source)
+    gate = CHI2_GATE_3 if trk[T.T_STRENGTH_K] > 0.0 else CHI2_GATE_2
+    moved_n = z_n + trk[T.T_VN] * (t_s - t_mean)
+    moved_e = z_e + trk[T.T_VE] * (t_s - t_mean)
+    if _position_d2(trk, moved_n, moved_e, r2) + strength_d2(trk, ts, k) <= gate:
+        _fuse(cfg, grid, trk, t_s, moved_n, moved_e, k, ts, source)
         return True
-    _associate(cfg, grid, trk, t_s, z_n, z_e, k, ts, source, v_n, v_e)
+    strength = strength_d2(trk, ts, k)
+    stopped = _stopped_d2(trk, last_n, last_e, z_n, z_e, r2) + strength <= gate
+    allowance = _start_allowance_m(trk, t_s)
+    reach_m = math.sqrt(gate * (max(trk[T.T_PN], trk[T.T_PE]) + r2)) + allowance
+    moved_off = allowance > 0.0 and (moved_n - trk[T.T_N]) ** 2 + (moved_e - trk[T.T_E]) ** 2 <= reach_m**2
+    if stopped or (moved_off and strength <= CHI2_GATE_1):
+        # it stopped since its last fix (a diver, a boat at a buoy), or moved off, turned or sped
+        # up: the prediction missed it. The track restarts from the last fix (stopped) or its
+        # prediction, its velocity unknown again, and takes the burst
+        if stopped:
+            trk[T.T_N], trk[T.T_E], trk[T.T_VN], trk[T.T_VE] = last_n, last_e, 0.0, 0.0
+        v2 = T.INITIAL_SPEED_STD_MPS * T.INITIAL_SPEED_STD_MPS
+        trk[T.T_VVN] = max(trk[T.T_VVN], v2)
+        trk[T.T_VVE] = max(trk[T.T_VVE], v2)
+        trk[T.T_PNV] = 0.0
+        trk[T.T_PEV] = 0.0
+        _fuse(cfg, grid, trk, t_s, z_n if stopped else moved_n, z_e if stopped else moved_e, k, ts, source)
+        return True
+    _associate(cfg, grid, trk, t_s, moved_n, moved_e, k, ts, source, v_n, v_e)
     return False
+
+
+@jit
+def _stopped_d2(track, last_n, last_e, z_n, z_e, r2):
+    """The squared Mahalanobis distance of a measurement from ``(last_n, last_e)`` under a track's
+    predicted spread: had the object stopped there, where it would be."""
+    d_n = z_n - last_n
+    d_e = z_e - last_e
+    return d_n * d_n / (track[T.T_PN] + r2) + d_e * d_e / (track[T.T_PE] + r2)
 
 
 @jit

@@ -40,7 +40,7 @@ from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
 from planner.association import (
-    ECHO_CANDIDATE_NEAR,
+    ECHO_CANDIDATE,
     ECHO_FOLLOWED,
     ECHO_NONE,
     ECHO_STATIC,
@@ -54,7 +54,7 @@ from planner.current import current_at_vehicle, step_gust
 from planner.detour import HEAP_PER_CELL, REACH_LOOKAHEADS, plan_cell_m, update_detour
 from planner.detour import MAX_SIDE as DETOUR_SIDE
 from planner.echo_model import ECHO_UNLABELLED, HIT_TARGET
-from planner.echoes import perceive_echo, perceive_unlabelled, push_confirmed_point
+from planner.echoes import confirm_echo, perceive_echo, perceive_unlabelled, push_confirmed_point
 from planner.guidance import choose_course, keep_target_in_view, reference_speed
 from planner.jit import borrowed, claim_next, jit, jit_parallel, jit_phase, prange
 from planner.local_planner import (
@@ -83,6 +83,7 @@ from planner.state import (
     A_DETOUR_N,
     A_DETOUR_ON,
     A_DONE,
+    A_ECHO_PENDING,
     A_HEAD,
     A_INTEGRAL,
     A_NEXT_PING,
@@ -146,12 +147,14 @@ def _labelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, bes
 
 
 @jit
-def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, best, best_kind, noise_value,
+def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, models, tp, s_n, s_e, axis, best, best_kind, noise_value,
                      uniform_value, echo_draws):
     """Map and perceive an unlabelled echo (range and intensity only, ``planner.echo_model``):
-    classified against the grid as it was before the ping (``planner.association``), then fused,
-    unless it comes from behind a wall the grid has mapped (``association.behind_static``: the
-    ping is then ignored, as a lost one): ``(measured range, flags, excess dB)``."""
+    classified against the grid as it was before the ping (``planner.association``), then fused;
+    one from behind a wall the grid has mapped, or along it (``association.behind_static``), is no
+    candidate for the target. ``models``: the ``BeamModel`` of a ping with an echo, and of one
+    without (free water only as far as a wall would have been seen): ``(measured range, flags,
+    excess dB)``."""
     measured, excess, flags, dropout, kind = unlabelled_echo(cfg, best, best_kind, noise_value, uniform_value,
                                                              echo_draws)
     if dropout:
@@ -168,14 +171,20 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e, axis, b
         centre = measured + cfg[L.C_TARGET_RADIUS]
         echo_class = classify_echo(cfg, veh.track, grid, tp, ping_id, s_n + centre * axis_n,
                                    s_e + centre * axis_e, hit_n, hit_e)
-    trusted = echo_class == ECHO_FOLLOWED or echo_class == ECHO_CANDIDATE_NEAR  # near a track
-    if has_return and not trusted and behind_static(grid, cfg, s_n, s_e, axis_n, axis_e, measured):
-        return measured, flags + PING_BEHIND, excess  # from behind a mapped wall: ignored as a ghost
+    if echo_class == ECHO_CANDIDATE and behind_static(grid, cfg, s_n, s_e, axis_n, axis_e, measured):
+        echo_class = ECHO_STATIC  # behind a mapped wall or along it: mapped as any echo, tracked not
+        flags += PING_BEHIND
     # an obstacle point needs a second echo from its cell or a neighbour (echoes.push_confirmed_point)
-    confirmed = has_return and occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
-                                             cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
-    fuse_ping(grid, model, int(ping_id), s_n, s_e, axis, axis_n, axis_e,
-              measured if has_return else cfg[L.C_SONAR_RANGE], has_return, echo_class != ECHO_FOLLOWED,
+    confirmed = False
+    if has_return and echo_class != ECHO_FOLLOWED:
+        grid_says = occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
+                                  cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
+        confirmed = confirm_echo(cfg, veh, grid_ok, tp, measured, hit_n, hit_e, grid_says)
+    else:
+        veh.loop[A_ECHO_PENDING] = 0.0
+    model, free_model = models  # with an echo; without one (free only as far as a wall is seen)
+    fuse_ping(grid, model if has_return else free_model, int(ping_id), s_n, s_e, axis, axis_n, axis_e,
+              measured if has_return else cfg[L.C_ECHO_FREE_REACH], has_return, echo_class != ECHO_FOLLOWED,
               ping.ray_starts, ping.cells, ping.masses)
     if tracking:
         beam = (s_n, s_e, axis_n, axis_e)
@@ -201,6 +210,9 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, dr
     model = BeamModel(cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_SONAR_RANGE],
                       cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
     unlabelled = cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED
+    # unlabelled: a ping without an echo reads the water as free only so far (echo_model.free_reach_m)
+    free_model = BeamModel(cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], cfg[L.C_ECHO_FREE_REACH],
+                           cfg[L.C_HALF_BEAM], cfg[L.C_TOLERANCE], cfg[L.C_MAX_OCC], cfg[L.C_DISCOUNT])
     slot = 0
     t_end = t_s + dt_s
     while ax[A_NEXT_PING] < t_end - 1e-12 and slot < noise.shape[1]:
@@ -213,8 +225,8 @@ def _sonar_pings(k_step, t_s, dt_s, cfg, veh, pveh, grid, env, ping, grid_ok, dr
         axis = s_yaw + head
         ax[A_PING_ID] += 1.0  # from 1: a stamp of 0 means no ping yet
         if unlabelled:
-            measured, flags, excess = _unlabelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e,
-                                                       axis, best, best_kind, noise[k_step, slot],
+            measured, flags, excess = _unlabelled_ping(cfg, veh, grid, grid_ok, ping, (model, free_model), tp,
+                                                       s_n, s_e, axis, best, best_kind, noise[k_step, slot],
                                                        uniform[k_step, slot], draws.echo[k_step, slot])
         else:
             measured, flags, excess = _labelled_ping(cfg, veh, grid, grid_ok, ping, model, tp, s_n, s_e,

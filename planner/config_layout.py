@@ -51,7 +51,9 @@ C_TRK_MAX_EXTENT = 93
 # navigation: how far from the vehicle its DVL's beams meet the bottom (m; 0: never near a wall), the
 # DVL dropout draw's threshold when a wall is nearer than that
 C_NAV_DVL_REACH, C_NAV_DROPOUT_NEAR_Z = 94, 95
-N_CONFIG = 96
+# unlabelled echoes: how far a ping without an echo reads the water as free (m; echo_model.free_reach_m)
+C_ECHO_FREE_REACH = 96
+N_CONFIG = 97
 
 KIND_FUZZY, KIND_APF, KIND_LOS = 0, 1, 2
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

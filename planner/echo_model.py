@@ -2,10 +2,10 @@
 
 With ``EchoParams.model = "labelled"`` the simulated sonar reports the nearest hit and tells the
 planner whether it came from the target (the simulator's truth): the idealised sensor the planner was
-first written for. ``"unlabelled"`` reports what a mechanically scanned imaging sonar's software has
-(Tritech SeaKing, Blue Robotics Ping360): per ping the strongest echo above the detection threshold,
-its range and its intensity, and nothing else. The planner must tell the target from walls, obstacles
-and false returns itself (``planner.association``).
+first written for, kept for comparison. ``"unlabelled"``, the default, reports what a mechanically
+scanned imaging sonar's software has (Tritech SeaKing, Blue Robotics Ping360): per ping the
+strongest echo above the detection threshold, its range and its intensity, and nothing else. The
+planner must tell the target from walls, obstacles and false returns itself (``planner.association``).
 
 The intensity is the sonar equation's echo excess (Urick, *Principles of Underwater Sound*, ch. 2):
 
@@ -21,9 +21,13 @@ False returns, each with its own draws per ping:
 
 - clutter (biologics, bubbles, the sea's volume reverberation): with ``clutter_prob`` per ping, an
   echo at a uniform range within the sonar's, its excess ``clutter_mean_db + 10 log10(E)``;
-- surface multipath off walls: with ``multipath_prob``, a wall echo arrives by the path bounced off
-  the sea surface instead of the direct one, at the apparent range ``(R + sqrt(R^2 + (2 d)^2)) / 2``
-  (``d`` the sonar's depth) and ``multipath_loss_db`` weaker: a ghost behind the wall.
+- surface multipath off walls: with ``multipath_prob``, a wall echo also arrives by the path
+  bounced off the sea surface, at the apparent range ``(R + sqrt(R^2 + (2 d)^2)) / 2`` (``d`` the
+  sonar's depth), ``multipath_loss_db`` weaker and with its own fading: a ghost behind the wall,
+  reported when it is the stronger of the two. Its mean is ``D = loss + 40 log10(R' / R) + 2
+  alpha (R' - R)`` below the direct echo's, and of two Rayleigh-faded echoes the weaker in the
+  mean wins with probability ``1 / (1 + 10^(D / 10))``: near a wall (4 m off at 5 m depth, D 18
+  dB) almost never, far off (40 m, D 6.3 dB) a fifth of the time, when the ghost lies 0.6 m behind.
 
 The strongest detected echo of the ping is reported. Defaults, with where they come from:
 
@@ -39,7 +43,8 @@ The strongest detected echo of the ping is reported. Defaults, with where they c
 - ``clutter_prob`` 0.02 and ``clutter_mean_db`` 3: a false echo every couple of seconds at 25 pings
   per second, rarely much above the threshold.
 - ``multipath_prob`` 0.05, ``multipath_loss_db`` 6: a calm surface reflects nearly all (loss a few
-  dB) and the longer path spreads the rest.
+  dB) and the longer path spreads the rest; the bounce reaches the wall's insonified patch on one
+  ping in twenty.
 """
 
 from __future__ import annotations
@@ -71,6 +76,8 @@ __all__ = [
     "multipath_range_m",
     "strongest_echo",
     "target_strength_from_echo",
+    "free_reach_m",
+    "FREE_DETECTION_PROB",
 ]
 
 ECHO_MODELS = ("labelled", "unlabelled")
@@ -84,16 +91,18 @@ D_FADE, D_CLUTTER, D_CLUTTER_RANGE, D_CLUTTER_FADE, D_MULTIPATH, D_MULTIPATH_FAD
 # 10 log10(E), E ~ Exp(1): mean -10 gamma / ln 10, standard deviation 10 pi / (sqrt 6 ln 10)
 RAYLEIGH_MEAN_DB = -10.0 * 0.5772156649015329 / math.log(10.0)
 RAYLEIGH_STD_DB = 10.0 * math.pi / (math.sqrt(6.0) * math.log(10.0))
+# a ping without an echo reads the water as free only as far as a wall's mean echo reaches the
+# detection threshold (free_reach_m): detected there with probability exp(-1)
+FREE_DETECTION_PROB = math.exp(-1.0)
 
 
 @dataclass(frozen=True)
 class EchoParams:
-    """The sonar's echoes (SI, dB; module docstring): ``model`` ``"labelled"`` (the simulator says
-    which echo is the target's) or ``"unlabelled"`` (range and intensity only). Labelled stays the
-    default until the planner holds every generality case under unlabelled echoes
-    (docs/sonar_returns.md); then the default flips."""
+    """The sonar's echoes (SI, dB; module docstring): ``model`` ``"unlabelled"`` (range and intensity
+    only: what a real sonar gives, the default) or ``"labelled"`` (the simulator says which echo is
+    the target's: the idealised sensor, kept for comparison)."""
 
-    model: str = "labelled"
+    model: str = "unlabelled"
     figure_of_merit_db: float = 110.0
     absorption_db_per_m: float = 0.2
     wall_strength_db: float = -10.0
@@ -156,18 +165,15 @@ def strongest_echo(cfg, best_m, hit_kind, draws):
     excess = 0.0
     kind = HIT_NONE
     if best_m < math.inf:
-        direct_m = best_m
-        level = mean_excess_db(cfg, strength_of(cfg, hit_kind), best_m)
-        kind_direct = hit_kind
+        level = mean_excess_db(cfg, strength_of(cfg, hit_kind), best_m) + fading_db(draws[D_FADE])
+        if level > 0.0 and best_m <= max_range:
+            range_m, excess, kind = best_m, level, hit_kind
         if hit_kind == HIT_WALL and draws[D_MULTIPATH] < cfg[L.C_ECHO_MULTIPATH]:
-            direct_m = multipath_range_m(best_m, cfg[L.C_ECHO_DEPTH])
-            level = mean_excess_db(cfg, cfg[L.C_ECHO_TS_WALL], direct_m) - cfg[L.C_ECHO_MP_LOSS]
-            kind_direct = HIT_MULTIPATH
+            ghost_m = multipath_range_m(best_m, cfg[L.C_ECHO_DEPTH])
+            level = mean_excess_db(cfg, cfg[L.C_ECHO_TS_WALL], ghost_m) - cfg[L.C_ECHO_MP_LOSS]
             level += fading_db(draws[D_MULTIPATH_FADE])
-        else:
-            level += fading_db(draws[D_FADE])
-        if level > 0.0 and direct_m <= max_range:
-            range_m, excess, kind = direct_m, level, kind_direct
+            if level > 0.0 and level > excess and ghost_m <= max_range:
+                range_m, excess, kind = ghost_m, level, HIT_MULTIPATH
     if draws[D_CLUTTER] < cfg[L.C_ECHO_CLUTTER]:
         level = cfg[L.C_ECHO_CLUTTER_DB] + fading_db(draws[D_CLUTTER_FADE])
         if level > 0.0 and level > excess:
@@ -181,3 +187,32 @@ def target_strength_from_echo(cfg, excess_db, range_m):
     losses, which it knows, added back (the fading's mean stays in it, alike for every object)."""
     r = max(range_m, 1.0)
     return excess_db - cfg[L.C_ECHO_FOM] + 40.0 * math.log10(r) + 2.0 * cfg[L.C_ECHO_ABSORB] * r
+
+
+
+def free_reach_m(echo: EchoParams, sonar_range_m: float) -> float:
+    """How far a ping without an echo says the water is free (m): the range within which a wall
+    (``wall_strength_db``) is detected with ``FREE_DETECTION_PROB`` or more, at most the sonar's:
+    where its mean echo meets the threshold (67 m at the defaults, beyond the default 60 m range).
+    Beyond it no echo is no evidence: a 100 m sonar otherwise cleared the banks 70-100 m off on
+    every sweep that missed them, and the vehicle rounded a false end into water it believed seen.
+    (Stopped at 53 m, where a wall is detected 9 times in 10, the default sonar saw too little
+    water to turn into on the S-bends of the generality suite.)
+    Detection at mean excess ``m`` is ``exp(-10^(-m/10))``, so the mean excess needed is
+    ``-10 log10(-ln p)``; the mean excess falls with range, found by bisection."""
+    needed_db = -10.0 * math.log10(-math.log(FREE_DETECTION_PROB))
+
+    def excess_db(range_m: float) -> float:
+        r = max(range_m, 1.0)
+        loss_db = 40.0 * math.log10(r) + 2.0 * echo.absorption_db_per_m * r
+        return echo.figure_of_merit_db + echo.wall_strength_db - loss_db
+
+    if excess_db(sonar_range_m) >= needed_db:
+        return sonar_range_m
+    if excess_db(1.0) < needed_db:
+        return 1.0
+    low, high = 1.0, sonar_range_m
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if excess_db(mid) >= needed_db else (low, mid)
+    return low

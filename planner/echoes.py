@@ -8,10 +8,13 @@ occupied.
 
 An unlabelled echo (``planner.echo_model``) has been classified (``planner.association``) before
 its ping entered the grid: the followed track's contacts gather in its burst, candidates' in theirs
-(and, like static echoes, become obstacle points once a second echo confirms them).
+(and, like static echoes, become obstacle points once a second echo confirms them: the grid's
+belief before the ping, or the echo of the ping before it nearby, ``confirm_echo``).
 """
 
 from __future__ import annotations
+
+import math
 
 from planner import association as A
 from planner import config_layout as L
@@ -20,8 +23,22 @@ from planner.echo_model import target_strength_from_echo
 from planner.jit import jit_phase
 from planner.occupancy_grid import occupied_near
 from planner.perception import push_point
+from planner.state import A_ECHO_E, A_ECHO_N, A_ECHO_PENDING
 
-__all__ = ["perceive_echo", "perceive_unlabelled", "push_confirmed_point"]
+__all__ = [
+    "perceive_echo", "perceive_unlabelled", "push_confirmed_point", "confirm_echo", "CONFIRM_REACH_CELLS",
+    "CONFIRM_GRAZING_RAD",
+    "ECHO_NONE_LAST", "ECHO_WAITING", "ECHO_TAKEN",
+]
+
+# how far from the last ping's echo an echo confirms it: ``CONFIRM_REACH_CELLS`` cells, plus the
+# range step of two pings on a wall seen at ``CONFIRM_GRAZING_RAD`` (the spacing of the pings along
+# the beam's arc over the tangent of the grazing angle: 11 times it at 5 degrees; at 10 degrees the
+# wall ahead of a slow full-circle sonar went unconfirmed and seemed to end)
+CONFIRM_REACH_CELLS = 2.0
+CONFIRM_GRAZING_RAD = math.radians(5.0)
+# loop[A_ECHO_PENDING]: no echo on the last ping; its echo waits for confirmation; it was taken
+ECHO_NONE_LAST, ECHO_WAITING, ECHO_TAKEN = 0.0, 1.0, 2.0
 
 
 @jit_phase
@@ -98,3 +115,28 @@ def push_confirmed_point(veh, grid_ok, t_s, hit_n, hit_e):
     pm = veh.point_meta
     grid_ok[int(pm[0])] = True  # the slot push_point fills
     push_point(veh.points, pm, hit_n, hit_e, t_s)
+
+
+@jit_phase
+def confirm_echo(cfg, veh, grid_ok, t_s, range_m, hit_n, hit_e, grid_says):
+    """Whether an unlabelled echo at ``(hit_n, hit_e)``, ``range_m`` off, is a second echo from its
+    place: the grid believed it occupied before the ping (``grid_says``), or the ping before this
+    one echoed near it (``CONFIRM_REACH_CELLS``, ``CONFIRM_GRAZING_RAD``). The beam is wider than the
+    head's step, so a wall or a hull echoes on consecutive pings, a false echo on one; and where a
+    wall echoes a false echo is rarely the stronger, so it seldom meets an echo on the next ping.
+    The echo confirmed, the one before it, if it waits, becomes an obstacle point too (``A_ECHO_*``:
+    the last echo, and whether it waits or was taken). With a slow head the grid alone confirmed a
+    wall only from the third ping of a pass, too late to round a bend (the 270-degree 80 m sonar on
+    the S-bends: a contact on 2 of 3 seeds)."""
+    ax = veh.loop
+    arc_m = range_m * cfg[L.C_HEAD_STEP]  # two pings apart along the beam's arc
+    reach_m = CONFIRM_REACH_CELLS * cfg[L.C_CELL] + arc_m / math.tan(CONFIRM_GRAZING_RAD)
+    d2 = (hit_n - ax[A_ECHO_N]) ** 2 + (hit_e - ax[A_ECHO_E]) ** 2
+    near_last = ax[A_ECHO_PENDING] != ECHO_NONE_LAST and d2 <= reach_m * reach_m
+    if near_last and ax[A_ECHO_PENDING] == ECHO_WAITING:
+        push_confirmed_point(veh, grid_ok, t_s, ax[A_ECHO_N], ax[A_ECHO_E])
+    confirmed = grid_says or near_last
+    ax[A_ECHO_N] = hit_n
+    ax[A_ECHO_E] = hit_e
+    ax[A_ECHO_PENDING] = ECHO_TAKEN if confirmed else ECHO_WAITING
+    return confirmed

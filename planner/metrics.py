@@ -23,7 +23,7 @@ METRIC_KEYS = (
     "wall_distance_rmse_m", "wall_distance_mae_m", "wall_distance_max_err_m", "wall_band_frac",
     "target_distance_rmse_m", "target_distance_min_m", "target_distance_max_m", "target_band_frac",
     "track_losses", "heading_rate_rms_dps", "grid_iou", "mean_speed_mps", "nav_error_rmse_m",
-    "nav_error_max_m", "current_error_rmse_mps", "target_track_switches",
+    "nav_error_max_m", "current_error_rmse_mps", "target_track_switches", "goal_miss_m",
 )
 
 

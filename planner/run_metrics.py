@@ -109,6 +109,10 @@ def _metrics_of(result: SimResult, b: int, clearance: NDArray[np.float64],
     values["mean_speed_mps"] = values["path_length_m"] / values["duration_s"] if times[-1] > 0.0 else None
     values.update(_navigation_errors(rows))
     values["track_losses"] = None
+    values["goal_miss_m"] = None
+    if not isinstance(scenario.task, TargetFollowingTask):  # how far from the goal it truly ended
+        goal = scenario.route.waypoints_m[-1]
+        values["goal_miss_m"] = float(math.hypot(north[-1] - goal[0], east[-1] - goal[1]))
 
     task = scenario.task
     if isinstance(task, WallFollowingTask) and wall_distance is not None:

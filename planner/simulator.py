@@ -33,7 +33,7 @@ from planner import target_tracker as T
 from planner.closed_loop import VALIDITY_EVERY_STEPS, advance
 from planner.current import gust_decay
 from planner.detour import WINDOW_LOOKAHEADS
-from planner.echo_model import ECHO_DRAWS, ECHO_LABELLED, ECHO_UNLABELLED
+from planner.echo_model import ECHO_DRAWS, ECHO_LABELLED, ECHO_UNLABELLED, free_reach_m
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
@@ -54,8 +54,8 @@ from planner.state import (
     A_VG_E,
     A_VG_N,
     A_WALL_T,
-    H_E,
     H_N,
+    H_NAV_E,
     H_NAV_N,
     H_NAV_YAW,
     H_T,
@@ -404,6 +404,7 @@ def _pack_echo(cfg: NDArray[np.float64], scenario: Scenario) -> None:
     cfg[L.C_ECHO_MULTIPATH] = echo.multipath_prob
     cfg[L.C_ECHO_MP_LOSS] = echo.multipath_loss_db
     cfg[L.C_ECHO_DEPTH] = scenario.start.depth_m
+    cfg[L.C_ECHO_FREE_REACH] = free_reach_m(echo, scenario.sonar.range_m)
     if isinstance(task, TargetFollowingTask):
         cfg[L.C_ECHO_TS_TARGET] = task.target.strength_db
         cfg[L.C_TRK_MAX_EXTENT] = 4.0 * task.target.radius_m + 2.0 * scenario.grid.cell_m
@@ -653,10 +654,12 @@ def _result(scenario: Scenario, flight: _Flight, layout: GridLayout, step: int, 
     n_pings = loop[:, A_N_PINGS].astype(np.int64)
     if isinstance(scenario.task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
-    else:  # the vehicle stops where it believes the goal is: reached if it truly is there
+    else:  # the vehicle stops where it believes the goal is: reached if it believes it is there
+        # (the mission is complete, as its log would say; how far off the truth ended is the
+        # metric goal_miss_m, and with ideal navigation the belief is the truth)
         goal = scenario.route.waypoints_m[-1]
         final = flight.records.history[np.arange(n_rows.shape[0]), n_rows - 1]
-        miss_m = np.hypot(final[:, H_N] - goal[0], final[:, H_E] - goal[1])
+        miss_m = np.hypot(final[:, H_NAV_N] - goal[0], final[:, H_NAV_E] - goal[1])
         reached = done & (miss_m <= scenario.route.goal_tolerance_m)
     pings = ([records.pings[b, : n_pings[b]] for b in range(loop.shape[0])] if records.record_pings else None)
     return SimResult(

@@ -177,18 +177,45 @@ def beam_offsets(beam_width_rad, rays_per_beam, out):
 
 
 @jit
+def _watched_track(cfg, trk, s_n, s_e):
+    """Where in the tracker row ``trk`` the track starts that the head is held on, or -1: the
+    followed track; without one, under unlabelled echoes, the candidate track nearest the sensor
+    at ``(s_n, s_e)`` (a contact the sonar has seen and not yet confirmed: track-while-scan looks
+    again at once, and a sweep's passes confirm a mover, or show a wall, in seconds, not in the
+    three sweeps the whole sector takes)."""
+    if cfg[L.C_SCAN_TARGET] < 0.5:
+        return -1
+    if trk[T.T_STATUS] == T.STATUS_TRACKING:
+        return 0
+    if cfg[L.C_ECHO_MODEL] < 0.5:
+        return -1
+    best = -1
+    best_m = math.inf
+    for c in range(T.N_CANDIDATES):
+        start = T.CANDIDATES + c * T.TRACK_SLOT
+        if trk[start + T.T_STATUS] == T.STATUS_TRACKING:
+            d = math.hypot(trk[start + T.T_N] - s_n, trk[start + T.T_E] - s_e)
+            if d < best_m:
+                best, best_m = start, d
+    return best
+
+
+@jit
 def steer_head(cfg, loop, trk, s_n, s_e, s_yaw, head_rad):
     """Step the head after a ping at pose ``(s_n, s_e, s_yaw)`` with the head at ``head_rad``:
     across the sector (``advance_head``), or, following a tracked target where ``cfg`` asks for it,
-    across only the water between the bow and the target (``target_scan_window``) unless that lies
-    outside a sector sonar's sector. Writes ``loop[A_HEAD]`` and ``loop[A_HEAD_DIR]``."""
+    across only the water between the bow and the target (``target_scan_window``; a candidate's,
+    ``_watched_track``) unless that lies outside a sector sonar's sector. Writes ``loop[A_HEAD]``
+    and ``loop[A_HEAD_DIR]``."""
     focus = False
     centre = 0.0
     half = 0.0
-    if cfg[L.C_SCAN_TARGET] > 0.5 and trk[T.T_STATUS] == T.STATUS_TRACKING:
-        rel_n = trk[T.T_N] - s_n
-        rel_e = trk[T.T_E] - s_e
-        extent = cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(trk) + SCAN_MARGIN_M
+    watched = _watched_track(cfg, trk, s_n, s_e)
+    if watched >= 0:
+        track = trk[watched : watched + T.TRACK_SLOT]
+        rel_n = track[T.T_N] - s_n
+        rel_e = track[T.T_E] - s_e
+        extent = cfg[L.C_TARGET_RADIUS] + T.uncertainty_radius(track) + SCAN_MARGIN_M
         bearing = wrap_pi(math.atan2(rel_e, rel_n) - s_yaw)
         centre, half = target_scan_window(bearing, math.hypot(rel_n, rel_e), extent)
         focus = cfg[L.C_FULL_CIRCLE] > 0.5 or abs(centre) - half < cfg[L.C_HALF_SECTOR]

@@ -41,6 +41,7 @@ __all__ = [
     "A_GUST_N", "A_GUST_E", "A_HEAD", "A_HEAD_DIR", "A_NEXT_PING", "A_INTEGRAL", "A_WAYPOINT", "A_DONE",
     "A_DONE_STEP", "A_PING_ID", "A_VG_N", "A_VG_E", "A_N_PINGS", "A_WALL_N", "A_WALL_E", "A_WALL_NN",
     "A_WALL_NE", "A_WALL_T", "A_WALL_ROUNDING", "A_DETOUR_N", "A_DETOUR_E", "A_DETOUR_ON", "A_DETOUR_SIDE",
+    "A_ECHO_N", "A_ECHO_E", "A_ECHO_PENDING",
 ]
 
 # --- vehicle state: north, east (m), yaw (rad), surge speed (m/s), yaw rate (rad/s) ----------------
@@ -95,7 +96,10 @@ A_WALL_N, A_WALL_E, A_WALL_NN, A_WALL_NE, A_WALL_T, A_WALL_ROUNDING = range(13, 
 # a detour's carrot round obstacles across a route's leg (planner.detour): north, east, 1 if in use,
 # and the side of the leg's line it keeps to (+1 right, -1 left, 0 none)
 A_DETOUR_N, A_DETOUR_E, A_DETOUR_ON, A_DETOUR_SIDE = range(19, 23)
-N_LOOP = 23
+# the last unlabelled echo not yet taken for an obstacle point (planner.echoes.confirm_echo): north,
+# east (m), 1 if it waits for the next ping to confirm it
+A_ECHO_N, A_ECHO_E, A_ECHO_PENDING = range(23, 26)
+N_LOOP = 26
 
 # --- navigation: the estimated vehicle row (V_* layout), the row before the step, the current
 # estimate (m/s), the episode's AHRS bias (rad) and DVL scale error, the time of the next position

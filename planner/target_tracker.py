@@ -33,7 +33,7 @@ __all__ = ["N_TRACK", "T_N", "T_E", "T_VN", "T_VE", "T_LAST", "T_STATUS", "T_LOS
            "STATUS_NONE", "STATUS_TRACKING", "STATUS_LOST", "predict_track", "update_track",
            "uncertainty_radius", "uncertainty_rate", "check_timeout", "add_contact", "end_contact_burst",
            "BURST_MAX_SWEEP_RAD", "velocity_known", "T_HITS", "T_STRENGTH", "T_STRENGTH_K", "T_SOURCE",
-           "T_START_N", "T_START_E", "T_VACATED",
+           "T_START_N", "T_START_E", "T_VACATED", "T_FIX_N", "T_FIX_E",
            "TRACK_SLOT", "SOURCE_NONE", "SOURCE_TARGET", "SOURCE_OTHER", "N_BURST", "FOLLOWED_BURST",
            "CANDIDATE_BURST", "CANDIDATES", "N_CANDIDATES"]
 
@@ -49,7 +49,10 @@ T_HITS, T_STRENGTH, T_STRENGTH_K, T_SOURCE = 19, 20, 21, 22
 # the centroid of the track's first burst, and 1 once the grid read free water there with the object
 # gone (a moving object vacates where it was; a wall seen anew at the range's edge does not)
 T_START_N, T_START_E, T_VACATED = 23, 24, 25
-TRACK_SLOT = 26
+# the estimate's position just after its last fix (the step's prediction moves T_N, T_E on): where
+# the object is if it stopped since (association.end_followed_burst's stopped hypothesis)
+T_FIX_N, T_FIX_E = 26, 27
+TRACK_SLOT = 28
 SOURCE_NONE, SOURCE_TARGET, SOURCE_OTHER = 0.0, 1.0, 2.0
 # the tracker's row: the followed track (the T_* above, the planner reads it), then, for unlabelled
 # echoes, two bursts being gathered (planner.association.B_*: the followed track's and the

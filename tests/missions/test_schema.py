@@ -251,7 +251,7 @@ def test_defaults_match_the_contract(minimal: dict[str, Any]) -> None:
         "range_m": 60.0, "horizontal_beam_deg": 3.0, "vertical_beam_deg": 20.0, "sector_deg": 180.0,
         "step_deg": 1.8, "range_noise_m": 0.1, "dropout_prob": 0.02, "rays_per_beam": 3,
         "target_scan": "auto", "returns": {
-            "model": "labelled", "figure_of_merit_db": 110.0, "absorption_db_per_m": 0.2,
+            "model": "unlabelled", "figure_of_merit_db": 110.0, "absorption_db_per_m": 0.2,
             "wall_strength_db": -10.0, "obstacle_strength_db": 0.0, "clutter_prob": 0.02,
             "clutter_mean_db": 3.0, "multipath_prob": 0.05, "multipath_loss_db": 6.0}}
     assert (mission.grid.cell_m, mission.grid.discount) == (1.0, 0.02)

@@ -81,7 +81,8 @@ def example_scenarios() -> dict[str, Any]:
     for path in sorted(EXAMPLES_DIR.glob("*.json")):
         scenario = compile_mission(load_mission(path))
         sonar = dataclasses.replace(scenario.sonar, echo=EchoParams(model="labelled"))
-        scenarios[path.stem] = dataclasses.replace(scenario, navigation=NavigationParams(), sonar=sonar)
+        navigation = NavigationParams(model="ideal")
+        scenarios[path.stem] = dataclasses.replace(scenario, navigation=navigation, sonar=sonar)
     return scenarios
 
 

@@ -12,9 +12,10 @@ from planner import association as A
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.echo_model import EchoParams
+from planner.echoes import confirm_echo
 from planner.run_metrics import compute_metrics
 from planner.simulator import simulate
-from planner.state import H_T, H_TGT_E, H_TGT_N, H_TRACK, GridRows
+from planner.state import H_T, H_TGT_E, H_TGT_N, H_TRACK, N_LOOP, GridRows, VehicleRows
 from planner.world import TargetTrack, build_world
 from tests.planner.target_cases import crossing_scenario, curving_track, target_scenario
 
@@ -180,3 +181,52 @@ def test_a_moving_candidate_that_never_leaves_water_behind_it_is_not_confirmed()
         _burst(ghost, [(10.0 + 1.0 * t_s, 0.0), (10.0 + 1.0 * t_s, 0.5)], t_s=t_s, grid=unseen)
     assert ghost[T.T_STATUS] == T.STATUS_NONE
     assert not any(A._moving(track)[0] for track in _candidates(ghost))
+
+
+def _echo_vehicle(capacity=16):
+    """A vehicle's rows as ``planner.echoes`` reads them: its loop state and its point buffer."""
+    loop = np.zeros(N_LOOP)
+    points = np.zeros((capacity, 3))
+    meta = np.zeros(2, dtype=np.int64)
+    empty = np.zeros(0)
+    rows = VehicleRows(empty, empty, loop, empty, points, meta, empty, empty)
+    return rows, np.zeros(capacity, dtype=np.bool_)
+
+
+def _confirm(veh, grid_ok, t_s, range_m, bearing_rad, grid_says=False):
+    cfg = np.zeros(L.N_CONFIG)
+    cfg[L.C_CELL] = 1.0
+    cfg[L.C_HEAD_STEP] = math.radians(1.8)
+    hit_n, hit_e = range_m * math.cos(bearing_rad), range_m * math.sin(bearing_rad)
+    return confirm_echo(cfg, veh, grid_ok, t_s, range_m, hit_n, hit_e, grid_says)
+
+
+def test_a_wall_on_consecutive_pings_becomes_points_and_a_lone_echo_does_not():
+    """A wall 20 m off seen square on, two pings 1.8 degrees apart (0.63 m): the second confirms the
+    first, and both become points (the first here, the second by the caller). A false echo 30 m
+    further out on the next ping is beyond the reach (2 cells + 1.57 m / tan 5 deg = 20 m at 50 m)
+    and waits; the next echo, 40 m nearer, is one the grid already believes in: a point (its
+    caller pushes it), the false one never."""
+    veh, grid_ok = _echo_vehicle()
+    step = math.radians(1.8)
+    assert not _confirm(veh, grid_ok, 0.0, 20.0, 0.0)  # the first echo of a pass waits
+    assert veh.point_meta[1] == 0
+    assert _confirm(veh, grid_ok, 0.1, 20.0, step)  # the next ping's confirms it: it is a point,
+    assert veh.point_meta[1] == 1  # and so is the confirming one (its caller pushes it)
+    assert np.allclose(veh.points[0, :2], (20.0, 0.0)) and grid_ok[0]
+    assert not _confirm(veh, grid_ok, 0.2, 50.0, 2.0 * step)  # 30 m beyond: a false echo waits
+    assert _confirm(veh, grid_ok, 0.3, 10.0, 3.0 * step, grid_says=True)  # the grid confirms this one
+    assert veh.point_meta[1] == 1  # the lone echo stays out
+
+
+def test_the_confirming_reach_takes_a_wall_seen_obliquely():
+    """Two pings 1.8 degrees apart on a straight wall seen at a grazing angle g step ``R dtheta / tan
+    g`` in range. 40 m off, a wall at 10 degrees (7.1 m a ping) confirms itself and one at 2 degrees
+    (36 m: the reach is 2 cells and 5 degrees' worth at the farther echo, 29 m) does not; 4 m off,
+    the 2-cell floor takes a wall at 10 degrees (0.71 m)."""
+    step = math.radians(1.8)
+    for range_m, grazing_deg, confirms in ((40.0, 10.0, True), (40.0, 2.0, False), (4.0, 10.0, True)):
+        veh, grid_ok = _echo_vehicle()
+        jump_m = range_m * step / math.tan(math.radians(grazing_deg))
+        assert not _confirm(veh, grid_ok, 0.0, range_m, 0.0)
+        assert _confirm(veh, grid_ok, 0.1, range_m + jump_m, step) == confirms, (range_m, grazing_deg)

@@ -105,16 +105,26 @@ def test_multipath_ghost_lies_where_the_surface_bounce_puts_it():
         image = np.array([0.0, depth_m])
         wall = np.array([range_m, -depth_m])
         apparent = 0.5 * (np.linalg.norm(wall - sensor) + np.linalg.norm(wall - image))
-        ranges = {round(r, 9) for r, _, kind in _echoes(cfg, range_m, HIT_WALL, 200) if kind == HIT_MULTIPATH}
+        echoes = _echoes(cfg, range_m, HIT_WALL, 2000)
+        ranges = {round(r, 9) for r, _, kind in echoes if kind == HIT_MULTIPATH}
         assert ranges == {round(float(apparent), 9)}
 
 
-def test_multipath_replaces_a_wall_echo_at_its_rate():
-    cfg = _cfg(multipath=0.3)
-    kinds = [kind for _, _, kind in _echoes(cfg, 10.0, HIT_WALL, 10_000)]
-    share = kinds.count(HIT_MULTIPATH) / len(kinds)
-    assert abs(share - 0.3) < 4.0 * math.sqrt(0.3 * 0.7 / 10_000)
-    assert kinds.count(HIT_WALL) + kinds.count(HIT_MULTIPATH) == len(kinds)  # 40 dB: all detected
+@pytest.mark.parametrize("range_m", [4.0, 10.0, 40.0])
+def test_a_multipath_ghost_is_reported_when_it_is_the_stronger_echo(range_m):
+    """With the bounce on every ping, the ghost (mean D dB below the direct echo) wins as often as
+    the weaker in the mean of two Rayleigh-faded echoes does: ``P(E2 / E1 > 10^(D/10)) = 1 / (1 +
+    10^(D/10))`` for independent ``E1, E2 ~ Exp(1)``."""
+    cfg = _cfg(multipath=1.0, depth_m=5.0)
+    ghost_m = 0.5 * (range_m + math.sqrt(range_m**2 + 100.0))
+    d_db = 6.0 + 40.0 * math.log10(ghost_m / range_m) + 0.4 * (ghost_m - range_m)
+    p = 1.0 / (1.0 + 10.0 ** (d_db / 10.0))
+    n = 20_000
+    kinds = [kind for _, _, kind in _echoes(cfg, range_m, HIT_WALL, n)]
+    share = kinds.count(HIT_MULTIPATH) / n
+    assert abs(share - p) < 4.0 * math.sqrt(p * (1.0 - p) / n) + 1e-4
+    if range_m <= 10.0:  # 40 dB or more above threshold: every ping detects one of them
+        assert kinds.count(HIT_WALL) + kinds.count(HIT_MULTIPATH) == n
 
 
 def test_clutter_is_seen_where_nothing_is_and_loses_to_a_strong_echo():
