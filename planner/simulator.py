@@ -54,8 +54,8 @@ from planner.state import (
     A_VG_E,
     A_VG_N,
     A_WALL_T,
+    H_E,
     H_N,
-    H_NAV_E,
     H_NAV_N,
     H_NAV_YAW,
     H_T,
@@ -654,12 +654,11 @@ def _result(scenario: Scenario, flight: _Flight, layout: GridLayout, step: int, 
     n_pings = loop[:, A_N_PINGS].astype(np.int64)
     if isinstance(scenario.task, TargetFollowingTask):
         reached = done & (track[:, T.T_STATUS] == T.STATUS_TRACKING)
-    else:  # the vehicle stops where it believes the goal is: reached if it believes it is there
-        # (the mission is complete, as its log would say; how far off the truth ended is the
-        # metric goal_miss_m, and with ideal navigation the belief is the truth)
+    else:  # the vehicle stops where it believes the goal is: reached if it truly is there (how far
+        # from it the run truly ended is the metric goal_miss_m)
         goal = scenario.route.waypoints_m[-1]
         final = flight.records.history[np.arange(n_rows.shape[0]), n_rows - 1]
-        miss_m = np.hypot(final[:, H_NAV_N] - goal[0], final[:, H_NAV_E] - goal[1])
+        miss_m = np.hypot(final[:, H_N] - goal[0], final[:, H_E] - goal[1])
         reached = done & (miss_m <= scenario.route.goal_tolerance_m)
     pings = ([records.pings[b, : n_pings[b]] for b in range(loop.shape[0])] if records.record_pings else None)
     return SimResult(
