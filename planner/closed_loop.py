@@ -54,7 +54,13 @@ from planner.current import current_at_vehicle, step_gust
 from planner.detour import HEAP_PER_CELL, REACH_LOOKAHEADS, plan_cell_m, update_detour
 from planner.detour import MAX_SIDE as DETOUR_SIDE
 from planner.echo_model import ECHO_UNLABELLED, HIT_TARGET
-from planner.echoes import confirm_echo, perceive_echo, perceive_unlabelled, push_confirmed_point
+from planner.echoes import (
+    ECHO_NONE_LAST,
+    confirm_echo,
+    perceive_echo,
+    perceive_unlabelled,
+    push_confirmed_point,
+)
 from planner.guidance import choose_course, keep_target_in_view, reference_speed
 from planner.jit import borrowed, claim_next, jit, jit_parallel, jit_phase, prange
 from planner.local_planner import (
@@ -181,7 +187,7 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, models, tp, s_n, s_e, axis, 
                                   cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
         confirmed = confirm_echo(cfg, veh, grid_ok, tp, measured, hit_n, hit_e, grid_says)
     else:
-        veh.loop[A_ECHO_PENDING] = 0.0
+        veh.loop[A_ECHO_PENDING] = ECHO_NONE_LAST  # no echo of this ping waits for the next
     model, free_model = models  # with an echo; without one (free only as far as a wall is seen)
     fuse_ping(grid, model if has_return else free_model, int(ping_id), s_n, s_e, axis, axis_n, axis_e,
               measured if has_return else cfg[L.C_ECHO_FREE_REACH], has_return, echo_class != ECHO_FOLLOWED,
