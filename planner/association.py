@@ -194,7 +194,7 @@ def _predicted_within(cfg, track, t_s, c_n, c_e):
     d_n = c_n - (track[T.T_N] + track[T.T_VN] * dt)
     d_e = c_e - (track[T.T_E] + track[T.T_VE] * dt)
     gate = _contact_gate_m(cfg, track)
-    reach = gate + _start_allowance_m(track, t_s)
+    reach = gate + _manoeuvre_allowance_m(track, t_s)
     if d_n * d_n + d_e * d_e <= reach * reach:
         return True
     f_n = c_n - track[T.T_FIX_N]
@@ -203,7 +203,7 @@ def _predicted_within(cfg, track, t_s, c_n, c_e):
 
 
 @jit
-def _start_allowance_m(track, t_s):
+def _manoeuvre_allowance_m(track, t_s):
     """How much further than its gate a contact may lie from a track's prediction at ``t_s``:
     ``MANOEUVRE_MPS`` times the time since its last fix (it may have moved off, turned or sped
     up); none for a track without fixes."""
@@ -346,12 +346,12 @@ def end_followed_burst(cfg, trk, grid, t_s, v_n, v_e):
     gate = CHI2_GATE_3 if trk[T.T_STRENGTH_K] > 0.0 else CHI2_GATE_2
     moved_n = z_n + trk[T.T_VN] * (t_s - t_mean)
     moved_e = z_e + trk[T.T_VE] * (t_s - t_mean)
-    if _position_d2(trk, moved_n, moved_e, r2) + strength_d2(trk, ts, k) <= gate:
+    strength = strength_d2(trk, ts, k)
+    if _position_d2(trk, moved_n, moved_e, r2) + strength <= gate:
         _fuse(cfg, grid, trk, t_s, moved_n, moved_e, k, ts, source)
         return True
-    strength = strength_d2(trk, ts, k)
     stopped = _stopped_d2(trk, last_n, last_e, z_n, z_e, r2) + strength <= gate
-    allowance = _start_allowance_m(trk, t_s)
+    allowance = _manoeuvre_allowance_m(trk, t_s)
     reach_m = math.sqrt(gate * (max(trk[T.T_PN], trk[T.T_PE]) + r2)) + allowance
     moved_off = allowance > 0.0 and (moved_n - trk[T.T_N]) ** 2 + (moved_e - trk[T.T_E]) ** 2 <= reach_m**2
     if stopped or (moved_off and strength <= CHI2_GATE_1):
