@@ -18,8 +18,8 @@ from planner.state import HISTORY_COLUMNS
 if TYPE_CHECKING:
     from missions.schema import Mission
 
-__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "trajectory_csv", "trajectory_records", "table_csv",
-           "trajectory_file"]
+__all__ = ["TRAJECTORY_COLUMNS", "trajectory_table", "history_table", "trajectory_csv", "trajectory_records",
+           "table_csv", "trajectory_file"]
 
 _HEADINGS = {"yaw_rad": "heading_deg", "course_cmd_rad": "course_cmd_deg",
              "heading_cmd_rad": "heading_cmd_deg", "nav_yaw_rad": "nav_heading_deg"}
@@ -29,7 +29,12 @@ TRAJECTORY_COLUMNS = tuple(_HEADINGS.get(c, _RATES.get(c, c)) for c in HISTORY_C
 
 def trajectory_table(result: SimResult, b: int = 0) -> NDArray[np.float64]:
     """Rows ``(T, len(TRAJECTORY_COLUMNS))`` of vehicle ``b`` with angles in degrees."""
-    rows = result.trajectory(b).copy()
+    return history_table(result.trajectory(b))
+
+
+def history_table(history_rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """History rows ``(T, N_HISTORY)`` of one vehicle as trajectory rows (angles in degrees)."""
+    rows = np.array(history_rows, dtype=np.float64)
     for k, name in enumerate(HISTORY_COLUMNS):
         if name in _HEADINGS:
             col = rows[:, k]

@@ -28,6 +28,10 @@ class SimProgress:
     grid_occupied: NDArray[np.float64]
     grid_empty: NDArray[np.float64]
     done: NDArray[np.bool_]
+    pings: NDArray[np.float64] | None = None
+    """``(B, P, N_PING)`` ping rows recorded so far (``n_pings`` of them per vehicle; None unless
+    the run records pings)"""
+    n_pings: NDArray[np.int64] | None = None
 
 
 @dataclass(frozen=True, eq=False)

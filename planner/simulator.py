@@ -633,8 +633,9 @@ def _fly(flight: _Flight, rngs: Sequence[np.random.Generator], sources: NDArray[
         step += chunk
         done = loop[:, A_DONE] > 0.5
         if on_frame is not None:
+            pings = flight.records.pings if flight.records.record_pings else None
             progress = SimProgress(step, n_steps, flight.records.history, flight.grid.occupied,
-                                   flight.grid.empty, done)
+                                   flight.grid.empty, done, pings, loop[:, A_N_PINGS].astype(np.int64))
             if on_frame(progress) is False:
                 return step, True
         if np.all(done):

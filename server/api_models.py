@@ -16,6 +16,7 @@ from missions.schema import Mission
 from server.store import Status
 
 __all__ = [
+    "LiveRunState",
     "StrictBody",
     "MissionChoice",
     "ErrorItem",
@@ -152,6 +153,21 @@ class RunRequest(MissionChoice):
         None, description="a stored rule set (fuzzy planners); default planner: the rule set's kind"
     )
     seed: Seed | None = Field(None, description="default: the mission's sim.seed")
+    live: bool = Field(False, description="fly it now in step with the clock and stream it (events at "
+                                          "/api/runs/{id}/events, a viewer's 3-D scene), not in the queue")
+    speed: Literal[1, 10, "max"] = Field(
+        1, description="a live run's pace: times real time, or as fast as it flies")
+    session_id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]{1,40}$")] | None = Field(
+        None, description="a live run: the viewer's session (POST /api/live/sessions) that shows it in 3-D")
+
+
+class LiveRunState(BaseModel):
+    """Where a live run is."""
+
+    t_s: float = Field(description="mission time flown so far")
+    paused: bool
+    speed: float | Literal["max"]
+    over: bool
 
 
 class RunRecord(BaseModel):
@@ -171,6 +187,9 @@ class RunRecord(BaseModel):
     created_at: str
     started_at: str | None
     finished_at: str | None
+    stopped: bool | None = Field(None, description="a live run stopped before its end (its record ends "
+                                                   "there)")
+    live: LiveRunState | None = Field(None, description="a live run that flies now (or has just ended)")
 
 
 class RunPage(BaseModel):

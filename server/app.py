@@ -92,6 +92,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         try:
             yield
         finally:
+            await asyncio.to_thread(app.state.studio.live_runs.stop_all)  # they end into the store
             if live is not None:
                 await asyncio.to_thread(live.stop)
             await runner.stop()

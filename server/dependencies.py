@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -12,6 +12,7 @@ from missions.errors import ErrorItem, MissionError, describe_errors
 from missions.schema import Mission, load_mission
 from server.api_errors import ApiError
 from server.job_runner import JobRunner
+from server.live_runs import LiveRuns
 from server.live_view import LiveView
 from server.settings import Settings
 from server.store import Store
@@ -35,6 +36,7 @@ class Studio:
     store: Store
     runner: JobRunner
     live: LiveView | None = None
+    live_runs: LiveRuns = field(default_factory=LiveRuns)
 
 
 async def get_studio(request: Request) -> Studio:

@@ -14,11 +14,13 @@ are re-sent; the trail grows in chunks of ``TRAIL_CHUNK`` samples.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import copy
 import io
 import logging
 import math
+import secrets
 import threading
 import time
 from dataclasses import dataclass, field
@@ -37,6 +39,7 @@ from planner.current import sample_current_batch
 from planner.scenario import Scenario
 from planner.state import P_T
 from planner.tasks import TargetFollowingTask
+from server.live_runs import LiveGrid, LiveSource
 from server.replay import GridPlayer, Replay
 from server.scene_geometry import (
     TILE_CELLS,
@@ -51,7 +54,8 @@ from server.scene_geometry import (
     yaw_quaternion,
 )
 
-__all__ = ["LiveView", "EditMode", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE"]
+__all__ = ["LiveView", "LiveSession", "EditMode", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE",
+           "DEFAULT_SESSION", "MAX_SESSIONS", "SESSION_ID_PATTERN", "mission_bounds_m"]
 
 log = logging.getLogger("auv_studio.live")
 
@@ -59,6 +63,10 @@ EditMode = Literal["view", "add_waypoint", "add_obstacle", "delete", "edit_walls
 VISER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 """viser's browser client (one self-contained page); the app serves it at ``/viser/``."""
 TICK_S = 0.05
+DEFAULT_SESSION = "default"  # the scene of API calls that name no session
+MAX_SESSIONS = 32  # viewers' sessions kept at once (the least recently used one without a tab goes)
+SESSION_ID_PATTERN = r"^[A-Za-z0-9_-]{1,40}$"
+TOP_DOWN_HEIGHT_PER_M = 1.1  # camera height per metre of the mission's extent, looking down
 MAX_SPEED = 200.0  # "as fast as it goes": 10 s of mission per 50 ms frame
 TRAIL_CHUNK = 200
 CURRENT_EVERY_S = 2.0
@@ -78,9 +86,9 @@ _COL = {name: k for k, name in enumerate(TRAJECTORY_COLUMNS)}
 class _Playback:
     run_id: str
     table: NDArray[np.float64]
-    replay: Replay
+    replay: Replay | LiveSource
     scenario: Scenario
-    grid: GridPlayer
+    grid: GridPlayer | LiveGrid
     t_s: float = 0.0
     speed: float = 1.0
     playing: bool = True
@@ -92,18 +100,23 @@ class _Playback:
     mission: Mission | None = None
     current_scale: float | None = None
     current_bucket: int = 0
+    live: LiveSource | None = None  # a live run's (server.live_runs), else None
 
     @property
     def duration_s(self) -> float:
         return float(self.table[-1, _COL["t_s"]])
 
 
-class LiveView:
-    """One shared scene (a local studio has one user; every tab sees the same scene)."""
+class LiveSession:
+    """One viewer's scene: its mission and draft, its edit mode, the run it plays or the runs it
+    compares, drawn into the viser client bound to it (a browser tab's view; none until one
+    connects). Every method takes the session's lock: the API's threads, viser's and the tick
+    thread all call in."""
 
-    def __init__(self) -> None:
-        self.server: viser.ViserServer | None = None
-        self.port = 0
+    def __init__(self, session_id: str) -> None:
+        self.id = session_id
+        self.client: viser.ClientHandle | None = None
+        self.used_s = time.monotonic()
         self._lock = threading.RLock()
         self._draft: dict[str, Any] | None = None
         self._draft_revision = 0
@@ -111,43 +124,15 @@ class LiveView:
         self._mode: str = "view"
         self._playback: _Playback | None = None
         self._compare: list[str] = []
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._compare_scene: tuple[Mission, list[tuple[str, str, NDArray[np.float64]]]] | None = None
         self._handles: list[Any] = []
-
-    # ---- lifecycle --------------------------------------------------------------------------------
-    def start(self) -> None:
-        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner with its port: not for users
-            server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False, label="AUV Mission Studio")
-        server.gui.configure_theme(
-            control_width="small",
-            show_share_button=False,
-            show_logo=False,
-            dark_mode=False,
-            brand_color=(20, 90, 160),
-        )
-        server.gui.set_panel_label("AUV Mission Studio")
-        server.gui.main_panel.dock_right()
-        server.scene.set_up_direction("+z")
-        server.scene.on_click()(self._on_scene_click)
-        self.server = server
-        self.port = server.get_port()
-        self._thread = threading.Thread(target=self._tick_forever, name="auv-studio-live-view", daemon=True)
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        if self.server is not None:
-            with contextlib.redirect_stdout(io.StringIO()):  # viser prints "Server stopped"
-                self.server.stop()
 
     # ---- what the API reads -----------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
         with self._lock:
             p = self._playback
             return {
+                "id": self.id,
                 "mode": self._mode,
                 "mission_name": None if self._draft is None else self._draft.get("name"),
                 "draft_revision": self._draft_revision,
@@ -158,7 +143,8 @@ class LiveView:
                 "speed": None if p is None else ("max" if p.speed >= MAX_SPEED else p.speed),
                 "frames_sent": 0 if p is None else p.frames_sent,
                 "compare_run_ids": list(self._compare),
-                "clients": 0 if self.server is None else len(self.server.get_clients()),
+                "live": p is not None and p.live is not None,
+                "clients": 0 if self.client is None else 1,
             }
 
     def draft(self) -> tuple[int, dict[str, Any] | None, bool]:
@@ -282,11 +268,11 @@ class LiveView:
         self, mission: Mission, *, editable: bool, handles: bool = True, moving: bool = True
     ) -> None:
         """Draw the mission; ``moving=False`` leaves moving obstacles to the run being played."""
-        server = self.server
-        if server is None:
+        client = self.client
+        if client is None:
             return
-        scene = server.scene
-        with server.atomic():
+        scene = client.scene
+        with client.atomic():
             if handles:
                 for handle in self._handles:
                     handle.remove()
@@ -350,14 +336,14 @@ class LiveView:
                 self._set_camera(mission)
 
     def _add_edit_handles(self, mission: Mission) -> None:
-        assert self.server is not None
+        assert self.client is not None
         for k, point in enumerate(mission.route.waypoints_m or []):
             self._add_gizmo(f"/edit/waypoint_{k}", 4.0, point, ("waypoint", k))
         for o, obstacle in enumerate(mission.environment.obstacles):
             if obstacle.shape != "circle":
                 continue
             self._add_gizmo(f"/edit/obstacle_{o}", 3.0, obstacle.center_m, ("obstacle", o))
-            pick = self.server.scene.add_icosphere(
+            pick = self.client.scene.add_icosphere(
                 f"/edit/obstacle_pick_{o}", radius=0.8, color=(40, 40, 40), position=enu(obstacle.center_m)
             )
             pick.on_click(partial(self._clicked, "obstacle", o))
@@ -369,8 +355,8 @@ class LiveView:
 
     def _add_gizmo(self, name: str, scale: float, point_ne_m: Any, what: tuple[Any, ...]) -> None:
         """A gizmo that slides ``what`` over the sea surface (x/y only, no rotation)."""
-        assert self.server is not None
-        control = self.server.scene.add_transform_controls(
+        assert self.client is not None
+        control = self.client.scene.add_transform_controls(
             name,
             scale=scale,
             position=enu(point_ne_m),
@@ -386,7 +372,7 @@ class LiveView:
     ) -> float | None:
         """Arrows of the current on a 7 x 7 lattice at ``t_s``; returns the metres-per-(m/s) scale used
         (pass it back to keep arrow lengths comparable over a replay)."""
-        assert self.server is not None
+        assert self.client is not None
         if scenario is None:
             try:
                 scenario = compile_mission(mission)
@@ -410,27 +396,25 @@ class LiveView:
             scale = 0.6 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 10.0) / 7.0 / float(speed.max())
         tips = lattice + scale * velocity
         segments = np.stack([enu(lattice, -0.1), enu(tips, -0.1)], axis=1)
-        self.server.scene.add_line_segments("/mission/current", segments, (0, 150, 150), thickness=0.25)
+        self.client.scene.add_line_segments("/mission/current", segments, (0, 150, 150), thickness=0.25)
         return scale
 
     def _set_camera(self, mission: Mission, around_start_m: float | None = None) -> None:
-        """Frame the whole mission, or ``around_start_m`` metres around the start (to watch a run)."""
-        assert self.server is not None
-        points = [mission.start.position_m, *(mission.route.waypoints_m or [])]
-        for wall in mission.environment.walls:
-            points += list(wall.points_m)
-        ne = np.asarray(points, dtype=np.float64)
-        centre = ne.mean(axis=0)
-        extent = float(max(np.ptp(ne[:, 0]), np.ptp(ne[:, 1]), 20.0))
+        """Frame the whole mission from above (north up), or ``around_start_m`` metres around the
+        start (to watch a run)."""
+        if self.client is None:
+            return
+        lo, hi = mission_bounds_m(mission)
+        centre = 0.5 * (lo + hi)
+        extent = float(max(hi[0] - lo[0], hi[1] - lo[1], 20.0))
         if around_start_m is not None:
             centre, extent = np.asarray(mission.start.position_m, dtype=np.float64), around_start_m
         look = enu(centre)
-        camera = self.server.initial_camera
-        camera.look_at = look
-        camera.position = (float(look[0]), float(look[1]) - 0.6 * extent, 0.9 * extent)
-        for client in self.server.get_clients().values():
-            client.camera.look_at = camera.look_at
-            client.camera.position = camera.position
+        # straight down is no orbit (the up direction would be the view's axis): a hair south of it
+        height = TOP_DOWN_HEIGHT_PER_M * extent
+        self.client.camera.look_at = look
+        self.client.camera.position = (float(look[0]), float(look[1]) - 0.02 * height, height)
+        self.client.camera.far = max(10.0 * height, 1000.0)
 
     # ---- playback ---------------------------------------------------------------------------------
     def play(
@@ -439,23 +423,34 @@ class LiveView:
         """Replay a finished run from its start at ``speed`` x real time."""
         scenario = compile_mission(mission)
         with self._lock:
-            self._compare = []
-            self._draft = None
-            self._draw_mission(mission, editable=False, moving=False)
-            nodes = self._draw_vehicle(mission, scenario)
-            scale = self._draw_current(mission, 0.0, scenario)
-            self._playback = _Playback(
-                run_id,
-                table,
-                replay,
-                scenario,
-                GridPlayer(replay),
-                speed=speed,
-                nodes=nodes,
-                mission=mission,
-                current_scale=scale,
-            )
-            self._set_camera(mission, around_start_m=3.0 * scenario.sonar.range_m)
+            self._playback = _Playback(run_id, table, replay, scenario, GridPlayer(replay), speed=speed,
+                                       mission=mission)
+            self._start_playback()
+
+    def watch(self, run_id: str, source: Any, mission: Mission, scenario: Scenario) -> None:
+        """Show a live run as it flies (``server.live_runs.LiveSource``: its rows, pings and grid so
+        far); the tick follows the flight, and pausing it is the run's (``/api/runs/{id}/pause``)."""
+        with self._lock:
+            self._playback = _Playback(run_id, source.table, source, scenario, source.grid, mission=mission,
+                                       live=source)
+            self._start_playback()
+
+    def _start_playback(self) -> None:
+        """Draw the playback's mission and moving nodes from its start (a new client too)."""
+        p = self._playback
+        assert p is not None and p.mission is not None
+        self._compare, self._compare_scene, self._draft = [], None, None
+        p.trail, p.trail_rows, p.pings_shown = [], 0, -1
+        if isinstance(p.replay, Replay):
+            p.grid = GridPlayer(p.replay)  # drawn from nothing: every tile again
+        if self.client is None:
+            return
+        self._draw_mission(p.mission, editable=False, moving=False)
+        p.nodes = self._draw_vehicle(p.mission, p.scenario)
+        p.current_scale = self._draw_current(p.mission, 0.0, p.scenario)
+        self._set_camera(p.mission, around_start_m=3.0 * p.scenario.sonar.range_m)
+        if p.t_s > 0.0 or p.live is not None:
+            self._render(p, rewind=True)
 
     def control(
         self, *, playing: bool | None = None, speed: float | None = None, t_s: float | None = None
@@ -477,26 +472,61 @@ class LiveView:
         with self._lock:
             self._playback = None
             self._draft = None
-            self._draw_mission(mission, editable=False)
-            assert self.server is not None
-            with self.server.atomic():
-                for k, (_, label, table) in enumerate(runs):
-                    colour = COMPARE_COLOURS[k % len(COMPARE_COLOURS)]
-                    ne = table[:, [_COL["north_m"], _COL["east_m"]]]
-                    self.server.scene.add_line_segments(
-                        f"/compare/{k}", polyline_segments(ne, -0.1), colour, thickness=0.35
-                    )
-                    end = enu(ne[-1], -0.1)
-                    self.server.scene.add_label(f"/compare/{k}_label", label, position=end)
             self._compare = [run_id for run_id, _, _ in runs]
+            self._compare_scene = (mission, runs)
+            self._draw_compare()
+
+    def _draw_compare(self) -> None:
+        if self.client is None or self._compare_scene is None:
+            return
+        mission, runs = self._compare_scene
+        self._draw_mission(mission, editable=False)
+        with self.client.atomic():
+            for k, (_, label, table) in enumerate(runs):
+                colour = COMPARE_COLOURS[k % len(COMPARE_COLOURS)]
+                ne = table[:, [_COL["north_m"], _COL["east_m"]]]
+                self.client.scene.add_line_segments(
+                    f"/compare/{k}", polyline_segments(ne, -0.1), colour, thickness=0.35
+                )
+                end = enu(ne[-1], -0.1)
+                self.client.scene.add_label(f"/compare/{k}_label", label, position=end)
+
+    # ---- the viewer's browser tab -----------------------------------------------------------------
+    def attach(self, client: viser.ClientHandle) -> None:
+        """Bind the viser client of this session's tab (a reload brings a new one) and draw the
+        session's scene into it from scratch."""
+        with self._lock:
+            self.client = client
+            self.used_s = time.monotonic()
+            client.scene.set_up_direction("+z")
+            client.scene.on_click()(self._on_scene_click)
+            self._handles = []
+            if self._playback is not None:
+                self._start_playback()
+            elif self._compare_scene is not None:
+                self._draw_compare()
+            elif self._draft is not None:
+                try:
+                    self._draw_mission(Mission.model_validate(self._draft), editable=True)
+                except ValueError:  # an edit left the draft invalid: nothing to draw until it is fixed
+                    pass
+
+    def detach(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            if self.client is not None and self.client.client_id == client.client_id:
+                self.client = None
+                self._handles = []
+                if self._playback is not None:
+                    self._playback.nodes = {}
+                self.used_s = time.monotonic()
 
     def _draw_vehicle(self, mission: Mission, scenario: Scenario) -> dict[str, Any]:
         """The run's moving nodes; their handles are updated in place every frame."""
-        assert self.server is not None
-        scene = self.server.scene
+        assert self.client is not None
+        scene = self.client.scene
         verts, faces = torpedo_mesh(float(mission.vehicle.length_m))
         nodes: dict[str, Any] = {}
-        with self.server.atomic():
+        with self.client.atomic():
             nodes["vehicle"] = scene.add_frame(
                 "/run/vehicle", show_axes=False, position=enu(mission.start.position_m)
             )
@@ -544,41 +574,40 @@ class LiveView:
                 )
         return nodes
 
-    def _tick_forever(self) -> None:
-        next_tick = time.perf_counter()
-        while not self._stop.is_set():
-            next_tick += TICK_S
-            try:
-                with self._lock:
-                    p = self._playback
-                    if p is not None and p.playing and self.server is not None:
-                        if p.t_s >= p.duration_s:
-                            p.playing = False
-                        else:
-                            p.t_s = min(p.t_s + p.speed * TICK_S, p.duration_s)
-                            self._render(p)
-            except Exception:  # a bad frame must not end the live view
-                log.exception("live view frame failed")
-            delay = next_tick - time.perf_counter()
-            if delay > 0:
-                self._stop.wait(delay)
-            else:
-                next_tick = time.perf_counter()
+    def tick(self) -> None:
+        """One frame of the tick thread: a replay moves on by ``speed`` x TICK_S, a live run's view
+        to where the flight is."""
+        with self._lock:
+            p = self._playback
+            if p is None:
+                return
+            if p.live is not None:
+                p.table = p.live.table
+                if p.live.t_s != p.t_s:
+                    p.t_s = p.live.t_s
+                    self._render(p)
+            elif p.playing:
+                if p.t_s >= p.duration_s:
+                    p.playing = False
+                else:
+                    p.t_s = min(p.t_s + p.speed * TICK_S, p.duration_s)
+                    self._render(p)
 
     def _render(self, p: _Playback, rewind: bool = False) -> None:
         """Send the scene at ``p.t_s`` (one atomic batch of small updates)."""
-        server = self.server
-        assert server is not None
+        client = self.client
+        if client is None or not p.nodes:
+            return
         t = p.table
         row = max(int(np.searchsorted(t[:, _COL["t_s"]], p.t_s, side="right")) - 1, 0)
         north, east, yaw = _pose_at(t, row, p.t_s)
-        with server.atomic():
+        with client.atomic():
             vehicle = p.nodes["vehicle"]
             vehicle.position = enu((north, east))
             vehicle.wxyz = yaw_quaternion(yaw)
             self._render_trail(p, row, rewind)
             self._render_pings(p)
-            self._render_grid(p)
+            self._render_grid(p, rewind)
             self._render_target(p, row)
             self._render_moving_obstacles(p)
             self._render_current(p)
@@ -594,7 +623,7 @@ class LiveView:
             self._draw_current(p.mission, p.t_s, p.scenario, p.current_scale)
 
     def _render_trail(self, p: _Playback, row: int, rewind: bool) -> None:
-        assert self.server is not None
+        assert self.client is not None
         if rewind or row < p.trail_rows:
             for handle in p.trail:
                 handle.remove()
@@ -609,7 +638,7 @@ class LiveView:
                 p.trail[chunk].points = segments
             else:
                 p.trail.append(
-                    self.server.scene.add_line_segments(
+                    self.client.scene.add_line_segments(
                         f"/run/trail/{chunk}", segments, (255, 80, 0), thickness=0.25
                     )
                 )
@@ -621,7 +650,7 @@ class LiveView:
         if upto == p.pings_shown:
             return
         p.pings_shown = upto
-        recent = pings[max(upto - PINGS_SHOWN, 0) : upto]
+        recent = np.asarray(pings[max(upto - PINGS_SHOWN, 0) : upto], dtype=np.float32)
         points, _ = ping_returns(recent)
         colours = ping_colours(recent)
         if len(points) == 0:
@@ -637,9 +666,11 @@ class LiveView:
                 [[[0.0, 0.0, 0.2], [reach * math.cos(beam), -reach * math.sin(beam), 0.2]]], np.float32
             )
 
-    def _render_grid(self, p: _Playback) -> None:
-        assert self.server is not None
+    def _render_grid(self, p: _Playback, rewind: bool = False) -> None:
+        assert self.client is not None
         changed = p.grid.advance_to(p.t_s)
+        if rewind and p.live is not None:  # a live grid only moves on: redraw every cell it has
+            changed = np.union1d(changed, np.flatnonzero((p.grid.occupied != 0) | (p.grid.empty != 0)))
         if changed.size == 0:
             return
         rows, cols = p.replay.grid_shape
@@ -653,7 +684,7 @@ class LiveView:
             emp = empty[i0 : i0 + TILE_CELLS, j0 : j0 + TILE_CELLS]
             h, w = occ.shape
             centre = enu((origin_n + (i0 + h / 2.0) * cell, origin_e + (j0 + w / 2.0) * cell), -0.3)
-            self.server.scene.add_image(
+            self.client.scene.add_image(
                 f"/run/grid/{ti}_{tj}",
                 grid_tile_rgba(occ, emp),
                 w * cell,
@@ -687,6 +718,152 @@ class LiveView:
             if key.startswith("obstacle_"):
                 k = int(key.removeprefix("obstacle_"))
                 handle.position = enu(circles[k, 0:2] + p.t_s * circles[k, 3:5])
+
+
+class LiveView:
+    """The live view: one viser server on loopback, and a ``LiveSession`` per viewer.
+
+    A browser tab asks for a session (``POST /api/live/sessions``) and opens viser's page with its
+    websocket at ``/viser?session=ID``; the app's relay checks the origin and token and connects to
+    viser at ``/<secret>/<ID>``, where the secret is drawn at start and never leaves the process.
+    A viser client that connects without it (anything else on the machine that finds the port) is
+    closed before it is given a scene: all drawing is per client, into the client of its session.
+    """
+
+    def __init__(self) -> None:
+        self.server: viser.ViserServer | None = None
+        self.port = 0
+        self._secret = secrets.token_urlsafe(24)
+        self._sessions: dict[str, LiveSession] = {DEFAULT_SESSION: LiveSession(DEFAULT_SESSION)}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # ---- lifecycle --------------------------------------------------------------------------------
+    def start(self) -> None:
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner with its port: not for users
+            server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False, label="AUV Mission Studio")
+        server.gui.configure_theme(
+            control_width="small",
+            show_share_button=False,
+            show_logo=False,
+            dark_mode=False,
+            brand_color=(20, 90, 160),
+        )
+        server.gui.set_panel_label("AUV Mission Studio")
+        server.gui.main_panel.dock_right()
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+        self.server = server
+        self.port = server.get_port()
+        self._thread = threading.Thread(target=self._tick_forever, name="auv-studio-live-view", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        if self.server is not None:
+            with contextlib.redirect_stdout(io.StringIO()):  # viser prints "Server stopped"
+                self.server.stop()
+
+    # ---- sessions ---------------------------------------------------------------------------------
+    def upstream_path(self, session_id: str) -> str:
+        """Where the relay connects to viser for ``session_id`` (secret included)."""
+        return f"/{self._secret}/{session_id}"
+
+    def create_session(self) -> LiveSession | None:
+        """A new session, or None when MAX_SESSIONS are in use by open tabs."""
+        with self._lock:
+            if len(self._sessions) >= MAX_SESSIONS:
+                idle = [x for x in self._sessions.values() if x.client is None and x.id != DEFAULT_SESSION]
+                if not idle:
+                    return None
+                del self._sessions[min(idle, key=lambda x: x.used_s).id]
+            session = LiveSession(secrets.token_urlsafe(12))
+            self._sessions[session.id] = session
+            return session
+
+    def session(self, session_id: str | None) -> LiveSession | None:
+        with self._lock:
+            found = self._sessions.get(session_id or DEFAULT_SESSION)
+        if found is not None:
+            found.used_s = time.monotonic()
+        return found
+
+    def sessions(self) -> list[dict[str, Any]]:
+        with self._lock:
+            sessions = list(self._sessions.values())
+        return [session.state() for session in sessions]
+
+    def state(self) -> dict[str, Any]:
+        """The default session's state (API calls that name no session)."""
+        return self._sessions[DEFAULT_SESSION].state()
+
+    # ---- viser's clients --------------------------------------------------------------------------
+    def _connection_path(self, client_id: int) -> str | None:
+        """The path a viser client's websocket asked for. viser 1.1.1 keeps the connection, with
+        its request, by client id (a private table: the locked version is the one tested)."""
+        assert self.server is not None
+        connection = self.server._websock_server._live_connections.get(client_id)  # noqa: SLF001
+        request = getattr(connection, "request", None)
+        return None if request is None else str(request.path)
+
+    async def _on_connect(self, client: viser.ClientHandle) -> None:
+        path = self._connection_path(client.client_id) or ""
+        secret, _, session_id = path.lstrip("/").partition("/")
+        session = self.session(session_id) if secrets.compare_digest(secret, self._secret) else None
+        if session is None:
+            log.warning("a viser client connected without the relay's secret: closed")
+            assert self.server is not None
+            connection = self.server._websock_server._live_connections.get(client.client_id)  # noqa: SLF001
+            if connection is not None:
+                await connection.close(1008)
+            return
+        await asyncio.to_thread(session.attach, client)
+
+    async def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            sessions = list(self._sessions.values())
+        for session in sessions:
+            session.detach(client)
+
+    def _tick_forever(self) -> None:
+        next_tick = time.perf_counter()
+        while not self._stop.is_set():
+            next_tick += TICK_S
+            with self._lock:
+                sessions = list(self._sessions.values())
+            for session in sessions:
+                try:
+                    session.tick()
+                except Exception:  # a bad frame must not end the live view
+                    log.exception("live view frame failed (session %s)", session.id)
+            delay = next_tick - time.perf_counter()
+            if delay > 0:
+                self._stop.wait(delay)
+            else:
+                next_tick = time.perf_counter()
+
+
+def mission_bounds_m(mission: Mission) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """South-west and north-east corners (north, east) of what the mission draws: start, route,
+    walls, obstacles and the target's track."""
+    points: list[Any] = [mission.start.position_m, *(mission.route.waypoints_m or [])]
+    for wall in mission.environment.walls:
+        points += list(wall.points_m)
+    for obstacle in mission.environment.obstacles:
+        if obstacle.shape == "circle":
+            r = obstacle.radius_m
+            points += [[obstacle.center_m[0] - r, obstacle.center_m[1] - r],
+                       [obstacle.center_m[0] + r, obstacle.center_m[1] + r]]
+        else:
+            points += list(obstacle.points_m)
+    target = getattr(mission.task, "target", None)
+    if target is not None:
+        points += [sample.position_m for sample in target.track]
+    ne = np.asarray(points, dtype=np.float64)
+    return ne.min(axis=0), ne.max(axis=0)
 
 
 def _pose_at(table: NDArray[np.float64], row: int, t_s: float) -> tuple[float, float, float]:

@@ -17,7 +17,7 @@ import json
 import os
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from datetime import UTC, datetime
 from typing import Any
@@ -35,6 +35,7 @@ from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, training_seeds
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
+from planner.sim_result import SimProgress
 from planner.simulator import simulate
 from server.comparison import fly_seeds
 from server.replay import GRID_EVERY_STEPS, GridRecorder, encode_replay
@@ -42,6 +43,8 @@ from server.replay import GRID_EVERY_STEPS, GridRecorder, encode_replay
 __all__ = [
     "prepare_worker",
     "fly_run",
+    "fly_scenario",
+    "run_scenario",
     "optimise_chunk",
     "fly_sweep_batch",
     "optimisation_provenance",
@@ -110,17 +113,34 @@ def decode_table(blob: bytes) -> NDArray[np.float64]:
 def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None) -> dict[str, Any]:
     """Fly one run; ``{"metrics", "summary": {"steps", "wall_time_s"}, "trajectory": npz bytes,
     "replay": npz bytes}`` (the replay: raw pings and the grid as it grew, see ``server.replay``)."""
-    scenario = compile_mission(
-        _mission(mission_json), planner_kind=planner, seed=seed, rules=_rules(rules_json)
-    )
+    return fly_scenario(run_scenario(mission_json, planner, seed, rules_json))
+
+
+def run_scenario(mission_json: str, planner: str, seed: int, rules_json: str | None) -> Scenario:
+    """The scenario a stored run flies: its mission compiled with its planner, seed and rule set."""
+    return compile_mission(_mission(mission_json), planner_kind=planner, seed=seed, rules=_rules(rules_json))
+
+
+def fly_scenario(scenario: Scenario,
+                 watch: Callable[[SimProgress, GridRecorder], bool] | None = None) -> dict[str, Any]:
+    """What ``fly_run`` returns, for a compiled scenario: the one way a run is flown (a worker's run
+    and a live run, ``server.live_runs``). ``watch`` sees every frame (``GRID_EVERY_STEPS`` steps)
+    with the grid recorder that has just taken it, and stops the run by returning False; it never
+    changes the run."""
     recorder = GridRecorder(scenario.sim.dt_s)
+
+    def frame(progress: SimProgress) -> bool:
+        recorder(progress)
+        return True if watch is None else watch(progress, recorder)
+
     started = time.perf_counter()
     result = simulate(scenario, rngs=[np.random.default_rng(scenario.sim.seed)], record_pings=True,
-                      on_frame=recorder, chunk_steps=GRID_EVERY_STEPS)
+                      on_frame=frame, chunk_steps=GRID_EVERY_STEPS)
     wall_s = time.perf_counter() - started
     return {
         "metrics": compute_metrics(result, 0),
-        "summary": {"steps": int(result.n_rows[0] - 1), "wall_time_s": round(wall_s, 3)},
+        "summary": {"steps": int(result.n_rows[0] - 1), "wall_time_s": round(wall_s, 3),
+                    "stopped": bool(result.stopped)},
         "trajectory": encode_table(trajectory_table(result, 0)),
         "replay": encode_replay(result, recorder),
     }

@@ -18,7 +18,7 @@ from functools import lru_cache
 from typing import Annotated, Any, Literal
 from urllib.parse import urlsplit
 
-from fastapi import APIRouter, Response, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Query, Response, WebSocket, WebSocketDisconnect
 from pydantic import BaseModel, Field
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
@@ -27,7 +27,16 @@ from missions.schema import Mission
 from server.api_errors import ApiError, error_responses, problem
 from server.api_models import Id, MissionChoice, StrictBody
 from server.dependencies import Studio, StudioDep
-from server.live_view import VISER_PAGE, EditMode, LiveView, speed_value
+from server.live_view import (
+    DEFAULT_SESSION,
+    MAX_SESSIONS,
+    SESSION_ID_PATTERN,
+    VISER_PAGE,
+    EditMode,
+    LiveSession,
+    LiveView,
+    speed_value,
+)
 from server.mission_refs import resolve_mission
 from server.replay import decode_replay
 from server.worker_tasks import decode_table
@@ -65,6 +74,7 @@ class CompareRequest(StrictBody):
 
 
 class LiveState(BaseModel):
+    id: str = Field(description="the session (a viewer's scene)")
     mode: str
     mission_name: str | None
     draft_revision: int
@@ -75,7 +85,32 @@ class LiveState(BaseModel):
     speed: float | str | None
     frames_sent: int
     compare_run_ids: list[str]
-    clients: int
+    live: bool = Field(description="the run shown is flying now (a live run), not a replay")
+    clients: int = Field(description="browser tabs showing this session's scene (0 or 1)")
+
+
+class SessionSummary(BaseModel):
+    id: str
+    mission_name: str | None
+    run_id: str | None
+    mode: str
+
+
+class SessionList(BaseModel):
+    sessions: list[SessionSummary]
+
+
+class NewSession(BaseModel):
+    id: str
+    viser_socket: str = Field(description="the websocket path viser's page at /viser/ connects to "
+                                          "(its ?websocket= parameter, on this origin)")
+
+
+SessionParam = Annotated[
+    str | None,
+    Query(pattern=SESSION_ID_PATTERN, description="the viewer's session (POST /api/live/sessions); "
+          f"default: the shared {DEFAULT_SESSION!r} one"),
+]
 
 
 class Draft(BaseModel):
@@ -88,6 +123,41 @@ def _live(studio: Studio) -> LiveView:
     if studio.live is None:
         raise ApiError(409, "this studio runs without the live view")
     return studio.live
+
+
+def _session(studio: Studio, session_id: str | None) -> LiveSession:
+    session = _live(studio).session(session_id)
+    if session is None:
+        raise ApiError(404, f"no live session {session_id} (they end when the service restarts): "
+                       "POST /api/live/sessions for a new one")
+    return session
+
+
+@router.post(
+    "/api/live/sessions",
+    status_code=201,
+    response_model=NewSession,
+    responses=error_responses(401, 409, 429),
+    summary="A scene of its own for one viewer (a browser tab)",
+)
+async def new_session(studio: StudioDep) -> NewSession:
+    session = _live(studio).create_session()
+    if session is None:
+        raise ApiError(429, f"{MAX_SESSIONS} live sessions have a tab open; close one and retry",
+                       headers={"Retry-After": "5"})
+    return NewSession(id=session.id, viser_socket=f"/viser?session={session.id}")
+
+
+@router.get(
+    "/api/live/sessions",
+    response_model=SessionList,
+    responses=error_responses(409),
+    summary="The viewers' sessions and what each shows",
+)
+async def list_sessions(studio: StudioDep) -> SessionList:
+    fields = ("id", "mission_name", "run_id", "mode")
+    return SessionList(sessions=[SessionSummary(**{k: state[k] for k in fields})
+                                 for state in _live(studio).sessions()])
 
 
 @lru_cache(maxsize=1)
@@ -105,8 +175,8 @@ async def viser_page() -> Response:
 @router.get(
     "/api/live", response_model=LiveState, responses=error_responses(409), summary="The live view's state"
 )
-async def live_state(studio: StudioDep) -> LiveState:
-    return LiveState(**_live(studio).state())
+async def live_state(studio: StudioDep, session: SessionParam = None) -> LiveState:
+    return LiveState(**_session(studio, session).state())
 
 
 @router.post(
@@ -115,8 +185,8 @@ async def live_state(studio: StudioDep) -> LiveState:
     responses=error_responses(401, 409, 413, 422),
     summary="Show a mission in 3-D for editing (its draft starts a new revision)",
 )
-async def show(body: ShowRequest, studio: StudioDep) -> LiveState:
-    live = _live(studio)
+async def show(body: ShowRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
     ref = resolve_mission(
         studio.store, body.mission_id, body.mission, "mission_id" if body.mission_id else "mission"
     )
@@ -130,8 +200,8 @@ async def show(body: ShowRequest, studio: StudioDep) -> LiveState:
     responses=error_responses(409),
     summary="The mission as edited in 3-D (revision grows with every edit)",
 )
-async def draft(studio: StudioDep) -> Draft:
-    revision, mission, edited_in_3d = _live(studio).draft()
+async def draft(studio: StudioDep, session: SessionParam = None) -> Draft:
+    revision, mission, edited_in_3d = _session(studio, session).draft()
     return Draft(revision=revision, mission=mission, edited_in_3d=edited_in_3d)
 
 
@@ -141,8 +211,8 @@ async def draft(studio: StudioDep) -> Draft:
     responses=error_responses(401, 409, 422),
     summary="What a click in the 3-D view does",
 )
-async def set_mode(body: ModeRequest, studio: StudioDep) -> LiveState:
-    live = _live(studio)
+async def set_mode(body: ModeRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
     live.set_mode(body.mode)
     return LiveState(**live.state())
 
@@ -162,8 +232,8 @@ def _finished_run(studio: Studio, run_id: str, path: str) -> tuple[Any, Any, Mis
     responses=error_responses(401, 409, 422),
     summary="Replay a finished run from its start at 1x, 10x or as fast as frames go",
 )
-async def play(body: PlayRequest, studio: StudioDep) -> LiveState:
-    live = _live(studio)
+async def play(body: PlayRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
     table, replay, mission, _ = _finished_run(studio, body.run_id, "run_id")
     live.play(body.run_id, table, replay, mission, speed_value(body.speed))
     return LiveState(**live.state())
@@ -175,10 +245,13 @@ async def play(body: PlayRequest, studio: StudioDep) -> LiveState:
     responses=error_responses(401, 409, 422),
     summary="Pause, resume, change speed or seek the replay",
 )
-async def control(body: ControlRequest, studio: StudioDep) -> LiveState:
-    live = _live(studio)
+async def control(body: ControlRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
     if live.state()["run_id"] is None:
         raise ApiError(409, "nothing is playing: POST /api/live/play first")
+    if live.state()["live"]:
+        raise ApiError(409, "a live run is shown: pause, resume or stop it at /api/runs/{id}/pause, "
+                       "/resume, /stop")
     live.control(
         playing=body.playing, speed=None if body.speed is None else speed_value(body.speed), t_s=body.t_s
     )
@@ -191,8 +264,8 @@ async def control(body: ControlRequest, studio: StudioDep) -> LiveState:
     responses=error_responses(401, 409, 422),
     summary="Overlay several runs' trajectories (on the first run's mission)",
 )
-async def compare(body: CompareRequest, studio: StudioDep) -> LiveState:
-    live = _live(studio)
+async def compare(body: CompareRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
     runs = []
     mission: Mission | None = None
     for k, run_id in enumerate(body.run_ids):
@@ -223,17 +296,19 @@ async def relay(websocket: WebSocket) -> None:
     """Bytes both ways between the browser and the loopback viser server."""
     studio: Studio = websocket.app.state.studio
     protocol = next((p for p in websocket.scope.get("subprotocols", []) if p.startswith("viser-v")), None)
+    session_id = websocket.query_params.get("session") or DEFAULT_SESSION
     if (
         studio.live is None
         or protocol is None
         or not _same_origin(websocket)
         or not _token_ok(websocket, studio.settings.token)
+        or studio.live.session(session_id) is None
     ):
         await websocket.close(code=1008)
         return
     try:
         upstream = await connect(
-            f"ws://127.0.0.1:{studio.live.port}",
+            f"ws://127.0.0.1:{studio.live.port}{studio.live.upstream_path(session_id)}",
             subprotocols=[protocol],  # type: ignore[list-item]
             max_size=None,
             compression=None,

@@ -33,6 +33,15 @@ def decode_frame(frame: bytes) -> list[dict[str, Any]]:
     return messages
 
 
+def hello(ws: Any) -> None:
+    """What a browser's viser client sends first, its camera: viser counts a client as connected (and
+    the studio binds it to its session's scene) from then on."""
+    ws.send_bytes(msgspec.msgpack.encode({
+        "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.0, 0.0, 50.0], "fov": 1.0,
+        "near": 0.01, "far": 1000.0, "image_height": 480, "image_width": 640, "look_at": [0.0, 0.0, 0.0],
+        "up_direction": [0.0, 0.0, 1.0]}))
+
+
 def _finished_run(client: TestClient, doc: dict[str, Any]) -> str:
     run_id = str(client.post("/api/runs", json={"mission": doc, "seed": 2}).json()["id"])
     assert wait_until_over(client, f"/api/runs/{run_id}")["status"] == "succeeded"
@@ -65,6 +74,7 @@ def test_a_played_run_streams_scene_updates_through_the_app(client: TestClient) 
     run_id = _finished_run(client, doc)
     with client.websocket_connect("/viser", subprotocols=[PROTOCOL]) as ws:
         assert ws.accepted_subprotocol == PROTOCOL
+        hello(ws)
         state = client.post("/api/live/play", json={"run_id": run_id, "speed": 10}).json()
         assert state["run_id"] == run_id and state["playing"] and state["speed"] == 10
         # 40 s of mission at 10x: frames for 4 s; read those of the first 30 s of mission time
@@ -108,6 +118,7 @@ def test_compare_overlays_runs(client: TestClient) -> None:
     ]
     wait_until_over(client, f"/api/runs/{runs[1]}")
     with client.websocket_connect("/viser", subprotocols=[PROTOCOL]) as ws:
+        hello(ws)
         state = client.post("/api/live/compare", json={"run_ids": runs}).json()
         assert state["compare_run_ids"] == runs and state["run_id"] is None
         messages = _collect(ws, lambda m: {"/compare/0", "/compare/1"} <= {x.get("name") for x in m})
@@ -130,7 +141,7 @@ def test_edits_in_3d_come_back_as_a_draft(client: TestClient) -> None:
     shown = client.post("/api/live/show", json={"mission": doc}).json()
     draft = client.get("/api/live/draft").json()
     assert draft["revision"] == shown["draft_revision"] and not draft["edited_in_3d"]
-    live = client.app.state.studio.live  # type: ignore[attr-defined]
+    live = client.app.state.studio.live.session(None)  # type: ignore[attr-defined]
     # drag waypoint 0 to (east 12, north 34): the view is x east, y north
     live._dragged(("waypoint", 0), _Control((12.0, 34.0, 0.0)), None)
     draft = client.get("/api/live/draft").json()
