@@ -84,7 +84,7 @@ class LiveSource:
     table_rows: NDArray[np.float64]
     grid: LiveGrid
     grid_layout: NDArray[np.float64]
-    n_rows: int = 1
+    n_rows: int = 0  # none until the first frame
     ping_rows: NDArray[np.float64] | None = None
     n_pings: int = 0
 
@@ -104,7 +104,7 @@ class LiveSource:
 
     @property
     def t_s(self) -> float:
-        return float(self.table_rows[self.n_rows - 1, _COL["t_s"]])
+        return float(self.table_rows[self.n_rows - 1, _COL["t_s"]]) if self.n_rows else 0.0
 
 
 class Subscriber:
@@ -140,7 +140,7 @@ class Subscriber:
 @dataclass
 class _Clock:
     """Mission time against wall time: ``origin_s`` is the wall time at which mission time 0 would
-    have been, at the current speed (moved on a pause and on a change of speed)."""
+    have been at its speed (moved on by a pause)."""
 
     speed: float
     origin_s: float = field(default_factory=time.monotonic)
@@ -148,15 +148,13 @@ class _Clock:
     def due_in_s(self, t_s: float) -> float:
         return 0.0 if math.isinf(self.speed) else self.origin_s + t_s / self.speed - time.monotonic()
 
-    def rebase(self, t_s: float, speed: float | None = None) -> None:
-        if speed is not None:
-            self.speed = speed
+    def rebase(self, t_s: float) -> None:
         self.origin_s = time.monotonic() - (0.0 if math.isinf(self.speed) else t_s / self.speed)
 
 
 class LiveRun:
-    """One live run: ``start()`` flies it in a thread; ``pause``, ``resume``, ``stop``, ``set_speed``
-    from any thread; ``subscribe`` for its events. ``on_end(run_id, outcome | None, error | None)`` is
+    """One live run: ``start()`` flies it in a thread; ``pause``, ``resume``, ``stop`` from any
+    thread; ``subscribe`` for its events. ``on_end(run_id, outcome | None, error | None)`` is
     called in the flight's thread when it is over (``outcome``: what ``fly_scenario`` returns)."""
 
     def __init__(self, run_id: str, scenario: Scenario, speed: float,
@@ -207,11 +205,6 @@ class LiveRun:
     def stop(self) -> None:
         with self._cond:
             self.stopping = True
-            self._cond.notify_all()
-
-    def set_speed(self, speed: float) -> None:
-        with self._cond:
-            self._clock.rebase(self.source.t_s, speed)
             self._cond.notify_all()
 
     def join(self, timeout_s: float | None = None) -> None:
@@ -284,7 +277,8 @@ class LiveRun:
 
     def _step_event(self, progress: SimProgress) -> dict[str, Any]:
         row = self.source.table[-1]
-        if time.monotonic() - self._metrics_at >= METRICS_EVERY_S:
+        last = progress.step >= progress.n_steps or bool(np.all(progress.done))
+        if last or time.monotonic() - self._metrics_at >= METRICS_EVERY_S:
             self._metrics = self._metrics_so_far(progress)
             self._metrics_at = time.monotonic()
 
@@ -320,7 +314,7 @@ class LiveRun:
                 delay = self._clock.due_in_s(t_s)
                 if delay <= 0.0:
                     break
-                self._cond.wait(delay)  # a pause, stop or change of speed wakes it
+                self._cond.wait(delay)  # a pause or stop wakes it
             return not self.stopping
 
 

@@ -104,6 +104,9 @@ class _Playback:
 
     @property
     def duration_s(self) -> float:
+        """A replay's length; a live run's time flown so far."""
+        if self.live is not None:
+            return self.live.t_s
         return float(self.table[-1, _COL["t_s"]])
 
 
@@ -449,7 +452,7 @@ class LiveSession:
         p.nodes = self._draw_vehicle(p.mission, p.scenario)
         p.current_scale = self._draw_current(p.mission, 0.0, p.scenario)
         self._set_camera(p.mission, around_start_m=3.0 * p.scenario.sonar.range_m)
-        if p.t_s > 0.0 or p.live is not None:
+        if p.t_s > 0.0 or (p.live is not None and p.live.n_rows > 0):
             self._render(p, rewind=True)
 
     def control(
@@ -582,6 +585,8 @@ class LiveSession:
             if p is None:
                 return
             if p.live is not None:
+                if p.live.n_rows == 0:  # nothing flown yet
+                    return
                 p.table = p.live.table
                 if p.live.t_s != p.t_s:
                     p.t_s = p.live.t_s

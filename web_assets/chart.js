@@ -71,6 +71,10 @@ class MissionChart {
 
   setTracks(tracks) { this.tracks = tracks; this.draw(); }
   setTime(tS) { this.tS = tS; this.draw(); }
+  setLive(point, headingDeg) {  // a live run's track as its events come ([] to start, null to end)
+    if (point === null) { this.live = null; } else { this.live = this.live || []; this.live.push(point); this.liveHeading = headingDeg; }
+    this.draw();
+  }
 
   points() {  // everything placed, for fitting the view
     const d = this.doc, pts = [d.start.position_m, ...((d.route && d.route.waypoints_m) || [])];
@@ -171,7 +175,7 @@ class MissionChart {
     this.canvas.dataset.tiles = String(this.drawTiles());
     if (this.frame) { this.drawGraticule(); } else { this.drawMetreGrid(); }
     this.canvas.dataset.geodetic = String(Boolean(this.frame));
-    this.drawCurrent(); this.drawEnvironment(); this.drawTask(); this.drawRoute(); this.drawTracks();
+    this.drawCurrent(); this.drawEnvironment(); this.drawTask(); this.drawRoute(); this.drawTracks(); this.drawLive();
     this.drawScaleBar(); this.drawNorthArrow(); this.drawReadout();
   }
 
@@ -345,6 +349,13 @@ class MissionChart {
       if (k === 0) { this.drawCurrentAtVehicle(s, i, pts[i]); }
       if (this.tracks.length > 1) { this.label(track.label, 6, 44 + 14 * k, colour); }
     });
+  }
+
+  drawLive() {  // the live run flown so far
+    this.canvas.dataset.live = String(this.live ? this.live.length : 0);
+    if (!this.live || this.live.length === 0) { return; }
+    this.line(this.live, CHART.track[0], 2);
+    this.vehicle(this.live[this.live.length - 1], (this.liveHeading || 0) * DEG, CHART.track[0]);
   }
 
   vehicleOutline(p, yaw, colour) {  // where the vehicle believes it is: the same triangle, hollow

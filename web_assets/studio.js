@@ -93,6 +93,20 @@ function jsonPathOf(fieldPath) {  // environment.current.velocity_mps.0 -> envir
   return fieldPath.replace(/\.(\d+)/g, "[$1]");
 }
 
+function live(path) {  // an /api/live URL of this tab's own scene (its session)
+  return S.session ? `${path}${path.includes("?") ? "&" : "?"}session=${encodeURIComponent(S.session)}` : path;
+}
+
+async function openSession() {  // a 3-D scene of this tab's own: viser's page, its socket on the session
+  const r = await api("POST", "/api/live/sessions");
+  if (!r.ok) { say(`no 3-D view: ${r.data && r.data.detail}`, true); return; }
+  S.session = r.data.id;
+  const socket = new URL(r.data.viser_socket, window.location.href);
+  socket.protocol = socket.protocol === "https:" ? "wss:" : "ws:";
+  $("view3d").src = "/viser/?websocket=" + encodeURIComponent(socket.href);
+  if (S.doc) { await showIn3d(); }
+}
+
 async function api(method, url, body, headers = {}) {  // body: JSON data, or a File/Blob sent as it is
   const init = { method, headers: { ...headers } };
   if (body instanceof Blob) { init.body = body; init.headers["content-type"] = "application/octet-stream"; }
@@ -364,16 +378,17 @@ async function validateAndShow() {
 }
 
 async function showIn3d() {
+  if (S.liveRun) { return; }  // the 3-D view follows the live run until it ends
   S.showing = (S.showing || 0) + 1;
   try {
-    const r = await api("POST", "/api/live/show", { mission: S.doc });
+    const r = await api("POST", live("/api/live/show"), { mission: S.doc });
     if (r.ok) { S.shownRevision = Math.max(S.shownRevision, r.data.draft_revision); }
   } finally { S.showing -= 1; }
 }
 
 async function pollDraft() {  // edits made in the 3-D view come back as a new draft revision
   if (!S.doc || S.showing) { return; }
-  const r = await api("GET", "/api/live/draft");
+  const r = await api("GET", live("/api/live/draft"));
   if (r.ok && r.data.mission && r.data.edited_in_3d && r.data.revision > S.shownRevision && !S.showing) {
     S.shownRevision = r.data.revision;
     S.doc = r.data.mission;
@@ -412,11 +427,13 @@ async function run() {
   const body = { planner: $("planner").value, seed: Number($("seed").value) };
   if ($("rules").value) { body.rules_id = $("rules").value; }
   if (S.missionId && !S.dirty) { body.mission_id = S.missionId; } else { body.mission = S.doc; }
+  if ($("live").checked) { body.live = true; body.speed = speedValue(); body.session_id = S.session; }
   const r = await api("POST", "/api/runs", body);
   if (!r.ok) {
     const detail = Array.isArray(r.data.detail) ? r.data.detail.map((e) => `${e.path}: ${e.message}`).join("; ") : r.data.detail;
     $("run-status").textContent = `refused: ${detail}`; return;
   }
+  if (body.live) { watchLive(r.data.id); return; }
   $("run-status").textContent = "queued";
   let status = r.data;
   while (status.status === "queued" || status.status === "running") {
@@ -434,13 +451,48 @@ async function run() {
   await openRun(status.id);
 }
 
+function headlineOf(m) {
+  if (!m) { return ""; }
+  if (m.wall_distance_rmse_m !== null && m.wall_distance_rmse_m !== undefined) { return `wall RMSE ${m.wall_distance_rmse_m.toFixed(2)} m`; }
+  if (m.target_band_frac !== null && m.target_band_frac !== undefined) { return `target band ${(100 * m.target_band_frac).toFixed(0)} %`; }
+  return m.path_length_m !== undefined ? `path ${m.path_length_m.toFixed(0)} m` : "";
+}
+
+function watchLive(runId) {  // a live run: its events as it flies (the 3-D view is the session's)
+  S.liveRun = runId; S.runId = null; S.playing = true;
+  $("play").disabled = false; $("play").textContent = "Pause"; $("stop").disabled = false;
+  $("scrub").disabled = true;
+  chart.setTracks([]); chart.setLive(null);
+  const events = new EventSource(`/api/runs/${runId}/events`);
+  events.addEventListener("step", (ev) => {
+    const d = JSON.parse(ev.data);
+    $("clock").textContent = `${d.t_s.toFixed(1)} s live`;
+    $("run-status").textContent = `live${d.paused ? " (paused)" : ""}: ${headlineOf(d.metrics)}`;
+    if (d.position_m[0] !== null) { chart.setLive(d.position_m, d.heading_deg); }
+  });
+  events.addEventListener("end", async (ev) => {
+    events.close();
+    const d = JSON.parse(ev.data);
+    S.liveRun = null; $("stop").disabled = true; $("play").disabled = true; chart.setLive(null);
+    $("run-status").textContent = d.status === "succeeded"
+      ? `${d.stopped ? "stopped" : "succeeded"}: ${headlineOf(d.metrics)}, ${d.metrics.collisions} collisions`
+      : `${d.status}: ${d.error || ""}`;
+    $("run-status").dataset.runId = runId;
+    await loadRuns();
+    if (d.status === "succeeded") {
+      const t = await api("GET", `/api/runs/${runId}/trajectory`);
+      S.table = t.data; drawRunPlots([{ label: runId, table: t.data }]); chart.setTracks([{ label: runId, table: t.data }]);
+    }
+  });
+}
+
 async function openRun(runId) {
   const t = await api("GET", `/api/runs/${runId}/trajectory`);
   S.runId = runId; S.table = t.data;
   drawRunPlots([{ label: runId, table: t.data }]);
   chart.setTracks([{ label: runId, table: t.data }]);
   $("export-track").disabled = !(S.doc && S.doc.origin);
-  await api("POST", "/api/live/play", { run_id: runId, speed: speedValue() });
+  await api("POST", live("/api/live/play"), { run_id: runId, speed: speedValue() });
   S.playing = true;
   $("play").disabled = false; $("play").textContent = "Pause";
   $("scrub").disabled = false;
@@ -510,13 +562,13 @@ async function compareChecked() {
   }
   drawRunPlots(entries);
   chart.setTracks(entries);
-  await api("POST", "/api/live/compare", { run_ids: ids });
+  await api("POST", live("/api/live/compare"), { run_ids: ids });
   S.playing = false;
 }
 
 async function pollLive() {
   if (!S.runId) { return; }
-  const r = await api("GET", "/api/live");
+  const r = await api("GET", live("/api/live"));
   if (!r.ok || r.data.run_id !== S.runId) { return; }
   S.playing = r.data.playing;
   $("play").textContent = r.data.playing ? "Pause" : "Play";
@@ -680,22 +732,29 @@ function wire() {
   document.querySelectorAll("#edit-tools button").forEach((b) => {
     b.onclick = async () => {
       document.querySelectorAll("#edit-tools button").forEach((x) => x.classList.toggle("active", x === b));
-      await api("POST", "/api/live/mode", { mode: b.dataset.mode });
+      await api("POST", live("/api/live/mode"), { mode: b.dataset.mode });
       if (S.doc && (!S.runId || !S.playing)) { await showIn3d(); }
     };
   });
+  $("stop").onclick = () => { if (S.liveRun) { api("POST", `/api/runs/${S.liveRun}/stop`); } };
   $("play").onclick = async () => {
-    const r = await api("POST", "/api/live/control", { playing: !S.playing });
+    if (S.liveRun) {
+      const r = await api("POST", `/api/runs/${S.liveRun}/${S.playing ? "pause" : "resume"}`);
+      if (r.ok) { S.playing = !r.data.live.paused; $("play").textContent = S.playing ? "Pause" : "Play"; }
+      return;
+    }
+    const r = await api("POST", live("/api/live/control"), { playing: !S.playing });
     if (r.ok) { S.playing = r.data.playing; $("play").textContent = S.playing ? "Pause" : "Play"; }
   };
-  $("speed").onchange = () => api("POST", "/api/live/control", { speed: speedValue() });
-  $("scrub").onchange = () => api("POST", "/api/live/control", { t_s: Number($("scrub").value) });
+  $("speed").onchange = () => api("POST", live("/api/live/control"), { speed: speedValue() });
+  $("scrub").onchange = () => api("POST", live("/api/live/control"), { t_s: Number($("scrub").value) });
   window.addEventListener("beforeunload", (ev) => { if (S.dirty) { ev.preventDefault(); ev.returnValue = ""; } });
   setInterval(pollDraft, 800);
   setInterval(pollLive, 500);
 }
 
 wire();
+openSession();
 loadSchema().then(() => { if (S.doc) { renderEditor(); } });
 api("GET", "/api/health").then((r) => { chart.tiles = Boolean(r.ok && r.data.tiles); chart.draw(); });
 loadLibrary().catch((e) => say(`cannot reach the studio API: ${e}`, true));

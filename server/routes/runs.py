@@ -25,7 +25,6 @@ from server.api_models import Id, LiveRunState, RunPage, RunRecord, RunRequest
 from server.compile_state import waiting_note
 from server.dependencies import Studio, StudioDep, refuse_if_busy
 from server.live_runs import MAX_LIVE_RUNS, LiveRun
-from server.live_view import speed_value
 from server.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
 from server.store import ACTIVE_STATUSES
@@ -131,7 +130,7 @@ async def _start_live_run(studio: Studio, body: RunRequest, ref: MissionRef, pla
         store.finish_run(run_id, "succeeded", metrics=outcome["metrics"], summary=outcome["summary"],
                          trajectory=outcome["trajectory"], replay=outcome["replay"])
 
-    run = LiveRun(row["id"], scenario, speed_value(body.speed), ended)
+    run = LiveRun(row["id"], scenario, math.inf if body.speed == "max" else float(body.speed), ended)
     studio.live_runs.add(run)
     if session is not None:
         session.watch(run.run_id, run.source, ref.mission, scenario)

@@ -74,9 +74,10 @@ def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> Non
     assert int(page.get_attribute("#plot-heading", "data-points") or 0) > 0.95 * run["steps"]
     assert int(page.get_attribute("#plot-distance", "data-points") or 0) > run["steps"] // 2
     # the 3-D view replays it: the scene advances and a client is connected through the app
+    session = page.evaluate("S.session")  # the tab's own scene
     deadline = time.monotonic() + 60
     while True:
-        live = service.http.get("/api/live").json()
+        live = service.http.get(f"/api/live?session={session}").json()
         if live["run_id"] == run_id and live["frames_sent"] > 20 and live["clients"] >= 1:
             break
         assert time.monotonic() < deadline, live

@@ -86,7 +86,7 @@ def test_viser_port_refuses_clients_that_bypass_the_relay(client: TestClient) ->
     port = client.app.state.studio.live.port  # type: ignore[attr-defined]
     for path in ("/", "/default", "/wrong-secret/default"):
         names: set[str] = set()
-        with connect(f"ws://127.0.0.1:{port}{path}", subprotocols=[PROTOCOL], max_size=None,  # type: ignore[list-item]
+        with connect(f"ws://127.0.0.1:{port}{path}", subprotocols=[PROTOCOL], max_size=None,
                      open_timeout=5) as ws:
             hello_bytes = _hello_bytes()
             ws.send(hello_bytes)
