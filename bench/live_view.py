@@ -5,7 +5,8 @@ Starts ``auv-studio serve`` in a subprocess, flies the canal example (650 s of m
 one websocket through the app's relay (``/viser``, as the browser does), then for ``--seconds`` each:
 
 - idle: the client connected, nothing playing (the baseline);
-- playing at 1x and at 10x (at 10x the grid gains new evidence ten times a second).
+- playing at 1x and at 10x (at 10x the grid gains new evidence ten times a second);
+- a live run of the canal at 10x shown in the same scene (flown by the service as it streams).
 
 "updates/s" counts the vehicle's pose updates the client received (one per rendered frame), "grid
 tiles/s" the grid images, "MB/s" the bytes; "server CPU" is the service process's user + system time
@@ -67,6 +68,11 @@ async def _run(studio: ServedStudio, run_id: str, seconds: float) -> None:
     async with connect(
         f"ws://127.0.0.1:{port}/viser", subprotocols=["viser-v1.1.1"], max_size=None, compression=None
     ) as ws:
+        # a browser's viser client sends its camera first: from then on viser (and the studio) count it
+        await ws.send(msgspec.msgpack.encode({
+            "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [0.0, 0.0, 50.0],
+            "fov": 1.0, "near": 0.01, "far": 1000.0, "image_height": 480, "image_width": 640,
+            "look_at": [0.0, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}))
         await asyncio.sleep(1.0)
         while True:  # drain the initial scene
             try:
@@ -81,6 +87,12 @@ async def _run(studio: ServedStudio, run_id: str, seconds: float) -> None:
             await asyncio.sleep(0.5)
             rate, tiles, mb, cpu = await _measure(ws, seconds, pid)
             print(f"{f'playing at {speed}x':<22}{rate:>11.1f}{tiles:>14.1f}{mb:>8.2f}{cpu:>14.1f}")
+        live = studio.api("POST", "/api/runs", {"mission": json.loads(CANAL.read_text()), "live": True,
+                                                "speed": 10, "session_id": "default"})
+        await asyncio.sleep(0.5)
+        rate, tiles, mb, cpu = await _measure(ws, seconds, pid)
+        print(f"{'live run at 10x':<22}{rate:>11.1f}{tiles:>14.1f}{mb:>8.2f}{cpu:>14.1f}")
+        studio.api("POST", f"/api/runs/{live['id']}/stop")
 
 
 def main() -> None:

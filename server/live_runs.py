@@ -85,6 +85,7 @@ class LiveSource:
     grid: LiveGrid
     grid_layout: NDArray[np.float64]
     n_rows: int = 0  # none until the first frame
+    speed: float = 1.0  # the flight's pace (inf: as fast as it flies)
     ping_rows: NDArray[np.float64] | None = None
     n_pings: int = 0
 
@@ -166,6 +167,7 @@ class LiveRun:
         self.source = LiveSource(
             np.full((scenario.sim.n_steps + 1, len(TRAJECTORY_COLUMNS)), np.nan), LiveGrid(*layout.shape),
             np.array([layout.origin_m[0], layout.origin_m[1], layout.cell_m, *layout.shape]))
+        self.source.speed = speed
         self._on_end = on_end
         self._clock = _Clock(speed)
         self._cond = threading.Condition()

@@ -33,7 +33,8 @@ import viser
 from numpy.typing import NDArray
 
 from missions.compile import compile_mission
-from missions.schema import Mission
+from missions.geodetic import GeoFrame
+from missions.schema import Mission, Origin
 from missions.trajectory_export import TRAJECTORY_COLUMNS
 from planner.current import sample_current_batch
 from planner.scenario import Scenario
@@ -51,15 +52,17 @@ from server.scene_geometry import (
     ping_returns,
     polyline_segments,
     torpedo_mesh,
+    view_aids,
     yaw_quaternion,
 )
 
-__all__ = ["LiveView", "LiveSession", "EditMode", "TICK_S", "MAX_SPEED", "speed_value", "VISER_PAGE",
-           "DEFAULT_SESSION", "MAX_SESSIONS", "SESSION_ID_PATTERN", "mission_bounds_m"]
+__all__ = ["LiveView", "LiveSession", "EditMode", "CameraView", "TICK_S", "MAX_SPEED", "speed_value",
+           "VISER_PAGE", "DEFAULT_SESSION", "MAX_SESSIONS", "SESSION_ID_PATTERN", "mission_bounds_m"]
 
 log = logging.getLogger("auv_studio.live")
 
 EditMode = Literal["view", "add_waypoint", "add_obstacle", "delete", "edit_walls"]
+CameraView = Literal["top", "orbit"]
 VISER_PAGE = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
 """viser's browser client (one self-contained page); the app serves it at ``/viser/``."""
 TICK_S = 0.05
@@ -67,6 +70,8 @@ DEFAULT_SESSION = "default"  # the scene of API calls that name no session
 MAX_SESSIONS = 32  # viewers' sessions kept at once (the least recently used one without a tab goes)
 SESSION_ID_PATTERN = r"^[A-Za-z0-9_-]{1,40}$"
 TOP_DOWN_HEIGHT_PER_M = 1.1  # camera height per metre of the mission's extent, looking down
+ORBIT_TILT_RAD = math.radians(50.0)  # the orbit view: looking this far down from the horizon
+GRID_LEGEND = "evidential grid: red occupied, blue empty, grey unknown"
 MAX_SPEED = 200.0  # "as fast as it goes": 10 s of mission per 50 ms frame
 TRAIL_CHUNK = 200
 CURRENT_EVERY_S = 2.0
@@ -129,6 +134,10 @@ class LiveSession:
         self._compare: list[str] = []
         self._compare_scene: tuple[Mission, list[tuple[str, str, NDArray[np.float64]]]] | None = None
         self._handles: list[Any] = []
+        self._origin: Origin | None = None  # of the mission shown: the cursor's lat/lon
+        self.follow = False  # the camera follows the vehicle of the run shown
+        self.view: CameraView = "top"
+        self._shown: Mission | None = None
 
     # ---- what the API reads -----------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -147,6 +156,8 @@ class LiveSession:
                 "frames_sent": 0 if p is None else p.frames_sent,
                 "compare_run_ids": list(self._compare),
                 "live": p is not None and p.live is not None,
+                "view": self.view,
+                "follow": self.follow,
                 "clients": 0 if self.client is None else 1,
             }
 
@@ -194,7 +205,10 @@ class LiveSession:
         hit = origin + s * direction
         north, east = float(hit[1]), float(hit[0])
         with self._lock:
-            if self._draft is None or self._playback is not None:
+            if self._mode == "view" or self._playback is not None or self._compare_scene is not None:
+                self._show_position(north, east)  # the clicked point's coordinates, local and on the globe
+                return
+            if self._draft is None:
                 return
             if self._mode == "add_waypoint":
                 route = self._draft.setdefault("route", {})
@@ -210,6 +224,18 @@ class LiveSession:
                 return
             self._edited()
             self._draw_mission(Mission.model_validate(self._draft), editable=True)
+
+    def _show_position(self, north_m: float, east_m: float) -> None:
+        if self.client is None:
+            return
+        text = f"N {north_m:.1f} m, E {east_m:.1f} m"
+        if self._origin is not None:
+            lat, lon = GeoFrame.from_origin(self._origin).point_to_geodetic((north_m, east_m))
+            text += f"  ({lat:.6f}, {lon:.6f})"
+        self.client.scene.add_label("/view/cursor", text, position=enu((north_m, east_m), -0.5),
+                                    anchor="bottom-left")
+        self.client.scene.add_icosphere("/view/cursor_mark", radius=0.5, color=(0, 0, 0),
+                                        position=enu((north_m, east_m), -0.1))
 
     def _move_waypoint(self, index: int, position: NDArray[np.float64]) -> None:
         with self._lock:
@@ -271,6 +297,8 @@ class LiveSession:
         self, mission: Mission, *, editable: bool, handles: bool = True, moving: bool = True
     ) -> None:
         """Draw the mission; ``moving=False`` leaves moving obstacles to the run being played."""
+        self._origin = mission.origin
+        self._shown = mission
         client = self.client
         if client is None:
             return
@@ -320,6 +348,8 @@ class LiveSession:
                 )
                 if editable and handles:
                     sphere.on_click(partial(self._clicked, "waypoint", k))
+                scene.add_label(f"/mission/waypoint_labels/{k}", f"WP {k}", position=enu(point, -1.5),
+                                anchor="bottom-center")
             scene.add_icosphere(
                 "/mission/start",
                 radius=1.0,
@@ -333,10 +363,29 @@ class LiveSession:
                     "/mission/target_track", polyline_segments(track, -0.02), (230, 120, 0), thickness=0.15
                 )
             self._draw_current(mission)
+            self._draw_view_aids(mission)
             if editable and handles:
                 self._add_edit_handles(mission)
             if handles:
                 self._set_camera(mission)
+
+    def _draw_view_aids(self, mission: Mission) -> None:
+        """A metre grid, a scale bar, a north arrow and the grid's colour legend (scene labels keep
+        their size on screen at any zoom)."""
+        assert self.client is not None
+        scene = self.client.scene
+        aids = view_aids(*mission_bounds_m(mission))
+        scene.add_grid("/view/grid", aids.grid_size_m, aids.grid_size_m, plane="xy",
+                       cell_size=aids.grid_cell_m, section_size=aids.grid_section_m,
+                       cell_color=(215, 222, 230), section_color=(160, 175, 190),
+                       fade_distance=4.0 * aids.grid_size_m, position=enu(aids.grid_centre_ne_m, 0.4))
+        scene.add_line_segments("/view/scale_bar", aids.scale_segments, (20, 20, 20), thickness=0.5)
+        scene.add_label("/view/scale_label", f"{aids.scale_m:g} m (grid {aids.grid_cell_m:g} m)",
+                        position=enu(aids.scale_label_ne_m), anchor="top-center")
+        scene.add_line_segments("/view/north_arrow", aids.north_segments, (200, 30, 30), thickness=0.6)
+        scene.add_label("/view/north_label", "N", position=enu(aids.north_label_ne_m), anchor="bottom-center")
+        legend_ne = (aids.scale_label_ne_m[0], aids.scale_label_ne_m[1] + 2.0 * aids.scale_m)
+        scene.add_label("/view/legend", GRID_LEGEND, position=enu(legend_ne), anchor="top-left")
 
     def _add_edit_handles(self, mission: Mission) -> None:
         assert self.client is not None
@@ -413,11 +462,37 @@ class LiveSession:
         if around_start_m is not None:
             centre, extent = np.asarray(mission.start.position_m, dtype=np.float64), around_start_m
         look = enu(centre)
-        # straight down is no orbit (the up direction would be the view's axis): a hair south of it
-        height = TOP_DOWN_HEIGHT_PER_M * extent
+        distance = TOP_DOWN_HEIGHT_PER_M * extent
+        if self.view == "top":  # straight down is no orbit (up would be the view's axis): a hair south
+            offset = (0.0, -0.02 * distance, distance)
+        else:
+            offset = (0.0, -distance * math.cos(ORBIT_TILT_RAD), distance * math.sin(ORBIT_TILT_RAD))
+        # position first: viser's position setter carries look_at along by the same step
+        self.client.camera.position = (float(look[0]) + offset[0], float(look[1]) + offset[1], offset[2])
         self.client.camera.look_at = look
-        self.client.camera.position = (float(look[0]), float(look[1]) - 0.02 * height, height)
-        self.client.camera.far = max(10.0 * height, 1000.0)
+        self.client.camera.far = max(10.0 * distance, 1000.0)
+
+    def set_camera(self, *, view: CameraView | None = None, follow: bool | None = None) -> None:
+        """Top-down or orbit view of what is shown (framed again), and whether the camera follows
+        the vehicle of the run shown."""
+        with self._lock:
+            if follow is not None:
+                self.follow = follow
+            if view is not None:
+                self.view = view
+                if self._shown is not None:
+                    p = self._playback
+                    around = None if p is None else 3.0 * p.scenario.sonar.range_m
+                    self._set_camera(self._shown, around_start_m=around)
+
+    def _follow(self, north_m: float, east_m: float) -> None:
+        """Keep the camera's offset from what it looks at, and look at the vehicle."""
+        assert self.client is not None
+        camera = self.client.camera
+        offset = np.asarray(camera.position) - np.asarray(camera.look_at)
+        look = enu((north_m, east_m)).astype(np.float64)
+        camera.position = look + offset  # carries look_at along: then put it on the vehicle exactly
+        camera.look_at = look
 
     # ---- playback ---------------------------------------------------------------------------------
     def play(
@@ -534,6 +609,14 @@ class LiveSession:
                 "/run/vehicle", show_axes=False, position=enu(mission.start.position_m)
             )
             scene.add_mesh_simple("/run/vehicle/hull", verts, faces, color=(250, 200, 40))
+            # findable at any zoom: a label keeps its size on screen
+            scene.add_label("/run/vehicle/label", "AUV", position=(0.0, 0.0, 1.5), anchor="bottom-center")
+            for ring, ring_m in enumerate((0.5 * scenario.sonar.range_m, scenario.sonar.range_m)):
+                scene.add_line_segments(f"/run/vehicle/range_ring_{ring}",
+                                        polyline_segments(circle_points((0.0, 0.0), ring_m), -0.15),
+                                        (200, 150, 40), thickness=0.12)
+                scene.add_label(f"/run/vehicle/range_label_{ring}", f"{ring_m:g} m",
+                                position=(0.0, -ring_m, 0.2), anchor="center-left")
             fan_v, fan_f = fan_mesh(scenario.sonar.range_m, scenario.sonar.sector_rad)
             fan_v[:, 1] *= -1.0  # starboard (positive beam angles) is -y in the Z-up frame
             scene.add_mesh_simple(
@@ -587,9 +670,13 @@ class LiveSession:
             if p.live is not None:
                 if p.live.n_rows == 0:  # nothing flown yet
                     return
+                # frames come a second of mission at a time: move smoothly towards the newest at the
+                # flight's pace (a tick behind it), or jump when far behind (at "max")
                 p.table = p.live.table
-                if p.live.t_s != p.t_s:
-                    p.t_s = p.live.t_s
+                newest = p.live.t_s
+                if newest != p.t_s:
+                    step_s = p.live.speed * TICK_S
+                    p.t_s = newest if newest - p.t_s > 2.0 * max(step_s, 1.0) else min(p.t_s + step_s, newest)
                     self._render(p)
             elif p.playing:
                 if p.t_s >= p.duration_s:
@@ -610,6 +697,8 @@ class LiveSession:
             vehicle = p.nodes["vehicle"]
             vehicle.position = enu((north, east))
             vehicle.wxyz = yaw_quaternion(yaw)
+            if self.follow:
+                self._follow(north, east)
             self._render_trail(p, row, rewind)
             self._render_pings(p)
             self._render_grid(p, rewind)
@@ -757,6 +846,7 @@ class LiveView:
         )
         server.gui.set_panel_label("AUV Mission Studio")
         server.gui.main_panel.dock_right()
+        server.gui.main_panel.minimize()  # viser's own panel (scene tree, canvas tools): on request only
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
         self.server = server

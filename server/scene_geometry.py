@@ -8,6 +8,7 @@ The mission is NED (north, east, down); the view is Z-up ENU: ``x = east, y = no
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -37,6 +38,9 @@ __all__ = [
     "ping_returns",
     "ping_colours",
     "PING_COLOURS",
+    "nice_length_m",
+    "ViewAids",
+    "view_aids",
 ]
 
 TILE_CELLS = 64
@@ -176,3 +180,61 @@ def grid_tile_rgba(occupied: NDArray[np.float32], empty: NDArray[np.float32]) ->
     alpha = 30.0 + 200.0 * (1.0 - unknown)
     image = np.concatenate([rgb, alpha[..., None]], axis=-1)
     return np.ascontiguousarray(np.clip(image, 0.0, 255.0).astype(np.uint8)[::-1])
+
+
+def nice_length_m(length_m: float) -> float:
+    """The largest 1, 2 or 5 x 10^k metres not above ``length_m`` (at least 1 m): a scale bar's or a
+    grid's step."""
+    if not length_m > 1.0:
+        return 1.0
+    power = 10.0 ** math.floor(math.log10(length_m))
+    return max(step * power for step in (1.0, 2.0, 5.0) if step * power <= length_m)
+
+
+@dataclass(frozen=True)
+class ViewAids:
+    """What makes a mission's scene readable: a metre grid (``grid_centre_ne_m``, ``grid_size_m``
+    square, lines every ``grid_cell_m``, darker every ``grid_section_m``), a scale bar of
+    ``scale_m`` metres (``scale_segments``, label at ``scale_label_ne_m``) below the south-west
+    corner, a north arrow (``north_segments``, its "N" at ``north_label_ne_m``) west of the
+    north-west corner; all in view segments ``(k, 2, 3)`` except the label points (north, east)."""
+
+    grid_centre_ne_m: tuple[float, float]
+    grid_size_m: float
+    grid_cell_m: float
+    grid_section_m: float
+    scale_m: float
+    scale_segments: NDArray[np.float32]
+    scale_label_ne_m: tuple[float, float]
+    north_segments: NDArray[np.float32]
+    north_label_ne_m: tuple[float, float]
+
+
+def view_aids(lo_ne_m: ArrayLike, hi_ne_m: ArrayLike) -> ViewAids:
+    """The grid, scale bar and north arrow for what lies between ``lo_ne_m`` and ``hi_ne_m``."""
+    lo = np.asarray(lo_ne_m, dtype=np.float64)
+    hi = np.asarray(hi_ne_m, dtype=np.float64)
+    extent = float(max(hi[0] - lo[0], hi[1] - lo[1], 20.0))
+    section = nice_length_m(extent / 4.0)
+    cell = section / 5.0 if section >= 5.0 else section / 2.0
+    size = section * math.ceil(1.3 * extent / section)
+    centre = (round(float(0.5 * (lo[0] + hi[0])) / section) * section,
+              round(float(0.5 * (lo[1] + hi[1])) / section) * section)
+    margin = 0.06 * extent
+    scale = nice_length_m(extent / 5.0)
+    bar_n, bar_e = float(lo[0]) - margin, float(lo[1])
+    tick = 0.1 * scale
+    scale_points = [((bar_n, bar_e), (bar_n, bar_e + scale)), ((bar_n - tick, bar_e), (bar_n + tick, bar_e)),
+                    ((bar_n - tick, bar_e + scale), (bar_n + tick, bar_e + scale))]
+    arrow = 0.08 * extent
+    tip_n, tip_e = float(hi[0]), float(lo[1]) - margin
+    north_points = [((tip_n - arrow, tip_e), (tip_n, tip_e)),
+                    ((tip_n, tip_e), (tip_n - 0.35 * arrow, tip_e - 0.2 * arrow)),
+                    ((tip_n, tip_e), (tip_n - 0.35 * arrow, tip_e + 0.2 * arrow))]
+
+    def segments(pairs: list[tuple[tuple[float, float], tuple[float, float]]]) -> NDArray[np.float32]:
+        return np.stack([np.stack([enu(a, -0.05), enu(b, -0.05)]) for a, b in pairs]).astype(np.float32)
+
+    return ViewAids(centre, size, cell, section, scale, segments(scale_points),
+                    (bar_n - 2.0 * tick, bar_e + 0.5 * scale), segments(north_points),
+                    (tip_n + 0.3 * arrow, tip_e))

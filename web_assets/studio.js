@@ -736,6 +736,8 @@ function wire() {
       if (S.doc && (!S.runId || !S.playing)) { await showIn3d(); }
     };
   });
+  $("view").onchange = () => api("POST", live("/api/live/camera"), { view: $("view").value });
+  $("follow").onchange = () => api("POST", live("/api/live/camera"), { follow: $("follow").checked });
   $("stop").onclick = () => { if (S.liveRun) { api("POST", `/api/runs/${S.liveRun}/stop`); } };
   $("play").onclick = async () => {
     if (S.liveRun) {

@@ -32,6 +32,7 @@ from server.live_view import (
     MAX_SESSIONS,
     SESSION_ID_PATTERN,
     VISER_PAGE,
+    CameraView,
     EditMode,
     LiveSession,
     LiveView,
@@ -69,6 +70,11 @@ class ControlRequest(StrictBody):
     t_s: Annotated[float, Field(ge=0.0, le=1e7, allow_inf_nan=False)] | None = None
 
 
+class CameraRequest(StrictBody):
+    view: CameraView | None = Field(None, description="top: from above, north up; orbit: tilted")
+    follow: bool | None = Field(None, description="the camera follows the vehicle of the run shown")
+
+
 class CompareRequest(StrictBody):
     run_ids: Annotated[list[Id], Field(min_length=1, max_length=MAX_COMPARE)]
 
@@ -86,6 +92,8 @@ class LiveState(BaseModel):
     frames_sent: int
     compare_run_ids: list[str]
     live: bool = Field(description="the run shown is flying now (a live run), not a replay")
+    view: CameraView
+    follow: bool
     clients: int = Field(description="browser tabs showing this session's scene (0 or 1)")
 
 
@@ -173,7 +181,8 @@ async def viser_page() -> Response:
 
 
 @router.get(
-    "/api/live", response_model=LiveState, responses=error_responses(409), summary="The live view's state"
+    "/api/live", response_model=LiveState, responses=error_responses(404, 409, 422),
+    summary="The live view's state",
 )
 async def live_state(studio: StudioDep, session: SessionParam = None) -> LiveState:
     return LiveState(**_session(studio, session).state())
@@ -182,7 +191,7 @@ async def live_state(studio: StudioDep, session: SessionParam = None) -> LiveSta
 @router.post(
     "/api/live/show",
     response_model=LiveState,
-    responses=error_responses(401, 409, 413, 422),
+    responses=error_responses(401, 404, 409, 413, 422),
     summary="Show a mission in 3-D for editing (its draft starts a new revision)",
 )
 async def show(body: ShowRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
@@ -197,7 +206,7 @@ async def show(body: ShowRequest, studio: StudioDep, session: SessionParam = Non
 @router.get(
     "/api/live/draft",
     response_model=Draft,
-    responses=error_responses(409),
+    responses=error_responses(404, 409, 422),
     summary="The mission as edited in 3-D (revision grows with every edit)",
 )
 async def draft(studio: StudioDep, session: SessionParam = None) -> Draft:
@@ -208,7 +217,7 @@ async def draft(studio: StudioDep, session: SessionParam = None) -> Draft:
 @router.post(
     "/api/live/mode",
     response_model=LiveState,
-    responses=error_responses(401, 409, 422),
+    responses=error_responses(401, 404, 409, 422),
     summary="What a click in the 3-D view does",
 )
 async def set_mode(body: ModeRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
@@ -229,7 +238,7 @@ def _finished_run(studio: Studio, run_id: str, path: str) -> tuple[Any, Any, Mis
 @router.post(
     "/api/live/play",
     response_model=LiveState,
-    responses=error_responses(401, 409, 422),
+    responses=error_responses(401, 404, 409, 422),
     summary="Replay a finished run from its start at 1x, 10x or as fast as frames go",
 )
 async def play(body: PlayRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
@@ -242,7 +251,7 @@ async def play(body: PlayRequest, studio: StudioDep, session: SessionParam = Non
 @router.post(
     "/api/live/control",
     response_model=LiveState,
-    responses=error_responses(401, 409, 422),
+    responses=error_responses(401, 404, 409, 422),
     summary="Pause, resume, change speed or seek the replay",
 )
 async def control(body: ControlRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
@@ -259,9 +268,21 @@ async def control(body: ControlRequest, studio: StudioDep, session: SessionParam
 
 
 @router.post(
+    "/api/live/camera",
+    response_model=LiveState,
+    responses=error_responses(401, 404, 409, 422),
+    summary="Top-down or orbit view (framed on what is shown), and follow the vehicle or not",
+)
+async def camera(body: CameraRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:
+    live = _session(studio, session)
+    live.set_camera(view=body.view, follow=body.follow)
+    return LiveState(**live.state())
+
+
+@router.post(
     "/api/live/compare",
     response_model=LiveState,
-    responses=error_responses(401, 409, 422),
+    responses=error_responses(401, 404, 409, 422),
     summary="Overlay several runs' trajectories (on the first run's mission)",
 )
 async def compare(body: CompareRequest, studio: StudioDep, session: SessionParam = None) -> LiveState:

@@ -114,12 +114,13 @@ def test_a_live_run_flies_in_its_viewers_scene(client: TestClient, caplog: pytes
         assert state["run_id"] == record["id"] and state["live"]
         names = _until(ws, "/run/grid/0_0")  # the grid as the sonar fills it
         names |= _until(ws, "/run/trail/0")
+        control = client.post(f"/api/live/control?session={session['id']}", json={"playing": False})
+        assert control.status_code == 409 and "/pause" in control.json()["detail"]
+        assert wait_until_over(client, f"/api/runs/{record['id']}")["status"] == "succeeded"
     assert {"/run/vehicle", "/run/pings"} <= names
-    assert client.get(f"/api/live?session={session['id']}").json()["frames_sent"] >= 3
+    # 40 s of mission in 1 s frames: the scene was drawn at (nearly) every one, without an error
+    assert client.get(f"/api/live?session={session['id']}").json()["frames_sent"] >= 20
     assert not [r for r in caplog.records if r.levelno >= logging.ERROR], caplog.text
-    control = client.post(f"/api/live/control?session={session['id']}", json={"playing": False})
-    assert control.status_code == 409 and "/pause" in control.json()["detail"]
-    client.post(f"/api/runs/{record['id']}/stop")
 
 
 def test_bad_live_requests(client: TestClient) -> None:

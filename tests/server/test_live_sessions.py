@@ -3,8 +3,10 @@ gives nothing to a client that did not come through the app's relay (issue 28, F
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
@@ -128,3 +130,59 @@ def test_idle_sessions_make_room_for_new_ones(client: TestClient) -> None:
     assert len(listed) == MAX_SESSIONS
     assert made[-1].json()["id"] in {s["id"] for s in listed}
     assert made[0].json()["id"] not in {s["id"] for s in listed}  # the least recently used went
+
+
+def _messages_until(ws: Any, done: Any, max_frames: int = 400) -> list[dict[str, Any]]:
+    messages: list[dict[str, Any]] = []
+    for _ in range(max_frames):
+        messages += decode_frame(ws.receive_bytes())
+        if done(messages):
+            return messages
+    raise AssertionError("not done")
+
+
+def _camera(messages: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    look = [m["look_at"] for m in messages if m.get("type") == "SetCameraLookAtMessage"][-1]
+    position = [m["position"] for m in messages if m.get("type") == "SetCameraPositionMessage"][-1]
+    return np.asarray(look, dtype=float), np.asarray(position, dtype=float)
+
+
+def test_the_view_opens_framed_from_above_with_grid_scale_north_and_legend(client: TestClient) -> None:
+    """Issue 29 item 1: framed on the mission's bounds, top-down by default (orbit on request), a
+    metre grid, scale bar, north arrow, numbered waypoints, the grid's legend; a run's vehicle carries
+    a label and range rings, and the camera can follow it."""
+    session = client.post("/api/live/sessions").json()
+    canal = example("canal_wall_following")
+    with client.websocket_connect(session["viser_socket"], subprotocols=[PROTOCOL]) as ws:
+        hello(ws)
+        client.post(f"/api/live/show?session={session['id']}", json={"mission": canal})
+        messages = _messages_until(ws, lambda m: any(x.get("type") == "SetCameraLookAtMessage" for x in m))
+        names = {m.get("name") for m in messages}
+        assert {"/view/grid", "/view/scale_bar", "/view/north_arrow", "/view/north_label",
+                "/mission/waypoint_labels/0", "/mission/waypoint_labels/1"} <= names
+        look, position = _camera(messages)
+        # centred on the canal's bounds (east -164.47..4, north -30..1030), from straight above
+        assert abs(look[1] - 500.0) < 1.0 and abs(look[0] - (-80.235)) < 1.0 and abs(look[2]) < 1e-6
+        assert position[2] > 1000.0 and abs(position[0] - look[0]) < 1e-6
+        assert abs(position[1] - look[1]) < 0.05 * position[2]
+        state = client.post(f"/api/live/camera?session={session['id']}", json={"view": "orbit"}).json()
+        assert state["view"] == "orbit"
+        # the same point looked at from elsewhere: viser sends only what changed, the position
+        messages += _messages_until(ws, lambda m: any(x.get("type") == "SetCameraPositionMessage" for x in m))
+        look, position = _camera(messages)
+        tilt = math.degrees(math.atan2(position[2] - look[2], look[1] - position[1]))
+        assert abs(tilt - 50.0) < 0.5
+        # a run: the vehicle's label and range rings, and a camera that follows it
+        run = client.post("/api/runs", json={"mission": short_target(), "seed": 1}).json()
+        assert wait_until_over(client, f"/api/runs/{run['id']}")["status"] == "succeeded"
+        client.post(f"/api/live/camera?session={session['id']}", json={"follow": True})
+        client.post(f"/api/live/play?session={session['id']}", json={"run_id": run["id"], "speed": 10})
+        messages = _messages_until(ws, lambda m: sum(x.get("name") == "/run/vehicle"
+                                                     and x.get("type") == "SetPositionMessage"
+                                                     for x in m) > 20)
+    names = {m.get("name") for m in messages}
+    assert {"/run/vehicle/label", "/run/vehicle/range_ring_0", "/run/vehicle/range_ring_1"} <= names
+    vehicle = [m["position"] for m in messages if m.get("name") == "/run/vehicle"
+               and m.get("type") == "SetPositionMessage"][-1]
+    look, _ = _camera(messages)
+    assert np.allclose(look[:2], vehicle[:2], atol=1e-3)  # the camera looks at the vehicle

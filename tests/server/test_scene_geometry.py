@@ -18,9 +18,11 @@ from server.scene_geometry import (
     PING_COLOURS,
     enu,
     grid_tile_rgba,
+    nice_length_m,
     ping_colours,
     ping_returns,
     torpedo_mesh,
+    view_aids,
     yaw_quaternion,
 )
 from tests.server.api_helpers import short_target
@@ -122,3 +124,28 @@ def test_a_replayed_grid_ends_as_the_simulators_grid() -> None:
     again = GridPlayer(replay)
     again.advance_to(20.0)
     np.testing.assert_array_equal(player.occupied, again.occupied)
+
+
+@pytest.mark.parametrize(("length_m", "nice_m"), [(0.3, 1.0), (1.0, 1.0), (7.0, 5.0), (23.0, 20.0),
+                                                  (140.0, 100.0), (999.0, 500.0), (1000.0, 1000.0)])
+def test_nice_lengths_are_1_2_5_steps_not_above_the_length(length_m: float, nice_m: float) -> None:
+    assert nice_length_m(length_m) == nice_m
+
+
+def test_view_aids_cover_the_mission_and_measure_in_metres() -> None:
+    lo, hi = np.array([-30.0, -150.0]), np.array([1030.0, 40.0])  # the canal example's bounds
+    aids = view_aids(lo, hi)
+    # the grid square covers the bounds, its lines at round metres
+    half = aids.grid_size_m / 2.0
+    assert aids.grid_centre_ne_m[0] - half <= lo[0] and aids.grid_centre_ne_m[0] + half >= hi[0]
+    assert aids.grid_centre_ne_m[1] - half <= lo[1] and aids.grid_centre_ne_m[1] + half >= hi[1]
+    assert aids.grid_section_m == nice_length_m(aids.grid_section_m)
+    assert aids.grid_cell_m < aids.grid_section_m
+    # the scale bar is scale_m long in the view (x east), south of everything
+    bar = aids.scale_segments[0]
+    assert math.isclose(float(np.linalg.norm(bar[1] - bar[0])), aids.scale_m, rel_tol=1e-6)
+    assert aids.scale_m == 200.0 and bar[0][1] < lo[0]
+    # the north arrow points to +y (north) and its tip is the arrowheads' meeting point
+    shaft = aids.north_segments[0]
+    assert shaft[1][1] > shaft[0][1] and math.isclose(float(shaft[1][0]), float(shaft[0][0]))
+    assert all(np.allclose(head[0], shaft[1]) for head in aids.north_segments[1:])
