@@ -8,6 +8,7 @@ unexpected is logged and answered with a JSON 500 without a traceback.
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -117,10 +118,25 @@ async def _on_mission_error(_: Request, exc: Exception) -> JSONResponse:
     return _answer(mission_problems(exc))
 
 
-async def _on_http_error(_: Request, exc: Exception) -> JSONResponse:
+def _allowed_methods(request: Request) -> str:
+    """Every method the API documents at the request's path (Starlette names only the first
+    route's: ``GET`` for ``/api/runs/{id}``, which also answers ``DELETE``)."""
+    methods: set[str] = set()
+    for template, item in request.app.openapi()["paths"].items():
+        pattern = "^" + re.sub(r"\\{[^/]+?\\}", "[^/]+", re.escape(template)) + "$"
+        if re.match(pattern, request.url.path):
+            methods |= {method.upper() for method in item if method.upper() in _HTTP_METHODS}
+    return ", ".join(sorted(methods))
+
+
+async def _on_http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     if exc.status_code == 400:  # FastAPI's only 400: a body it cannot decode (not UTF-8, bad form data)
         return _answer(problem("body", "", "the body cannot be read as JSON (it must be UTF-8 text)"))
+    if exc.status_code == 405:
+        allowed = _allowed_methods(request)
+        return JSONResponse({"detail": f"{request.method} is not allowed here; allowed: {allowed}"},
+                            status_code=405, headers={"Allow": allowed})
     return JSONResponse(
         {"detail": str(exc.detail)}, status_code=exc.status_code, headers=getattr(exc, "headers", None)
     )
@@ -139,6 +155,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(Exception, _on_unexpected)
 
 
+_HTTP_METHODS = frozenset({"GET", "PUT", "POST", "DELETE", "PATCH", "OPTIONS", "HEAD", "TRACE"})
 _DESCRIPTIONS = {
     401: "A write without the bearer token this service requires",
     404: "No such resource",

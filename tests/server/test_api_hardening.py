@@ -132,3 +132,20 @@ def test_the_api_docs_load_nothing_from_elsewhere(client: TestClient) -> None:
     for source in sources:
         assert client.get(source).status_code == 200, source
     assert "SwaggerUIBundle" in client.get("/docs-assets/swagger-ui-bundle.js").text
+
+
+def test_a_405_names_every_method_the_path_answers(client: TestClient) -> None:
+    """F9: Starlette's ``Allow`` named only the first route of a path (``GET`` for
+    ``/api/runs/{id}``, which also answers ``DELETE``). Now, on every documented path, a method is in
+    ``Allow`` exactly when sending it gets an answer other than 405."""
+    paths = client.get("/openapi.json").json()["paths"]
+    for template in paths:
+        url = re.sub(r"\{[^/]+?\}", "x1", template)
+        refused = client.request("PATCH", url)
+        assert refused.status_code == 405 and "not allowed" in refused.json()["detail"], url
+        allowed = set(refused.headers["allow"].split(", "))
+        assert {method.upper() for method in paths[template]} <= allowed, url
+        for method in ("GET", "POST", "PUT", "DELETE"):
+            answered = client.request(method, url, headers={"content-type": "application/json"},
+                                      content=b"{}")
+            assert (answered.status_code != 405) == (method in allowed), (method, url, answered.status_code)
