@@ -132,6 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--dask-scheduler", metavar="ADDRESS", help="the Dask scheduler (tcp://host:8786)")
     serve.add_argument("--workers", type=_bounded(1, 64, "workers"), default=2,
                        help="local worker processes / work items in flight (default 2)")
+    serve.add_argument("--retention-days", type=float, default=None, metavar="DAYS",
+                       help="delete finished runs and jobs older than this (at start and hourly); "
+                            "default: keep them")
+    serve.add_argument("--max-runs", type=_bounded(1, 10_000_000, "max-runs"), default=10_000,
+                       help="stored runs at most: a new run beyond it is refused (409)")
+    serve.add_argument("--max-jobs", type=_bounded(1, 1_000_000, "max-jobs"), default=2_000,
+                       help="stored jobs at most: a new job beyond it is refused (409)")
     serve.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
                        help="also answer to this Host name (repeatable; default: loopback names and --host)")
     serve.add_argument("--tiles", type=Path, metavar="DIR",

@@ -316,7 +316,8 @@ def _serve(args: argparse.Namespace) -> int:
                                      executor=args.executor, dask_scheduler=args.dask_scheduler,
                                      workers=args.workers, tiles_dir=args.tiles,
                                      allowed_hosts=tuple(args.allowed_host),
-                                     cors_origins=tuple(args.cors_origin))
+                                     cors_origins=tuple(args.cors_origin), retention_days=args.retention_days,
+                                     max_runs=args.max_runs, max_jobs=args.max_jobs)
         settings.data_dir.mkdir(parents=True, exist_ok=True)
     except ValueError as exc:
         return _error(str(exc))

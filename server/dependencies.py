@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Annotated
+from typing import Annotated, Literal
 
 from fastapi import Depends, Request
 from pydantic import ValidationError
@@ -45,6 +45,14 @@ async def get_studio(request: Request) -> Studio:
 
 
 StudioDep = Annotated[Studio, Depends(get_studio)]
+
+
+def refuse_if_full(studio: Studio, table: Literal["runs", "jobs"]) -> None:
+    """409 when the store already holds ``settings.max_runs`` runs (``max_jobs`` jobs)."""
+    limit = studio.settings.max_runs if table == "runs" else studio.settings.max_jobs
+    if studio.store.count(table) >= limit:
+        raise ApiError(409, f"the store holds its limit of {limit} {table}: delete finished ones "
+                       f"(DELETE /api/{table}/{{id}}) or serve with --retention-days")
 
 
 def refuse_if_busy(studio: Studio) -> None:

@@ -22,9 +22,11 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
+from datetime import UTC, datetime, timedelta
 from functools import partial
 from typing import Any
 
@@ -39,6 +41,7 @@ from server.worker_tasks import fly_run, fly_sweep_batch, optimise_chunk
 __all__ = ["JobRunner", "describe_failure", "sweep_progress"]
 
 log = logging.getLogger("auv_studio.jobs")
+PURGE_EVERY_S = 3600.0  # how often the retention setting is applied (and once at start)
 
 
 def describe_failure(exc: BaseException) -> str:
@@ -169,8 +172,27 @@ class JobRunner:
     def in_flight(self) -> int:
         return len(self._drivers)
 
+    def purge_expired(self) -> tuple[int, int]:
+        """Delete the finished runs and jobs older than ``settings.retention_days`` (none when it is
+        None): ``(runs, jobs)`` deleted."""
+        days = self.settings.retention_days
+        if days is None:
+            return 0, 0
+        cutoff = (datetime.now(UTC) - timedelta(days=days)).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+        purged = self.store.purge_finished(cutoff)
+        if any(purged):
+            log.info("retention (%g days): deleted %d finished runs and %d jobs", days, *purged)
+        return purged
+
     async def _take_work(self) -> None:
+        next_purge = 0.0
         while True:
+            if time.monotonic() >= next_purge:
+                next_purge = time.monotonic() + PURGE_EVERY_S
+                try:
+                    await asyncio.to_thread(self.purge_expired)
+                except Exception:  # the store busy: the next round tries again
+                    log.exception("could not apply the retention setting")
             try:
                 self._start_queued()
             except Exception:  # e.g. the database locked for longer than its timeout: try again soon

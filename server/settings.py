@@ -41,6 +41,10 @@ class Settings:
         max_body_bytes: request bodies above this get 413.
         max_active: queued + running runs and jobs above this get 429.
         max_missions, max_rules: stored documents above this get 409.
+        max_runs, max_jobs: stored runs (jobs) above this: a new one gets 409 (delete finished ones,
+            or let ``retention_days`` do it).
+        retention_days: finished runs and jobs older than this are deleted (at start and hourly);
+            None keeps them all.
         chunk_s: seconds of work per job chunk (checkpoint, progress and cancel granularity).
         live_view: run the 3-D live view (a viser server on a free loopback port).
         allowed_hosts: host names the service answers to besides the loopback names and ``host``
@@ -62,12 +66,17 @@ class Settings:
     max_active: int = 32
     max_missions: int = 10_000
     max_rules: int = 10_000
+    max_runs: int = 10_000
+    max_jobs: int = 2_000
+    retention_days: float | None = None
     chunk_s: float = 1.0
     live_view: bool = True
     tiles_dir: Path | None = None
     allowed_hosts: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.retention_days is not None and not 0.0 < self.retention_days <= 100_000.0:
+            raise ValueError("--retention-days must be more than 0 and at most 100000")
         if not 1 <= self.workers <= 64:
             raise ValueError("workers must be in 1 .. 64")
         if self.executor == "dask" and not self.dask_scheduler:

@@ -394,6 +394,17 @@ class Store:
             )
         return "cancelled"
 
+    def purge_finished(self, finished_before: str) -> tuple[int, int]:
+        """Delete the runs and jobs that ended before ``finished_before`` (ISO 8601 UTC, as
+        ``utc_now``): ``(runs, jobs)`` deleted. Queued, running and interrupted work is kept."""
+        kept = ("queued", "running", "interrupted")
+        with self.transaction() as db:
+            runs = db.execute("DELETE FROM runs WHERE status NOT IN (?, ?, ?) AND finished_at < ?",
+                              (*kept, finished_before)).rowcount
+            jobs = db.execute("DELETE FROM jobs WHERE status NOT IN (?, ?, ?) AND finished_at < ?",
+                              (*kept, finished_before)).rowcount
+        return runs, jobs
+
     # ---- jobs -------------------------------------------------------------------------------------
     def insert_job(
         self,

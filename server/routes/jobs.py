@@ -32,7 +32,7 @@ from server.api_models import (
     SweepJobRequest,
 )
 from server.compile_state import waiting_note
-from server.dependencies import Studio, StudioDep, get_studio, refuse_if_busy
+from server.dependencies import Studio, StudioDep, get_studio, refuse_if_busy, refuse_if_full
 from server.job_runner import sweep_progress
 from server.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
@@ -179,6 +179,7 @@ async def submit_job(
         if seen is not None:
             return _replayed(seen, digest, response)
     refuse_if_busy(studio)
+    refuse_if_full(studio, "jobs")
     # the missions' checks (A*, compile) run off the event loop
     if isinstance(body, OptimizeJobRequest):
         request, progress = await asyncio.to_thread(_optimisation, studio, body)

@@ -23,7 +23,7 @@ from missions.trajectory_export import TRAJECTORY_COLUMNS
 from server.api_errors import ApiError, error_responses, problem
 from server.api_models import Id, LiveRunState, RunPage, RunRecord, RunRequest
 from server.compile_state import waiting_note
-from server.dependencies import Studio, StudioDep, refuse_if_busy
+from server.dependencies import Studio, StudioDep, refuse_if_busy, refuse_if_full
 from server.live_runs import MAX_LIVE_RUNS, LiveRun
 from server.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
@@ -61,11 +61,12 @@ def run_record(row: dict[str, Any], live: LiveRun | None = None) -> RunRecord:
     "",
     status_code=202,
     response_model=RunRecord,
-    responses=error_responses(401, 413, 422, 429),
+    responses=error_responses(401, 409, 413, 422, 429),
     summary="Fly a mission (stored or inline) once",
 )
 async def submit_run(body: RunRequest, studio: StudioDep, response: Response) -> RunRecord:
     refuse_if_busy(studio)
+    refuse_if_full(studio, "runs")
     store = studio.store
     ref = resolve_mission(
         store, body.mission_id, body.mission, "mission_id" if body.mission_id else "mission"

@@ -6,6 +6,7 @@ the studio's Python files are not served."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from collections.abc import Callable, Iterator
@@ -14,7 +15,8 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from tests.server.api_helpers import example
+from server.settings import Settings
+from tests.server.api_helpers import example, short_target, wait_until_over
 
 
 def _body(doc: dict) -> bytes:
@@ -149,3 +151,28 @@ def test_a_405_names_every_method_the_path_answers(client: TestClient) -> None:
             answered = client.request(method, url, headers={"content-type": "application/json"},
                                       content=b"{}")
             assert (answered.status_code != 405) == (method in allowed), (method, url, answered.status_code)
+
+
+def test_stored_runs_and_jobs_have_a_cap_and_a_retention(make_client: Callable[..., TestClient]) -> None:
+    """F8: the store grew without bound (a long run keeps ~9 MB). A cap refuses new work with a
+    clear 409; the retention setting deletes finished work older than it, and nothing else."""
+    client = make_client(max_runs=2, max_jobs=1)
+    mission = short_target()
+    first = client.post("/api/runs", json={"mission": mission}).json()
+    client.post("/api/runs", json={"mission": mission})
+    refused = client.post("/api/runs", json={"mission": mission})
+    assert refused.status_code == 409 and "limit of 2 runs" in refused.json()["detail"]
+    assert wait_until_over(client, f"/api/runs/{first['id']}")["status"] == "succeeded"
+    studio = client.app.state.studio  # type: ignore[attr-defined]
+    store = studio.store
+    # retention: a finished run dated 10 days back goes, a fresh one and active work stay
+    with store.transaction() as db:
+        db.execute("UPDATE runs SET finished_at = '2000-01-01T00:00:00.000Z' WHERE id = ?", (first["id"],))
+    assert studio.runner.purge_expired() == (0, 0)  # no retention set: everything kept
+    studio.settings = dataclasses.replace(studio.settings, retention_days=5.0)
+    studio.runner.settings = studio.settings
+    assert studio.runner.purge_expired() == (1, 0)
+    assert client.get(f"/api/runs/{first['id']}").status_code == 404
+    assert client.post("/api/runs", json={"mission": mission}).status_code == 202  # room again
+    with pytest.raises(ValueError, match="retention-days"):
+        Settings(retention_days=0.0)
