@@ -220,21 +220,25 @@ class JobRunner:
         self._wake.set()
 
     async def _submit(self, fn: Callable[..., Any], *args: Any) -> Any:
-        assert self.executor is not None
+        executor = self.executor
+        assert executor is not None
         try:
-            future = self.executor.submit(fn, *args)
+            future = executor.submit(fn, *args)
         except BrokenProcessPool:
-            self._replace_executor()
-            future = self.executor.submit(fn, *args)
+            self._replace_executor(executor)
+            assert self.executor is not None
+            executor = self.executor
+            future = executor.submit(fn, *args)
         try:
             return await asyncio.wrap_future(future)
         except BrokenProcessPool:
-            self._replace_executor()
+            self._replace_executor(executor)
             raise
 
-    def _replace_executor(self) -> None:
-        """A local worker died: the pool is unusable, so make a new one for the work that follows."""
-        if not self._owns_executor:
+    def _replace_executor(self, broken: Executor) -> None:
+        """A local worker died: the pool is unusable, so make a new one for the work that follows
+        (once: every piece of work in flight on the broken pool reports it)."""
+        if not self._owns_executor or self.executor is not broken:
             return
         log.error("a worker process died; starting a new process pool")
         old, self.executor = self.executor, self._factory()
@@ -250,6 +254,10 @@ class JobRunner:
             out = await self._submit(fly_run, work["mission"], work["planner"], work["seed"], work["rules"])
         except asyncio.CancelledError:
             raise
+        except BrokenProcessPool:  # a worker died under it (kill -9, out of memory): not the run's fault
+            log.error("run %s lost its worker: interrupted", run_id)
+            self.store.interrupt("runs", run_id)
+            return
         except Exception as exc:
             log.exception("run %s failed", run_id)
             self.store.finish_run(run_id, "failed", error=describe_failure(exc))
@@ -275,6 +283,9 @@ class JobRunner:
                 await self._drive_sweep(job_id, work["request"], work["checkpoint"])
         except asyncio.CancelledError:
             raise
+        except BrokenProcessPool:  # a worker died under it: resumable from its last checkpoint
+            log.error("job %s lost its worker: interrupted (POST /api/jobs/%s/resume)", job_id, job_id)
+            self.store.interrupt("jobs", job_id)
         except Exception as exc:
             log.exception("job %s failed", job_id)
             self.store.finish_job(job_id, "failed", error=describe_failure(exc))

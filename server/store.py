@@ -585,6 +585,20 @@ class Store:
             ).fetchall()
         return [(r["t"], r["id"]) for r in rows]
 
+    def interrupt(self, table: Literal["runs", "jobs"], item_id: str) -> bool:
+        """One running run or job did not finish (its worker died): ``interrupted``, as a restart
+        leaves it (a job resumes from its last checkpoint). False if it was not running."""
+        now = utc_now()
+        with self.transaction() as db:
+            if table == "runs":
+                changed = db.execute("UPDATE runs SET status = 'interrupted', finished_at = ? "
+                                     "WHERE id = ? AND status = 'running'", (now, item_id)).rowcount
+            else:
+                changed = db.execute("UPDATE jobs SET status = 'interrupted', updated_at = ?, "
+                                     "version = version + 1 WHERE id = ? AND status = 'running'",
+                                     (now, item_id)).rowcount
+        return changed > 0
+
     def mark_interrupted(self) -> tuple[int, int]:
         """After a restart: whatever was running did not finish. Returns (runs, jobs) marked."""
         now = utc_now()

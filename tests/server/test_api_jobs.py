@@ -4,11 +4,14 @@ idempotent submission and resume after a restart, checked against the same work 
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 import time
 from typing import Any
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 
 from missions.rules_file import inline_rules
@@ -190,6 +193,32 @@ def test_an_interrupted_job_resumes_and_finishes_as_if_never_stopped(clients: Cl
     assert job["progress"]["evaluations_done"] == reference.evaluations == 240
     assert job["result"]["best_fitness"] == reference.cost
     assert job["progress"]["history"] == reference.history[5::6].tolist()
+
+
+@pytest.mark.slow  # its own process pool, killed and rebuilt
+def test_a_killed_worker_leaves_its_job_interrupted_and_resumable(clients: Clients) -> None:
+    """F5: kill -9 of one worker broke the pool and failed every job in flight (resume: 409). Now
+    the job is left interrupted, the pool is rebuilt, and the resumed job ends as if never stopped."""
+    doc = short_target()
+    fields = {"population": 6, "iterations": 40, "episodes": 1, "train_time_s": 20.0, "seed": 2}
+    client = clients.open(inject=None, chunk_s=0.05)  # the service's own pool, as `serve` makes it
+    job_id = _optimize(client, doc, method="aco", **fields)
+    deadline = time.monotonic() + 120
+    while client.get(f"/api/jobs/{job_id}").json()["progress"]["evaluations_done"] == 0:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    runner = client.app.state.studio.runner  # type: ignore[attr-defined]
+    broken = runner.executor
+    for pid in list(broken._processes):  # every worker of the pool: whichever flies the chunk
+        os.kill(pid, signal.SIGKILL)
+    job = wait_until_over(client, f"/api/jobs/{job_id}")
+    assert job["status"] == "interrupted", job
+    assert runner.executor is not broken  # a new pool for the work that follows
+    assert client.post(f"/api/jobs/{job_id}/resume").status_code == 202
+    job = wait_until_over(client, f"/api/jobs/{job_id}")
+    assert job["status"] == "succeeded"
+    _, reference = _reference(doc, "aco", **fields)
+    assert job["result"]["best_fitness"] == reference.cost
 
 
 def test_idempotency_key_returns_the_same_job(client: TestClient) -> None:
