@@ -666,15 +666,26 @@ async function optimise() {
   if (also.length) { body.also_mission_ids = also; }
   const r = await api("POST", "/api/jobs", body);
   if (!r.ok) { $("opt-status").textContent = `refused: ${JSON.stringify(r.data.detail)}`; return; }
-  const source = new EventSource(`/api/jobs/${r.data.id}/events`);
+  const jobId = r.data.id;
+  $("opt-cancel").disabled = false;
+  $("opt-cancel").onclick = () => api("DELETE", `/api/jobs/${jobId}`);
+  const source = new EventSource(`/api/jobs/${jobId}/events`);
+  let first = null;  // [wall ms, evaluations] at the first progress: the rate the ETA extrapolates
   const onEvent = (ev) => {
     const job = JSON.parse(ev.data);
     const p = job.progress;
+    if (first === null && p.evaluations_done > 0) { first = [Date.now(), p.evaluations_done]; }
+    let eta = "";
+    if (job.status === "running" && first && p.evaluations_done > first[1]) {
+      const perEval = (Date.now() - first[0]) / (p.evaluations_done - first[1]);
+      eta = `, about ${Math.ceil(perEval * (p.evaluations_total - p.evaluations_done) / 1000)} s left`;
+    }
     $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +
-      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "") + (job.note ? ` (${job.note})` : "");
+      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "") + eta + (job.note ? ` (${job.note})` : "");
+    $("opt-status").dataset.status = job.status;
     drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }],
              { xTitle: "iteration", yTitle: "best fitness (lower is better)" });
-    if (ev.type === "status") { source.close(); loadLibrary(); }
+    if (ev.type === "status") { source.close(); $("opt-cancel").disabled = true; loadLibrary(); }
   };
   source.addEventListener("progress", onEvent);
   source.addEventListener("status", onEvent);

@@ -125,6 +125,17 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
     provenance = http.get(f"/api/rules/{job['result']['rules_id']}").json()["provenance"]
     assert provenance["mission_name"] == "canal-a"
     assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["canal-b"]
+    # a longer one says how long it has left, and Cancel stops it
+    _change(page, "#opt-iterations", "200")
+    page.select_option("#opt-also", [])
+    page.click("#optimise")
+    page.wait_for_function("/about \\d+ s left/.test(document.getElementById('opt-status').textContent)",
+                           timeout=120_000)
+    page.click("#opt-cancel")
+    page.wait_for_selector("#opt-status[data-status=cancelled]", timeout=30_000)
+    assert page.is_disabled("#opt-cancel")
+    longer = [j for j in http.get("/api/jobs").json()["items"] if j["id"] != jobs[0]["id"]]
+    assert [j["status"] for j in longer] == ["cancelled"]
     assert errors == []
 
 
