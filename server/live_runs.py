@@ -247,11 +247,11 @@ class LiveRun:
         except Exception as exc:  # reported as the run's error, like a worker's failure
             log.exception("live run %s failed", self.run_id)
             error = f"{type(exc).__name__}: {exc}"
-        self.over = True
         self.status = "failed" if outcome is None else "succeeded"
         try:
-            self._on_end(self.run_id, outcome, error)
+            self._on_end(self.run_id, outcome, error)  # stored first: a reader told "over" reads the store
         finally:
+            self.over = True
             end = {"status": self.status, "error": error,
                    "metrics": None if outcome is None else outcome["metrics"],
                    "stopped": bool(outcome and outcome["summary"]["stopped"])}

@@ -79,9 +79,13 @@ def test_a_live_run_keeps_to_the_clock_pauses_resumes_and_stops(client: TestClie
     mission = example("canal_wall_following")
     record = client.post("/api/runs", json={"mission": mission, "live": True, "speed": 10}).json()
     run_id = record["id"]
+    deadline = time.monotonic() + 120.0
+    while (first_s := client.get(f"/api/runs/{run_id}").json()["live"]["t_s"]) == 0.0:
+        assert time.monotonic() < deadline, "no frame in 2 minutes"
+        time.sleep(0.01)  # the first frame (the kernel may still be loading)
     started = time.monotonic()
     time.sleep(1.5)
-    flown_s = client.get(f"/api/runs/{run_id}").json()["live"]["t_s"]
+    flown_s = client.get(f"/api/runs/{run_id}").json()["live"]["t_s"] - first_s
     wall_s = time.monotonic() - started
     assert 5.0 <= flown_s <= 10.0 * wall_s + 2.0, (flown_s, wall_s)  # 10x real time, 1 s frames
     paused = client.post(f"/api/runs/{run_id}/pause").json()
