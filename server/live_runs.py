@@ -170,6 +170,7 @@ class LiveRun:
         self.source.speed = speed
         self._on_end = on_end
         self._clock = _Clock(speed)
+        self._clock_running = False
         self._cond = threading.Condition()
         self.paused = False
         self.stopping = False
@@ -187,7 +188,6 @@ class LiveRun:
         return self._clock.speed
 
     def start(self) -> None:
-        self._clock.rebase(0.0)
         self._thread.start()
 
     def pause(self) -> None:
@@ -200,7 +200,8 @@ class LiveRun:
         with self._cond:
             if self.paused:
                 self.paused = False
-                self._clock.rebase(self.source.t_s)
+                if self._clock_running:
+                    self._clock.rebase(self.source.t_s)
             self._cond.notify_all()
         self._publish("status", self.describe())
 
@@ -307,8 +308,12 @@ class LiveRun:
         return metrics
 
     def _keep_time(self, t_s: float) -> bool:
-        """Wait until ``t_s`` is due on the clock, and while paused; False once stopped."""
+        """Wait until ``t_s`` is due on the clock, and while paused; False once stopped. The clock
+        starts at the first frame (loading the kernel before it is not mission time)."""
         with self._cond:
+            if not self._clock_running:
+                self._clock.rebase(t_s)
+                self._clock_running = True
             while not self.stopping:
                 if self.paused:
                     self._cond.wait(0.5)
