@@ -891,10 +891,6 @@ class LiveView:
             sessions = list(self._sessions.values())
         return [session.state() for session in sessions]
 
-    def state(self) -> dict[str, Any]:
-        """The default session's state (API calls that name no session)."""
-        return self._sessions[DEFAULT_SESSION].state()
-
     # ---- viser's clients --------------------------------------------------------------------------
     def _connection_path(self, client_id: int) -> str | None:
         """The path a viser client's websocket asked for. viser 1.1.1 keeps the connection, with
