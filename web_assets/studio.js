@@ -670,14 +670,12 @@ async function optimise() {
   $("opt-cancel").disabled = false;
   $("opt-cancel").onclick = () => api("DELETE", `/api/jobs/${jobId}`);
   const source = new EventSource(`/api/jobs/${jobId}/events`);
-  let first = null;  // [wall ms, evaluations] at the first progress: the rate the ETA extrapolates
   const onEvent = (ev) => {
     const job = JSON.parse(ev.data);
     const p = job.progress;
-    if (first === null && p.evaluations_done > 0) { first = [Date.now(), p.evaluations_done]; }
-    let eta = "";
-    if (job.status === "running" && first && p.evaluations_done > first[1]) {
-      const perEval = (Date.now() - first[0]) / (p.evaluations_done - first[1]);
+    let eta = "";  // the rate so far (the service's own clock: started and last checkpoint) for the rest
+    if (job.status === "running" && job.started_at && p.evaluations_done > 0) {
+      const perEval = (Date.parse(job.updated_at) - Date.parse(job.started_at)) / p.evaluations_done;
       eta = `, about ${Math.ceil(perEval * (p.evaluations_total - p.evaluations_done) / 1000)} s left`;
     }
     $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +

@@ -126,7 +126,8 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
     assert provenance["mission_name"] == "canal-a"
     assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["canal-b"]
     # a longer one says how long it has left, and Cancel stops it
-    _change(page, "#opt-iterations", "200")
+    _change(page, "#opt-population", "20")
+    _change(page, "#opt-iterations", "1000")  # minutes of work: cancelled long before its end
     page.select_option("#opt-also", [])
     page.click("#optimise")
     page.wait_for_function("/about \\d+ s left/.test(document.getElementById('opt-status').textContent)",
