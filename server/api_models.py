@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from missions.planner_settings import PlannerKind
 from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
+from missions.types import Name
 from server.store import Status
 
 __all__ = [
@@ -282,6 +283,7 @@ class JobProgress(BaseModel):
 class JobRecord(BaseModel):
     id: str
     kind: Literal["optimize", "sweep"]
+    title: str = Field("", description="what the job does, in a line (method or planners, missions, size)")
     status: Status
     progress: JobProgress
     result: dict[str, Any] | None
@@ -292,6 +294,19 @@ class JobRecord(BaseModel):
     started_at: str | None
     finished_at: str | None
     updated_at: str
+
+
+class SweepRunRequest(StrictBody):
+    """One seed of a finished sweep, to fly again as a stored run (the same mission, planner, rule set
+    and seed: the same metrics as the sweep's)."""
+
+    mission: Annotated[int, Field(ge=0, le=15, description="the mission's index in the sweep")] = 0
+    planner: PlannerKind
+    seed: Seed
+
+
+class RuleSetRename(StrictBody):
+    name: Name
 
 
 class JobPage(BaseModel):

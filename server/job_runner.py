@@ -95,6 +95,8 @@ def _sweep_result(request: dict[str, Any], done: dict[str, list[dict[str, Any]]]
                         "speed_ratio_vs_fixed": s.speed_ratio_vs_fixed,
                         "speed_mismatch": s.speed_mismatch,
                         "per_seed": s.per_seed,
+                        # seed k of per_seed; its run: made when first asked for (POST /api/jobs/{id}/runs)
+                        "runs": [{"seed": seed, "run_id": None} for seed in request["seeds"]],
                     }
                     for s in summaries
                 ],

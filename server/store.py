@@ -74,6 +74,7 @@ CREATE TABLE IF NOT EXISTS jobs (
     seq INTEGER PRIMARY KEY AUTOINCREMENT,
     id TEXT NOT NULL UNIQUE,
     kind TEXT NOT NULL,
+    title TEXT NOT NULL DEFAULT '',
     request TEXT NOT NULL,
     status TEXT NOT NULL,
     progress TEXT NOT NULL,
@@ -92,6 +93,19 @@ CREATE INDEX IF NOT EXISTS jobs_by_status ON jobs (status, seq);
 """
 
 _JSON_COLUMNS = frozenset({"metrics", "summary", "request", "progress", "result"})
+
+
+def _sweep_entry(
+    result: dict[str, Any] | None, mission: int, planner: str, seed: int
+) -> dict[str, Any] | None:
+    """The ``{"seed", "run_id"}`` entry of a sweep's result for one mission, planner and seed."""
+    missions = (result or {}).get("missions") or []
+    if not 0 <= mission < len(missions):
+        return None
+    for entry in missions[mission]["planners"]:
+        if entry["planner"] == planner:
+            return next((run for run in entry.get("runs", []) if run["seed"] == seed), None)
+    return None
 
 
 def utc_now() -> str:
@@ -143,6 +157,8 @@ class Store:
             columns = {row["name"] for row in db.execute("PRAGMA table_info(runs)")}
             if "replay" not in columns:  # a store made before runs kept their replay
                 db.execute("ALTER TABLE runs ADD COLUMN replay BLOB")
+            if "title" not in {row["name"] for row in db.execute("PRAGMA table_info(jobs)")}:
+                db.execute("ALTER TABLE jobs ADD COLUMN title TEXT NOT NULL DEFAULT ''")  # made before titles
 
     def close(self) -> None:
         with self._lock:
@@ -282,20 +298,35 @@ class Store:
     def rule_sets(self, limit: int, cursor: str | None) -> Page:
         return self._page("rules", "id, name, planner_kind, job_id, created_at", "", (), limit, cursor)
 
+    def rename_rules(self, rules_id: str, name: str) -> dict[str, Any] | None:
+        """Give a rule set a new name, in its list entry and its document alike; None if missing."""
+        with self.transaction() as db:
+            row = db.execute("SELECT document FROM rules WHERE id = ?", (rules_id,)).fetchone()
+            if row is None:
+                return None
+            document = {**json.loads(row["document"]), "name": name}
+            db.execute(
+                "UPDATE rules SET name = ?, document = ? WHERE id = ?", (name, _dumps(document), rules_id)
+            )
+        return self.rule_set(rules_id)
+
     def delete_rules(self, rules_id: str) -> bool:
         with self.transaction() as db:
             return db.execute("DELETE FROM rules WHERE id = ?", (rules_id,)).rowcount > 0
 
     # ---- runs -------------------------------------------------------------------------------------
-    def insert_run(self, fields: dict[str, Any]) -> dict[str, Any]:
+    def insert_run(self, fields: dict[str, Any], db: sqlite3.Connection | None = None) -> dict[str, Any]:
         row = {"id": new_id("r"), "status": "queued", "created_at": utc_now(), **fields}
-        with self.transaction() as db:
-            db.execute(
-                "INSERT INTO runs (id, mission_id, mission_name, mission, planner, seed, rules_id, rules, "
-                "status, created_at) VALUES (:id, :mission_id, :mission_name, :mission, :planner, :seed, "
-                ":rules_id, :rules, :status, :created_at)",
-                row,
-            )
+        sql = (
+            "INSERT INTO runs (id, mission_id, mission_name, mission, planner, seed, rules_id, rules, "
+            "status, created_at) VALUES (:id, :mission_id, :mission_name, :mission, :planner, :seed, "
+            ":rules_id, :rules, :status, :created_at)"
+        )
+        if db is not None:
+            db.execute(sql, row)
+        else:
+            with self.transaction() as tx:
+                tx.execute(sql, row)
         return row
 
     _RUN_COLUMNS = (
@@ -413,12 +444,14 @@ class Store:
         progress: dict[str, Any],
         request_sha256: str,
         idempotency_key: str | None,
+        title: str = "",
     ) -> tuple[dict[str, Any], bool]:
         """A new queued job, or (with an idempotency key seen before) the job made then and False."""
         now = utc_now()
         row = {
             "id": new_id("j"),
             "kind": kind,
+            "title": title,
             "request": _dumps(request),
             "status": "queued",
             "progress": _dumps(progress),
@@ -437,9 +470,9 @@ class Store:
                     assert existing is not None
                     return existing, False
             db.execute(
-                "INSERT INTO jobs (id, kind, request, status, progress, request_sha256, idempotency_key, "
-                "created_at, updated_at) VALUES (:id, :kind, :request, :status, :progress, "
-                ":request_sha256, :idempotency_key, :created_at, :updated_at)",
+                "INSERT INTO jobs (id, kind, title, request, status, progress, request_sha256, "
+                "idempotency_key, created_at, updated_at) VALUES (:id, :kind, :title, :request, :status, "
+                ":progress, :request_sha256, :idempotency_key, :created_at, :updated_at)",
                 row,
             )
         job = self.job(str(row["id"]))
@@ -450,7 +483,7 @@ class Store:
         return self._one(f"SELECT {self._JOB_COLUMNS} FROM jobs WHERE idempotency_key = ?", (key,))
 
     _JOB_COLUMNS = (
-        "id, kind, status, progress, result, error, request_sha256, version, "
+        "id, kind, title, status, progress, result, error, request_sha256, version, "
         "created_at, started_at, finished_at, updated_at"
     )
 
@@ -521,6 +554,31 @@ class Store:
                 args.append(error)
             db.execute(f"UPDATE jobs SET {', '.join(sets)} WHERE id = ?", (*args, job_id))
         return True
+
+    def sweep_seed_run(
+        self, job_id: str, mission: int, planner: str, seed: int, fields: dict[str, Any]
+    ) -> tuple[dict[str, Any], bool] | None:
+        """The run of one seed of a finished sweep: the one made before (and False), or a new queued
+        run of ``fields`` whose id the sweep's result then names (and True), in one transaction. None
+        when the job's result has no such entry."""
+        with self.transaction() as db:
+            row = db.execute("SELECT result FROM jobs WHERE id = ?", (job_id,)).fetchone()
+            result = None if row is None or row["result"] is None else json.loads(row["result"])
+            entry = _sweep_entry(result, mission, planner, seed)
+            if result is None or entry is None:
+                return None
+            if entry["run_id"] is not None:
+                made = db.execute(f"SELECT {self._RUN_COLUMNS} FROM runs WHERE id = ?", (entry["run_id"],))
+                existing = made.fetchone()
+                if existing is not None:
+                    return self._row(existing), False
+            run = self.insert_run(fields, db)
+            entry["run_id"] = run["id"]
+            db.execute("UPDATE jobs SET result = ?, updated_at = ?, version = version + 1 WHERE id = ?",
+                       (_dumps(result), utc_now(), job_id))
+        stored = self.run(run["id"])
+        assert stored is not None
+        return stored, True
 
     def cancel_job(self, job_id: str) -> Literal["cancelled", "missing", "finished"]:
         """Cancel a queued, running or interrupted job: it is over at once, its worker stops after

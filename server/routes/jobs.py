@@ -12,9 +12,12 @@ An ``Idempotency-Key`` header makes a retried submission return the job the firs
 from __future__ import annotations
 
 import asyncio
+import csv
 import hashlib
+import io
+import json
 from collections.abc import AsyncIterable
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, Depends, Header, Query, Response
 from fastapi.sse import EventSourceResponse, ServerSentEvent
@@ -29,13 +32,16 @@ from server.api_models import (
     JobRecord,
     JobRequest,
     OptimizeJobRequest,
+    RunRecord,
     SweepJobRequest,
+    SweepRunRequest,
 )
 from server.compile_state import waiting_note
 from server.dependencies import Studio, StudioDep, get_studio, refuse_if_busy, refuse_if_full
 from server.job_runner import sweep_progress
 from server.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
+from server.routes.runs import run_record
 from server.store import ACTIVE_STATUSES, Status
 
 router = APIRouter(prefix="/api/jobs", tags=["jobs"])
@@ -48,6 +54,7 @@ def job_record(row: dict[str, Any]) -> JobRecord:
     return JobRecord(
         id=row["id"],
         kind=row["kind"],
+        title=row.get("title") or "",
         status=row["status"],
         progress=JobProgress(**row["progress"]),
         result=row["result"],
@@ -58,6 +65,17 @@ def job_record(row: dict[str, Any]) -> JobRecord:
         finished_at=row["finished_at"],
         updated_at=row["updated_at"],
     )
+
+
+def job_title(request: dict[str, Any]) -> str:
+    """A job in a line: what it flies, on which missions, how much."""
+    if request["kind"] == "optimize":
+        names = ", ".join([request["mission_name"], *(f"+{len(request['also_missions'])} more"
+                                                     for _ in request["also_missions"][:1])])
+        return (f"{request['method']} rules for {names}: population {request['population']} x "
+                f"{request['iterations']} iterations, {request['episodes']} episode(s)")
+    names = ", ".join(entry["mission_name"] for entry in request["missions"])
+    return f"sweep of {', '.join(request['planners'])} on {names}: {len(request['seeds'])} seeds"
 
 
 def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -125,12 +143,13 @@ def _sweep(studio: Studio, body: SweepJobRequest) -> tuple[dict[str, Any], dict[
             item if isinstance(item, Mission) else None,
             f"missions[{index}]",
         )
-        rules = {}
+        rules, rules_ids = {}, {}
         for planner in body.planners:
             text = _mission_rules(studio, ref, given, planner)
             check_compiles(ref, planner, text)
             if text is not None:
                 rules[planner] = text
+                rules_ids[planner] = body.rules.get(planner) or ref.mission.planner.rules
             for start in range(0, len(seeds), SWEEP_BATCH_SEEDS):
                 batches.append(
                     {"mission": index, "planner": planner, "seeds": seeds[start : start + SWEEP_BATCH_SEEDS]}
@@ -142,6 +161,7 @@ def _sweep(studio: Studio, body: SweepJobRequest) -> tuple[dict[str, Any], dict[
                 "mission_name": ref.mission.name,
                 "task_kind": ref.mission.task.kind,
                 "rules": rules,
+                "rules_ids": rules_ids,
             }
         )
     request = {
@@ -185,7 +205,9 @@ async def submit_job(
         request, progress = await asyncio.to_thread(_optimisation, studio, body)
     else:
         request, progress = await asyncio.to_thread(_sweep, studio, body)
-    row, created = studio.store.insert_job(body.kind, request, progress, digest, idempotency_key)
+    row, created = studio.store.insert_job(
+        body.kind, request, progress, digest, idempotency_key, job_title(request)
+    )
     if not created:
         return _replayed(row, digest, response)
     studio.runner.notify()
@@ -269,6 +291,101 @@ async def resume_job(row: ExistingJob, studio: StudioDep) -> JobRecord:
     resumed = studio.store.job(row["id"])
     assert resumed is not None
     return job_record(resumed)
+
+
+def _finished_sweep(job_id: str, studio: Studio) -> dict[str, Any]:
+    work = studio.store.job_work(job_id)
+    row = studio.store.job(job_id)
+    if work is None or row is None:
+        raise ApiError(404, f"no job {job_id}")
+    if row["kind"] != "sweep" or row["status"] != "succeeded":
+        raise ApiError(409, f"job {job_id} is {'a ' + row['status'] if row['kind'] == 'sweep' else 'an'} "
+                            f"{row['kind']}; only a succeeded sweep has seeds to fly again")
+    request: dict[str, Any] = work["request"]
+    return request
+
+
+@router.post(
+    "/{job_id}/runs",
+    status_code=202,
+    response_model=RunRecord,
+    responses={**error_responses(401, 404, 409, 422, 429), 200: {"model": RunRecord,
+                                                                 "description": "made before: that run"}},
+    summary="Fly one seed of a finished sweep again as a stored run (to replay its trajectory)",
+)
+async def sweep_seed_run(
+    row: ExistingJob, body: SweepRunRequest, studio: StudioDep, response: Response
+) -> RunRecord:
+    """The run of ``seed`` for ``planner`` on the sweep's mission ``mission``: the same mission text,
+    planner, rule set and seed, so its metrics are the sweep's for that seed. Asked again, the same
+    run (200); the sweep's result names it in its ``runs``."""
+    request = _finished_sweep(row["id"], studio)
+    if body.mission >= len(request["missions"]):
+        raise problem("body", "mission", f"the sweep has {len(request['missions'])} mission(s)")
+    if body.planner not in request["planners"]:
+        raise problem("body", "planner", f"the sweep flew {', '.join(request['planners'])}")
+    if body.seed not in request["seeds"]:
+        raise problem("body", "seed", "the sweep did not fly this seed")
+    entry = request["missions"][body.mission]
+    fields = {
+        "mission_id": entry["mission_id"],
+        "mission_name": entry["mission_name"],
+        "mission": entry["mission"],
+        "planner": body.planner,
+        "seed": body.seed,
+        "rules_id": entry.get("rules_ids", {}).get(body.planner),
+        "rules": entry["rules"].get(body.planner),
+    }
+    refuse_if_busy(studio)
+    refuse_if_full(studio, "runs")
+    made = studio.store.sweep_seed_run(row["id"], body.mission, body.planner, body.seed, fields)
+    if made is None:
+        raise ApiError(409, f"job {row['id']} has no result for this seed")
+    run, created = made
+    if created:
+        studio.runner.notify()
+    else:
+        response.status_code = 200
+    response.headers["Location"] = f"/api/runs/{run['id']}"
+    return run_record(run)
+
+
+def sweep_rows(result: dict[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
+    """A sweep's result as one row per mission, planner and seed: its run (if flown) and metrics."""
+    rows = []
+    for index, mission in enumerate(result["missions"]):
+        for entry in mission["planners"]:
+            for run, metrics in zip(entry["runs"], entry["per_seed"], strict=True):
+                rows.append({"mission": index, "mission_id": mission["mission_id"],
+                             "mission_name": mission["mission_name"], "planner": entry["planner"],
+                             "seed": run["seed"], "run_id": run["run_id"], **metrics})
+    columns = list(dict.fromkeys(key for row in rows for key in row))
+    return columns, rows
+
+
+@router.get(
+    "/{job_id}/seeds",
+    responses={
+        **error_responses(404, 409, 422),
+        200: {"description": "JSON `{columns, rows}`, or CSV with a header row (empty cell: none)",
+              "content": {"application/json": {}, "text/csv": {}}},
+    },
+    summary="A finished sweep's seeds: a row per mission, planner and seed, with its run id and metrics",
+)
+async def sweep_seeds(
+    row: ExistingJob, studio: StudioDep, format: Literal["json", "csv"] = "json"  # noqa: A002 (the API's name)
+) -> Response:
+    _finished_sweep(row["id"], studio)
+    columns, rows = sweep_rows(row["result"])
+    if format == "json":
+        return Response(json.dumps({"columns": columns, "rows": rows}, allow_nan=False),
+                        media_type="application/json")
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows({k: "" if v is None else v for k, v in r.items()} for r in rows)
+    return Response(text.getvalue(), media_type="text/csv",
+                    headers={"Content-Disposition": f'attachment; filename="sweep-{row["id"]}.csv"'})
 
 
 POLL_S = 0.25

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Response
 
 from missions.rules_file import RuleSetFile, load_rules
 from server.api_errors import ApiError, error_responses
-from server.api_models import Id, RuleSetPage, RuleSetSummary
+from server.api_models import Id, RuleSetPage, RuleSetRename, RuleSetSummary
 from server.dependencies import StudioDep
 from server.routes.paging import Cursor, Limit, list_page
 
@@ -49,6 +49,19 @@ async def read_rules(rules_id: Id, studio: StudioDep) -> Response:
     if row is None:
         raise ApiError(404, f"no rule set {rules_id}")
     return Response(row["document"], media_type="application/json")
+
+
+@router.patch(
+    "/{rules_id}",
+    response_model=RuleSetSummary,
+    responses=error_responses(401, 404, 413, 422),
+    summary="Rename a stored rule set (its list entry and its document)",
+)
+async def rename_rules(rules_id: Id, body: RuleSetRename, studio: StudioDep) -> RuleSetSummary:
+    row = studio.store.rename_rules(rules_id, body.name)
+    if row is None:
+        raise ApiError(404, f"no rule set {rules_id}")
+    return RuleSetSummary(**{k: row[k] for k in RuleSetSummary.model_fields})
 
 
 @router.delete(
