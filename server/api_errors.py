@@ -37,8 +37,12 @@ _UNION_MEMBERS = frozenset(
         "list[int]",
         "function-after[_checks(), OptimizeJobRequest]",
         "function-after[_checks(), SweepJobRequest]",
+        "function-after[_fits(), CanalSpec]",
     }
 )
+# Tags of a body that is itself a union (POST /api/missions/build): dropped only right after "body",
+# as "target" is also a mission's field
+_BODY_UNION_MEMBERS = frozenset({"canal", "target"})
 
 
 class ApiError(Exception):
@@ -72,7 +76,8 @@ def mission_problems(exc: MissionError, prefix: str = "") -> ApiError:
 def _clean_location(loc: Iterable[Any]) -> tuple[str, tuple[str | int, ...]]:
     parts = list(loc)
     where = str(parts[0]) if parts else "body"
-    rest = tuple(p for p in parts[1:] if not (isinstance(p, str) and p in _UNION_MEMBERS))
+    after = parts[2:] if len(parts) > 1 and parts[1] in _BODY_UNION_MEMBERS else parts[1:]
+    rest = tuple(p for p in after if not (isinstance(p, str) and p in _UNION_MEMBERS))
     if where not in ("body", "query", "path", "header", "cookie"):
         where, rest = "body", tuple(parts)
     return where, rest

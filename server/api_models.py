@@ -305,6 +305,10 @@ class SweepRunRequest(StrictBody):
     seed: Seed
 
 
+class BuiltMission(BaseModel):
+    mission: Mission = Field(description="the mission made (auv-mission/1, only what the builder set)")
+
+
 class RuleSetRename(StrictBody):
     name: Name
 

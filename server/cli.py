@@ -15,6 +15,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from missions import builder_defaults as D
 from missions.limits import EXPORT_FORMATS, IMPORT_FORMATS, MAX_TRAINING_MISSIONS
 from planner.kinds import PLANNER_KINDS, TUNING_SCOPES
 
@@ -28,7 +29,10 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if action.default in (None, False, [], argparse.SUPPRESS) or "default" in text:
+        default = action.default  # 0.0 is a default worth saying; None, False and [] are not
+        if default is None or default is False or default == [] or default == argparse.SUPPRESS:
+            return text
+        if "default" in text:
             return text
         return super()._get_help_string(action) or text
 
@@ -120,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     cur.add_argument("--start-time", metavar="ISO8601",
                      help="UTC time of the mission's t = 0 (default: the file's first time)")
     cur.add_argument("--out", type=Path, required=True, help="write the mission with the new current here")
+    _add_new(sub.add_parser("new", help="make a valid canal or target mission from a few numbers, to edit"))
     sub.add_parser("compile", help="compile the simulator's kernels now (scripts/setup does; about 1-2 min, "
                                    "once per install)")
     serve = sub.add_parser("serve", help="run the studio service (REST API under /api, docs at /docs)")
@@ -150,6 +155,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_new(new: argparse.ArgumentParser) -> None:
+    builders = new.add_subparsers(dest="builder", required=True)
+    canal = builders.add_parser("canal", formatter_class=_Help,
+                                help="follow one bank of a canal given by its centreline and width")
+    canal.add_argument("--centreline", required=True, type=_points, metavar="N,E N,E ...",
+                       help="the canal's centreline in metres (north,east pairs), in the order of travel")
+    canal.add_argument("--width", type=float, default=D.CANAL_WIDTH_M, help="bank to bank, m")
+    canal.add_argument("--side", choices=("port", "starboard"), default=D.CANAL_WALL_SIDE,
+                       help="the bank to follow")
+    canal.add_argument("--distance", type=float, default=D.CANAL_WALL_DISTANCE_M,
+                       help="standoff from that bank, m")
+    canal.add_argument("--speed", type=float, default=D.CANAL_CRUISE_SPEED_MPS, help="cruise speed, m/s")
+    target = builders.add_parser("target", formatter_class=_Help,
+                                 help="follow a target moving at a speed and turn rate in open water")
+    target.add_argument("--speed", type=float, default=D.TARGET_SPEED_MPS, help="the target's speed, m/s")
+    target.add_argument("--turn-rate", type=float, default=D.TARGET_TURN_RATE_DPS,
+                        help="its turn rate, deg/s (positive: to starboard)")
+    target.add_argument("--weave-period", type=float, metavar="S",
+                        help="reverse the turn every S/2 seconds: an S-curve (default: keep turning)")
+    target.add_argument("--duration", type=float, default=D.TARGET_DURATION_S, help="how long it moves, s")
+    target.add_argument("--heading", type=float, default=D.TARGET_HEADING_DEG,
+                        help="its first heading and the vehicle's, deg from north")
+    target.add_argument("--start-distance", type=float, default=D.TARGET_START_DISTANCE_M,
+                        help="how far ahead of the vehicle it starts, m")
+    target.add_argument("--follow-distance", type=float, default=D.TARGET_FOLLOW_DISTANCE_M,
+                        help="the range to hold, m")
+    for builder in (canal, target):
+        builder.add_argument("--current", type=_points, metavar="N,E",
+                             help="a uniform current, m/s (default: still water)")
+        builder.add_argument("--name", help="the mission's name (default: canal or target)")
+        builder.add_argument("--out", type=Path, help="write the auv-mission/1 JSON here (default: stdout)")
+
+
+def _points(text: str) -> list[tuple[float, float]]:
+    """``"0,0 100,0 150,40"`` -> [(0, 0), (100, 0), (150, 40)]."""
+    points = []
+    for pair in text.replace(";", " ").split():
+        try:
+            north, east = (float(v) for v in pair.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{pair!r} is not a north,east pair of numbers") from None
+        points.append((north, east))
+    if not points:
+        raise argparse.ArgumentTypeError("give north,east pairs separated by spaces")
+    return points
+
+
 def _bounded(low: int, high: int, name: str) -> Callable[[str], int]:
     def parse(text: str) -> int:
         try:
@@ -176,7 +228,7 @@ def _seed(text: str) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.command in ("import", "export", "import-current"):  # no simulator to load
+        if args.command in ("import", "export", "import-current", "new"):  # no simulator to load
             from server.format_commands import dispatch_format_command
 
             return dispatch_format_command(args)

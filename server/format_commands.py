@@ -1,4 +1,5 @@
-"""``auv-studio import``, ``export`` and ``import-current``: missions in and out of other tools' files.
+"""``auv-studio import``, ``export``, ``import-current`` and ``new``: missions in and out of other tools'
+files, and built from a few numbers.
 
 These load no simulator: :mod:`missions.formats` and the geodetic libraries only.
 """
@@ -112,13 +113,54 @@ def _import_current(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# the builder specs' fields as the options that set them
+NEW_OPTIONS = {"centreline_m": "--centreline", "width_m": "--width", "wall_side": "--side",
+               "wall_distance_m": "--distance", "cruise_speed_mps": "--speed", "speed_mps": "--speed",
+               "turn_rate_dps": "--turn-rate", "weave_period_s": "--weave-period", "duration_s": "--duration",
+               "heading_deg": "--heading", "start_distance_m": "--start-distance",
+               "follow_distance_m": "--follow-distance", "current_mps": "--current", "name": "--name"}
+
+
+def _new(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from missions.builders import CanalSpec, TargetSpec, build_canal, build_target
+
+    given: dict[str, object] = {"name": args.name} if args.name else {}
+    if args.current is not None:
+        given["current_mps"] = args.current[0] if len(args.current) == 1 else args.current
+    try:
+        if args.builder == "canal":
+            mission = build_canal(CanalSpec(centreline_m=args.centreline, width_m=args.width,
+                                            wall_side=args.side, wall_distance_m=args.distance,
+                                            cruise_speed_mps=args.speed, **given))  # type: ignore[arg-type]
+        else:
+            mission = build_target(TargetSpec(
+                speed_mps=args.speed, turn_rate_dps=args.turn_rate, weave_period_s=args.weave_period,
+                duration_s=args.duration, heading_deg=args.heading, start_distance_m=args.start_distance,
+                follow_distance_m=args.follow_distance, **given))  # type: ignore[arg-type]
+    except ValidationError as exc:
+        lines = []
+        for error in exc.errors():
+            field = str(error["loc"][0]) if error["loc"] else ""
+            where = ".".join(str(k) for k in error["loc"][1:])
+            lines.append(f"{NEW_OPTIONS.get(field, field)}{' ' + where if where else ''}: {error['msg']}")
+        return _fail(f"cannot make a {args.builder} mission:\n  " + "\n  ".join(lines))
+    _write(args.out, _mission_json(mission))
+    route = mission.route.waypoints_m or []
+    sys.stderr.write(f"auv-studio: {args.builder} mission {mission.name!r} -> {args.out or 'stdout'}: "
+                     f"{len(route)} waypoints, {len(mission.environment.walls)} walls, "
+                     f"{mission.sim.max_time_s:g} s; edit it, then run it\n")
+    return EXIT_OK
+
+
 def dispatch_format_command(args: argparse.Namespace) -> int:
-    """Run ``import``, ``export`` or ``import-current``; a bad file is a message and exit code 2."""
-    commands = {"import": _import, "export": _export, "import-current": _import_current}
+    """Run ``import``, ``export``, ``import-current`` or ``new``; bad input is a message and exit code 2."""
+    commands = {"import": _import, "export": _export, "import-current": _import_current, "new": _new}
     try:
         return commands[args.command](args)
     except MissionError as exc:
-        if args.command == "export":
+        if args.command in ("export", "new"):
             return _fail(str(exc))
         source = args.file if args.command == "import" else args.netcdf
         lines = [f"{e['path'] or '(file)'}: {e['message']}" for e in exc.errors]

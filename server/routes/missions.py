@@ -10,13 +10,14 @@ import asyncio
 import json
 from typing import Annotated
 
-from fastapi import APIRouter, Header, Response
+from fastapi import APIRouter, Body, Header, Response
 
+from missions.builders import CanalSpec, TargetSpec, build_canal, build_target
 from missions.errors import MissionError
 from missions.rules_file import load_rules
 from missions.schema import Mission
 from server.api_errors import ApiError, error_responses, mission_problems, problem
-from server.api_models import Id, MissionPage, MissionRecord, MissionSummary, ValidationReport
+from server.api_models import BuiltMission, Id, MissionPage, MissionRecord, MissionSummary, ValidationReport
 from server.dependencies import MISSION_BODY_DOC, MissionBody, StudioDep
 from server.mission_refs import flyable, mission_text, resolve_rules
 from server.routes.paging import Cursor, Limit, list_page
@@ -79,6 +80,18 @@ async def create_mission(mission: MissionBody, studio: StudioDep) -> Response:
         )
     row = studio.store.insert_mission(mission.name, mission.task.kind, mission_text(mission))
     return _record_response(row, 201)
+
+
+@router.post(
+    "/build",
+    response_model=BuiltMission,
+    responses=error_responses(401, 413, 422),
+    summary="Make a valid canal or target mission from a few numbers (not stored: edit it, then save)",
+)
+async def build_mission(spec: Annotated[CanalSpec | TargetSpec, Body(discriminator="kind")]) -> Response:
+    mission = build_canal(spec) if isinstance(spec, CanalSpec) else build_target(spec)
+    return Response(json.dumps({"mission": mission.model_dump(mode="json", exclude_unset=True)}),
+                    media_type="application/json")
 
 
 @router.get("", response_model=MissionPage, responses=error_responses(422), summary="List stored missions")
