@@ -32,7 +32,7 @@ from typing import Any
 
 from missions.errors import MissionError
 from planner.errors import PlannerError
-from server.comparison import summarise_planners
+from server.comparison import headline_metrics, summarise_planners
 from server.executors import close_executor
 from server.settings import Settings
 from server.store import Store
@@ -86,6 +86,7 @@ def _sweep_result(request: dict[str, Any], done: dict[str, list[dict[str, Any]]]
             {
                 "mission_id": entry["mission_id"],
                 "mission_name": entry["mission_name"],
+                "columns": list(headline_metrics(entry["task_kind"])),  # what a table of it shows
                 "planners": [
                     {
                         "planner": s.planner,

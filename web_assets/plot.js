@@ -1,7 +1,7 @@
 "use strict";
 // Line plots on a <canvas>: drawPlot(canvas, series, options). series: [{x: [...], y: [...], colour, label}].
-// Nulls break a line. options: {cursor: x, band: [lo, hi], xTitle, yTitle}. canvas.dataset.points says how many points
-// were drawn (tests read it).
+// Nulls break a line. options: {cursor: x, band: [lo, hi], xTitle, yTitle}. Labels make a legend right of the
+// plot. canvas.dataset.points says how many points were drawn (tests read it).
 
 const PLOT_COLOURS = ["#e8590c", "#1c7ed6", "#2f9e44", "#ae3ec9", "#f08c00", "#5c7cfa"];
 
@@ -23,7 +23,9 @@ function tickLabel(value, ticks) {  // as many decimals as the ticks' step needs
 
 function drawPlot(canvas, series, options = {}) {
   const ctx = canvas.getContext("2d");
-  const w = canvas.width, h = canvas.height, left = 44, right = 8, top = 8, bottom = 22;
+  canvas.lastPlot = [series, options];  // the figure's export draws it again (svg_canvas.js)
+  const labelled = series.some((s) => s.label);  // a legend beside the plot, never over its curves
+  const w = canvas.width, h = canvas.height, left = 44, right = labelled ? 112 : 8, top = 8, bottom = 22;
   ctx.clearRect(0, 0, w, h);
   let xs = [], ys = [];
   for (const s of series) {
@@ -63,7 +65,10 @@ function drawPlot(canvas, series, options = {}) {
       if (pen) { ctx.lineTo(px(x), py(y)); } else { ctx.moveTo(px(x), py(y)); pen = true; }
     });
     ctx.stroke();
-    if (s.label) { ctx.fillStyle = ctx.strokeStyle; ctx.fillText(s.label, w - right - 110, top + 12 + 12 * k); }
+    if (s.label) {
+      ctx.fillStyle = ctx.strokeStyle; ctx.fillRect(w - right + 6, top + 8 + 12 * k, 10, 2);
+      ctx.fillText(s.label.length > 16 ? s.label.slice(0, 15) + "\u2026" : s.label, w - right + 20, top + 12 + 12 * k);
+    }
   });
   if (options.cursor !== undefined && options.cursor !== null) {
     ctx.strokeStyle = "#143c64"; ctx.beginPath(); ctx.moveTo(px(options.cursor), top);

@@ -160,8 +160,15 @@ async function loadLibrary() {
   await loadSaved();
   const rules = await api("GET", "/api/rules?limit=200");
   const options = [new Option("(mission or bundled)", "")];
-  for (const r of rules.data.items) { options.push(new Option(`${r.name} (${r.planner_kind})`, r.id)); }
+  const chosen = $("rules").value;
+  S.rulesKinds = {}; S.rulesNames = {};
+  for (const r of rules.data.items) {
+    options.push(new Option(`${r.name} (${r.planner_kind})`, r.id));
+    S.rulesKinds[r.id] = r.planner_kind; S.rulesNames[r.id] = r.name;
+  }
   $("rules").replaceChildren(...options);
+  $("rules").value = chosen in S.rulesKinds ? chosen : "";
+  $("rules-rename").disabled = !$("rules").value;
 }
 
 async function loadSaved() {  // every stored mission, page by page (the API gives 200 at a time)
@@ -235,7 +242,7 @@ async function openDocument(doc, missionId, revision) {
   $("export-track").disabled = true;
   await showIn3d();
   await loadRuns();
-  for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise", "export"]) { $(id).disabled = false; }
+  for (const id of ["run", "download", "add-waypoint", "add-obstacle", "optimise", "export", "sweep"]) { $(id).disabled = false; }
   $("import-current").disabled = !missionId;
   fillAlsoTrainOn();
   document.querySelectorAll("#missions li").forEach((li) => li.classList.toggle("open", li.dataset.missionId === missionId));
@@ -266,7 +273,12 @@ function renderEditor() {
     input.id = "field-" + path.replace(/\./g, "-");
     input.dataset.path = path;
     const value = getPath(doc, path);
-    if (kind.startsWith("checkbox:")) {
+    if (kind.startsWith("select:")) {  // an omitted choice shows its default, as the other fields do
+      const fallback = defaultOf(path);
+      input.value = value === undefined || value === null ? (fallback === undefined ? "" : String(fallback)) : String(value);
+      input.title = fallback === undefined ? "" : `default ${fallback}${value === undefined ? " (omitted: the default applies)" : ""}`;
+      input.onchange = () => { setPath(S.doc, path, input.value); edited(); };
+    } else if (kind.startsWith("checkbox:")) {
       input.checked = value === undefined || value === null ? kind.slice(9) === "true" : Boolean(value);
       input.onchange = () => { setPath(S.doc, path, input.checked); edited(); };
     } else {
@@ -520,6 +532,8 @@ function breakAtWrap(headings) {  // 359 -> 1 deg is a small turn, not a line ac
 
 function drawRunPlots(entries, cursor) {
   S.plotted = entries;
+  // a transit has no wall or target to keep a distance from: no distance plot
+  $("distance-box").hidden = !(S.doc && ["wall_following", "target_following"].includes(S.doc.task.kind));
   const dist = entries.map((e) => ({ x: e.table.series.t_s, y: distanceSeries(e.table).y, label: e.label }));
   const first = distanceSeries(entries[0].table);
   $("distance-title").textContent = first.title;
@@ -562,6 +576,7 @@ async function compareChecked() {
   }
   drawRunPlots(entries);
   chart.setTracks(entries);
+  showCheckedRuns(entries, ids.map((id) => S.runs.find((x) => x.id === id)));
   await api("POST", live("/api/live/compare"), { run_ids: ids });
   S.playing = false;
 }
@@ -669,24 +684,13 @@ async function optimise() {
   const jobId = r.data.id;
   $("opt-cancel").disabled = false;
   $("opt-cancel").onclick = () => api("DELETE", `/api/jobs/${jobId}`);
-  const source = new EventSource(`/api/jobs/${jobId}/events`);
-  const onEvent = (ev) => {
-    const job = JSON.parse(ev.data);
+  followJob(jobId, (job) => {
     const p = job.progress;
-    let eta = "";  // the rate so far (the service's own clock: started and last checkpoint) for the rest
-    if (job.status === "running" && job.started_at && p.evaluations_done > 0) {
-      const perEval = (Date.parse(job.updated_at) - Date.parse(job.started_at)) / p.evaluations_done;
-      eta = `, about ${Math.ceil(perEval * (p.evaluations_total - p.evaluations_done) / 1000)} s left`;
-    }
-    $("opt-status").textContent = `${job.status}: ${p.evaluations_done}/${p.evaluations_total} evaluations` +
-      (p.best_fitness !== null ? `, best ${p.best_fitness.toFixed(4)}` : "") + eta + (job.note ? ` (${job.note})` : "");
+    $("opt-status").textContent = jobLine(job);
     $("opt-status").dataset.status = job.status;
     drawPlot($("plot-convergence"), [{ x: p.history.map((_, i) => i + 1), y: p.history, label: "best fitness" }],
              { xTitle: "iteration", yTitle: "best fitness (lower is better)" });
-    if (ev.type === "status") { source.close(); $("opt-cancel").disabled = true; loadLibrary(); }
-  };
-  source.addEventListener("progress", onEvent);
-  source.addEventListener("status", onEvent);
+  }, () => { $("opt-cancel").disabled = true; loadLibrary(); });
 }
 
 // ---- wiring -----------------------------------------------------------------------------------------
@@ -694,6 +698,7 @@ const chart = new MissionChart($("chart"), () => { renderWaypoints(); renderObst
 window.studioChart = chart;  // the browser tests read chart.project()
 
 function wire() {
+  wireResults();
   $("import-file").onchange = importFile;
   $("mission-filter").oninput = showSaved;
   $("import-current").onchange = importCurrent;
@@ -738,9 +743,9 @@ function wire() {
     setDirty(true);
     await validateAndShow();
   };
-  document.querySelectorAll("#edit-tools button").forEach((b) => {
+  document.querySelectorAll("#edit-tools button[data-mode]").forEach((b) => {
     b.onclick = async () => {
-      document.querySelectorAll("#edit-tools button").forEach((x) => x.classList.toggle("active", x === b));
+      document.querySelectorAll("#edit-tools button[data-mode]").forEach((x) => x.classList.toggle("active", x === b));
       await api("POST", live("/api/live/mode"), { mode: b.dataset.mode });
       if (S.doc && (!S.runId || !S.playing)) { await showIn3d(); }
     };
@@ -766,6 +771,6 @@ function wire() {
 
 wire();
 openSession();
-loadSchema().then(() => { if (S.doc) { renderEditor(); } });
+loadSchema().then(() => { describeBuilderFields(); if (S.doc) { renderEditor(); } });
 api("GET", "/api/health").then((r) => { chart.tiles = Boolean(r.ok && r.data.tiles); chart.draw(); });
 loadLibrary().catch((e) => say(`cannot reach the studio API: ${e}`, true));
