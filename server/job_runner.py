@@ -12,9 +12,11 @@ outcome in the store:
   ``settings.workers`` at once; finished batches are the checkpoint.
 
 Cancelling (DELETE) marks the item over in the store at once and cancels its driver: work not yet
-started is withdrawn from the executor, a chunk already running finishes in its worker and its result
-is dropped. Statuses: ``queued -> running -> succeeded | failed | cancelled``; a service that stops or
-dies while an item runs leaves it ``interrupted`` (jobs resume, runs can be submitted again).
+started is withdrawn from the executor; a run a local worker is flying sees its cancel mark (a file
+under ``data_dir/cancelled``) within a fraction of a second and stops, freeing the worker; an
+optimisation chunk or sweep batch already running finishes in its worker and its result is dropped.
+Statuses: ``queued -> running -> succeeded | failed | cancelled``; a service that stops or dies while
+an item runs leaves it ``interrupted`` (jobs resume, runs can be submitted again).
 """
 
 from __future__ import annotations
@@ -22,12 +24,14 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import shutil
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
 from datetime import UTC, datetime, timedelta
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from missions.errors import MissionError
@@ -128,6 +132,7 @@ class JobRunner:
 
     async def start(self) -> None:
         self._loop = asyncio.get_running_loop()
+        shutil.rmtree(self.settings.data_dir / "cancelled", ignore_errors=True)  # marks of a past service
         if self.executor is None:
             self.executor = await asyncio.to_thread(self._factory)
         self._loop_task = asyncio.create_task(self._take_work(), name="auv-studio-runner")
@@ -148,8 +153,21 @@ class JobRunner:
         Safe to call from any thread (the app's handlers may run outside the runner's loop)."""
         self._call_in_loop(self._wake.set)
 
+    def cancel_mark(self, item_id: str) -> Path:
+        """The file whose appearance tells a local worker flying ``item_id`` to stop (F7: a cancelled
+        run used to keep its worker to the end)."""
+        return self.settings.data_dir / "cancelled" / item_id
+
     def cancel(self, item_id: str) -> None:
-        """Stop driving ``item_id`` (its status was already set in the store); any thread."""
+        """Stop driving ``item_id`` (its status was already set in the store); any thread. A run a
+        worker is flying stops there within a fraction of a second (its cancel mark)."""
+        if item_id in self._drivers:
+            mark = self.cancel_mark(item_id)
+            try:
+                mark.parent.mkdir(parents=True, exist_ok=True)
+                mark.touch()
+            except OSError:  # a read-only data folder: the worker finishes the run, which is dropped
+                log.warning("could not mark %s cancelled for its worker", item_id)
 
         def cancel_driver() -> None:
             task = self._drivers.get(item_id)
@@ -222,7 +240,11 @@ class JobRunner:
         self._drivers.pop(item_id, None)
         self._wake.set()
 
-    async def _submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+    async def _submit(
+        self, fn: Callable[..., Any], *args: Any, when_done: Callable[[], None] | None = None
+    ) -> Any:
+        """``fn(*args)`` on the executor; ``when_done`` runs once the executor is done with it (also
+        after this await was cancelled: the worker may still be flying it)."""
         executor = self.executor
         assert executor is not None
         try:
@@ -232,6 +254,8 @@ class JobRunner:
             assert self.executor is not None
             executor = self.executor
             future = executor.submit(fn, *args)
+        if when_done is not None:
+            future.add_done_callback(lambda _: when_done())
         try:
             return await asyncio.wrap_future(future)
         except BrokenProcessPool:
@@ -253,8 +277,12 @@ class JobRunner:
             return
         work = self.store.run_work(run_id)
         assert work is not None
+        mark = self.cancel_mark(run_id)
         try:
-            out = await self._submit(fly_run, work["mission"], work["planner"], work["seed"], work["rules"])
+            out = await self._submit(
+                fly_run, work["mission"], work["planner"], work["seed"], work["rules"], str(mark),
+                when_done=partial(mark.unlink, missing_ok=True),
+            )
         except asyncio.CancelledError:
             raise
         except BrokenProcessPool:  # a worker died under it (kill -9, out of memory): not the run's fault
@@ -265,6 +293,8 @@ class JobRunner:
             log.exception("run %s failed", run_id)
             self.store.finish_run(run_id, "failed", error=describe_failure(exc))
             return
+        if out.get("cancelled"):
+            return  # its status says so already
         self.store.finish_run(
             run_id,
             "succeeded",

@@ -110,10 +110,39 @@ def decode_table(blob: bytes) -> NDArray[np.float64]:
         return np.asarray(data["table"], dtype=np.float64)
 
 
-def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None) -> dict[str, Any]:
+CANCEL_CHECK_S = 0.2  # how often a worker looks for its run's cancel mark (a stat call)
+
+
+class RunCancelled(Exception):
+    """The run's cancel mark appeared: the worker stops flying it at once."""
+
+
+def watch_for_cancel(cancel_mark: str) -> Callable[[SimProgress, GridRecorder], bool]:
+    """A frame watch that ends the flight (``RunCancelled``) once the file ``cancel_mark`` exists."""
+    next_check = time.monotonic() + CANCEL_CHECK_S
+
+    def watch(_progress: SimProgress, _recorder: GridRecorder) -> bool:
+        nonlocal next_check
+        if time.monotonic() >= next_check:
+            next_check = time.monotonic() + CANCEL_CHECK_S
+            if os.path.exists(cancel_mark):
+                raise RunCancelled
+        return True
+
+    return watch
+
+
+def fly_run(mission_json: str, planner: str, seed: int, rules_json: str | None,
+            cancel_mark: str | None = None) -> dict[str, Any]:
     """Fly one run; ``{"metrics", "summary": {"steps", "wall_time_s"}, "trajectory": npz bytes,
-    "replay": npz bytes}`` (the replay: raw pings and the grid as it grew, see ``server.replay``)."""
-    return fly_scenario(run_scenario(mission_json, planner, seed, rules_json))
+    "replay": npz bytes}`` (the replay: raw pings and the grid as it grew, see ``server.replay``).
+    When the file ``cancel_mark`` appears (the service cancelled the run) the flight ends within
+    ``CANCEL_CHECK_S`` and one frame, and nothing is encoded: ``{"cancelled": True}``."""
+    scenario = run_scenario(mission_json, planner, seed, rules_json)
+    try:
+        return fly_scenario(scenario, None if cancel_mark is None else watch_for_cancel(cancel_mark))
+    except RunCancelled:
+        return {"cancelled": True}
 
 
 def run_scenario(mission_json: str, planner: str, seed: int, rules_json: str | None) -> Scenario:

@@ -6,6 +6,7 @@ import csv
 import io
 import math
 import sqlite3
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -165,3 +166,38 @@ def test_a_waiting_run_says_when_it_waits_for_the_compiler(make_client: Callable
     assert client.get(f"/api/runs/{run_id}").json()["note"] is None
     client.delete(f"/api/runs/{run_id}")
     assert client.get(f"/api/runs/{run_id}").json()["note"] is None  # cancelled: waits for nothing
+
+
+def _laps(max_time_s: float = 20_000.0) -> dict[str, Any]:
+    """120 laps of a 100 m square: 200 000 steps that no goal ends early (about 10 s to fly here)."""
+    square = [[100, 0], [100, 100], [0, 100], [0, 0]]
+    return {"format": "auv-mission/1", "name": "laps", "start": {"position_m": [0, 0], "speed_mps": 1.0},
+            "route": {"waypoints_m": [[0, 0], *square * 120]}, "task": {"kind": "waypoints"},
+            "planner": {"kind": "los"}, "sim": {"dt_s": 0.1, "max_time_s": max_time_s}}
+
+
+def _fly(client: TestClient, doc: dict[str, Any]) -> dict[str, Any]:
+    run_id = client.post("/api/runs", json={"mission": doc}).json()["id"]
+    return wait_until_over(client, f"/api/runs/{run_id}")
+
+
+def test_a_cancelled_run_frees_its_worker_at_once(clients: Any) -> None:
+    """F7: a cancelled run kept its worker to the end (the next 1.5 s run finished 208 s later). With
+    one worker process, a run cancelled while it flies now lets the next run start at once."""
+    client = clients.open(inject=None, workers=1)  # the service's own pool: one process
+    assert _fly(client, short_target())["status"] == "succeeded"  # the worker has loaded its kernels
+    long_id = client.post("/api/runs", json={"mission": _laps()}).json()["id"]
+    deadline = time.monotonic() + 60
+    while client.get(f"/api/runs/{long_id}").json()["status"] != "running":
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(1.0)  # flying now
+    cancelled_at = time.monotonic()
+    assert client.delete(f"/api/runs/{long_id}").json()["status"] == "cancelled"
+    next_run = _fly(client, short_target())
+    waited_s = time.monotonic() - cancelled_at
+    assert next_run["status"] == "succeeded"
+    assert waited_s < 6.0, waited_s  # the cancelled run had about 9 s of flight and 5 s of encoding left
+    assert client.get(f"/api/runs/{long_id}").json()["status"] == "cancelled"
+    assert client.get(f"/api/runs/{long_id}/trajectory").status_code == 409
+    assert not (clients.data_dir / "cancelled" / long_id).exists()  # its mark went with the flight
