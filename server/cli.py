@@ -146,6 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="stored jobs at most: a new job beyond it is refused (409)")
     serve.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
                        help="also answer to this Host name (repeatable; default: loopback names and --host)")
+    serve.add_argument("--header-timeout", type=float, default=10.0, metavar="S",
+                       help="close a connection that has not sent a request's headers within S seconds")
     serve.add_argument("--tiles", type=Path, metavar="DIR",
                        help="an offline basemap for the chart: XYZ tiles laid out DIR/{z}/{x}/{y}.png")
     serve.add_argument("--cors-origin", action="append", default=[],

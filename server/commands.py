@@ -309,6 +309,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from server.app import create_app
+    from server.http_protocol import header_deadline_protocol
     from server.settings import Settings
 
     try:
@@ -334,8 +335,10 @@ def _serve(args: argparse.Namespace) -> int:
     sys.stderr.write(f"auv-studio: serving http://{settings.host}:{settings.port}/ (API docs at /docs), "
                      f"data in {settings.data_dir}, executor {settings.executor}\n")
     # one worker (two would be two scenes); viser's frames are binary and large: no deflate (3-8x CPU)
+    # the HTTP protocol: uvicorn's, with a deadline for each request's headers (slowloris)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, workers=1, log_level="warning",
-                access_log=False, ws_per_message_deflate=False, ws_max_size=64 * 1024 * 1024)
+                access_log=False, ws_per_message_deflate=False, ws_max_size=64 * 1024 * 1024,
+                http=header_deadline_protocol(args.header_timeout))
     return EXIT_OK
 
 

@@ -143,11 +143,12 @@ def test_a_405_names_every_method_the_path_answers(client: TestClient) -> None:
     paths = client.get("/openapi.json").json()["paths"]
     for template in paths:
         url = re.sub(r"\{[^/]+?\}", "x1", template)
-        refused = client.request("PATCH", url)
+        unused = next(m for m in ("PATCH", "PUT", "DELETE", "POST") if m.lower() not in paths[template])
+        refused = client.request(unused, url)
         assert refused.status_code == 405 and "not allowed" in refused.json()["detail"], url
         allowed = set(refused.headers["allow"].split(", "))
         assert {method.upper() for method in paths[template]} <= allowed, url
-        for method in ("GET", "POST", "PUT", "DELETE"):
+        for method in ("GET", "POST", "PUT", "PATCH", "DELETE"):
             answered = client.request(method, url, headers={"content-type": "application/json"},
                                       content=b"{}")
             assert (answered.status_code != 405) == (method in allowed), (method, url, answered.status_code)

@@ -7,7 +7,9 @@ worker processes behind.
 
 from __future__ import annotations
 
+import math
 import signal
+import socket
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -95,3 +97,40 @@ def test_kill_9_mid_job_then_restart_and_resume(tmp_path: Path, services: list[S
     while second.group_alive():
         assert time.monotonic() < deadline, "worker processes outlived the stopped service"
         time.sleep(0.2)
+
+
+def _closed_after_s(sock: socket.socket, trickle: list[bytes], every_s: float) -> float:
+    """Send ``trickle`` a piece every ``every_s``; seconds until the service closes the socket."""
+    started = time.monotonic()
+    sock.settimeout(every_s)
+    for piece in trickle:
+        try:
+            sock.sendall(piece)
+            if sock.recv(4096) == b"":
+                return time.monotonic() - started
+        except TimeoutError:
+            continue
+        except (BrokenPipeError, ConnectionResetError):
+            return time.monotonic() - started
+    return math.inf
+
+
+@pytest.mark.slow
+def test_headers_sent_too_slowly_are_cut_off(tmp_path: Path, services: list[Service]) -> None:
+    """F10: a connection could take forever over its headers (slowloris). Now it has
+    ``--header-timeout`` seconds for them; a slow body and normal requests are not affected."""
+    service = Service(tmp_path / "data", tmp_path / "service.log", ["--header-timeout", "1.5"])
+    services.append(service)
+    with socket.create_connection(("127.0.0.1", service.port)) as sock:  # a header line every 0.4 s
+        trickle = [b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n", *[b"X-Slow: yes\r\n"] * 20]
+        closed_s = _closed_after_s(sock, trickle, 0.4)
+    assert 1.4 < closed_s < 3.5, closed_s
+    with socket.create_connection(("127.0.0.1", service.port)) as sock:  # headers at once, a slow body
+        sock.sendall(b"POST /api/missions/validate HTTP/1.1\r\nHost: 127.0.0.1\r\n"
+                     b"Content-Type: application/json\r\nContent-Length: 2\r\n\r\n")
+        time.sleep(2.5)
+        sock.sendall(b"{}")
+        sock.settimeout(10)
+        assert sock.recv(4096).startswith(b"HTTP/1.1 422")  # answered, not cut off
+    assert service.http.get("/api/health").status_code == 200
+    assert b"no request headers within 1.5 s" in (tmp_path / "service.log").read_bytes()
