@@ -69,7 +69,8 @@ class TargetSpec(MissionModel):
     name: Name = "target"
     speed_mps: Annotated[FiniteFloat, Field(gt=0.0, le=5.0)] = D.TARGET_SPEED_MPS
     turn_rate_dps: Annotated[FiniteFloat, Field(ge=-30.0, le=30.0)] = D.TARGET_TURN_RATE_DPS
-    weave_period_s: Annotated[FiniteFloat, Field(gt=0.0, le=10_000.0)] | None = None
+    # half a period holds two track samples at least
+    weave_period_s: Annotated[FiniteFloat, Field(ge=4.0 * TRACK_STEP_S, le=10_000.0)] | None = None
     duration_s: Annotated[FiniteFloat, Field(ge=10.0, le=9_000.0)] = D.TARGET_DURATION_S
     heading_deg: Annotated[FiniteFloat, Field(ge=-360.0, le=360.0)] = D.TARGET_HEADING_DEG
     start_distance_m: Annotated[FiniteFloat, Field(gt=0.0, le=200.0)] = D.TARGET_START_DISTANCE_M
@@ -167,7 +168,7 @@ def build_target(spec: TargetSpec) -> Mission:
                        f"starting {spec.start_distance_m:g} m ahead, at {spec.follow_distance_m:g} m "
                        "(made by auv-studio new target).",
         "start": {"position_m": [0.0, 0.0], "heading_deg": spec.heading_deg % 360.0, "speed_mps": 1.0},
-        "sonar": {"range_m": max(30.0, 3.0 * spec.follow_distance_m), "sector_deg": 120},
+        "sonar": {"range_m": min(500.0, max(30.0, 3.0 * spec.follow_distance_m)), "sector_deg": 120},
         "environment": {"current": {"kind": "uniform", "velocity_mps": list(spec.current_mps)}},
         "task": {"kind": "target_following", "follow_distance_m": spec.follow_distance_m,
                  "target": {"track": [{"t_s": t, "position_m": [round(n, 2), round(e, 2)]}

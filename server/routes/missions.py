@@ -89,7 +89,10 @@ async def create_mission(mission: MissionBody, studio: StudioDep) -> Response:
     summary="Make a valid canal or target mission from a few numbers (not stored: edit it, then save)",
 )
 async def build_mission(spec: Annotated[CanalSpec | TargetSpec, Body(discriminator="kind")]) -> Response:
-    mission = build_canal(spec) if isinstance(spec, CanalSpec) else build_target(spec)
+    try:  # numbers each valid alone may still make an unusable mission (too large a grid)
+        mission = build_canal(spec) if isinstance(spec, CanalSpec) else build_target(spec)
+    except MissionError as exc:
+        raise mission_problems(exc, "(the mission made)") from None
     return Response(json.dumps({"mission": mission.model_dump(mode="json", exclude_unset=True)}),
                     media_type="application/json")
 
