@@ -21,7 +21,7 @@ from typing import Any
 
 from missions import load_mission
 from missions.rules_file import load_rules
-from server.comparison import fly_seeds, headline_metrics, summarise_planners
+from server.analysis.comparison import fly_seeds, headline_metrics, summarise_planners
 
 LABEL = {"pso": "pso_fuzzy", "aco_pso": "aco_pso_fuzzy", "aco": "aco_r_fuzzy"}
 

@@ -12,12 +12,9 @@ import dataclasses
 import time
 from pathlib import Path
 
-import numpy as np
-
 from missions import load_mission
-from missions.compile import compile_mission
 from planner.run_metrics import compute_batch_metrics, compute_metrics
-from planner.simulator import simulate
+from server.flight import compile_flight, fly
 
 __all__ = ["warm_up_kernels"]
 
@@ -29,12 +26,11 @@ def warm_up_kernels() -> float:
     """Fly every example briefly at batch 1 and 2 (with and without pings); return the wall seconds."""
     started = time.perf_counter()
     for path in sorted(EXAMPLES_DIR.glob("*.json")):
-        scenario = compile_mission(load_mission(path))
+        scenario = compile_flight(load_mission(path))
         sim = dataclasses.replace(scenario.sim, max_time_s=WARM_UP_TIME_S)
         short = dataclasses.replace(scenario, sim=sim)
         for batch, record_pings in ((1, True), (2, False)):
-            result = simulate(short, rngs=[np.random.default_rng(seed) for seed in range(batch)],
-                              record_pings=record_pings)
+            result = fly(short, range(batch), record_pings=record_pings)
             compute_metrics(result, 0)
             compute_batch_metrics(result, with_grid=False)  # as the optimiser scores a batch
     return time.perf_counter() - started

@@ -12,9 +12,9 @@ from typing import Any, Literal
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
+from server.api.app import create_app
+from server.jobs.tasks import prepare_worker
 from server.settings import Settings
-from server.worker_tasks import prepare_worker
 
 
 @pytest.fixture(scope="session")

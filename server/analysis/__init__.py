@@ -1,0 +1,1 @@
+"""``server.analysis``: comparisons over seeds and the paper's plots."""

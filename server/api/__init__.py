@@ -1,0 +1,1 @@
+"""``server.api``: the HTTP side: app, routers, models, errors, hardening."""

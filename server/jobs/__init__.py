@@ -1,0 +1,1 @@
+"""``server.jobs``: queued work: the runner's state machine, executors, worker tasks."""

@@ -1,0 +1,141 @@
+"""Live runs (issue 28 item 1): flown in step with the clock and streamed as server-sent events and
+into a viewer's scene; paused, resumed and stopped; a finished live run is the batch run of its
+mission and seed, bit for bit."""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from server.jobs.tasks import decode_table
+from tests.server.api_helpers import example, short_target, wait_until_over
+from tests.server.live.test_live_sessions import _until
+from tests.server.live.test_live_view import PROTOCOL, hello
+
+
+def _events(client: TestClient, run_id: str, max_events: int = 100_000) -> list[tuple[str, dict[str, Any]]]:
+    """The run's events to its ``end``."""
+    events: list[tuple[str, dict[str, Any]]] = []
+    kind = ""
+    with client.stream("GET", f"/api/runs/{run_id}/events") as response:
+        assert response.status_code == 200
+        assert response.headers["content-type"].startswith("text/event-stream")
+        for line in response.iter_lines():
+            if line.startswith("event: "):
+                kind = line.removeprefix("event: ")
+            elif line.startswith("data: "):
+                events.append((kind, json.loads(line.removeprefix("data: "))))
+                if kind == "end" or len(events) >= max_events:
+                    break
+    return events
+
+
+def _trajectory(client: TestClient, run_id: str) -> np.ndarray:
+    store = client.app.state.studio.store  # type: ignore[attr-defined]
+    blob = store.run_trajectory(run_id)
+    assert blob is not None
+    return decode_table(blob)
+
+
+def test_a_live_run_streams_its_steps_and_equals_the_batch_run(client: TestClient) -> None:
+    mission = short_target()
+    live = client.post("/api/runs", json={"mission": mission, "seed": 3, "live": True, "speed": "max"})
+    assert live.status_code == 202, live.text
+    record = live.json()
+    assert record["status"] == "running" and record["live"]["speed"] == "max"
+    events = _events(client, record["id"])
+    steps = [data for kind, data in events if kind == "step"]
+    assert events[-1][0] == "end" and events[-1][1]["status"] == "succeeded"
+    assert not events[-1][1]["stopped"]
+    times = [s["t_s"] for s in steps]
+    assert len(steps) >= 5 and times == sorted(times) and times[-1] == mission["sim"]["max_time_s"]
+    last = steps[-1]
+    assert set(last) >= {"t_s", "position_m", "heading_deg", "speed_mps", "metrics"}
+    assert last["metrics"]["path_length_m"] > 10.0
+    batch = client.post("/api/runs", json={"mission": mission, "seed": 3}).json()
+    assert wait_until_over(client, f"/api/runs/{batch['id']}")["status"] == "succeeded"
+    done = client.get(f"/api/runs/{record['id']}").json()
+    assert done["status"] == "succeeded" and done["metrics"] == client.get(f"/api/runs/{batch['id']}").json()[
+        "metrics"]
+    flown, queued = _trajectory(client, record["id"]), _trajectory(client, batch["id"])
+    assert flown.shape == queued.shape and np.array_equal(flown, queued, equal_nan=True)
+    # the streamed position is where the trajectory was at that time
+    rows = {round(float(t), 3): (n, e) for t, n, e in flown[:, :3]}
+    for step in steps:
+        n, e = rows[round(step["t_s"], 3)]
+        assert np.allclose(step["position_m"], [n, e], atol=1e-3)
+    # the metrics streamed last are the final ones (but those only known at the end)
+    for name in ("path_length_m", "target_band_frac", "collisions"):
+        assert last["metrics"][name] == done["metrics"][name]
+
+
+def test_a_live_run_keeps_to_the_clock_pauses_resumes_and_stops(client: TestClient) -> None:
+    mission = example("canal_wall_following")
+    record = client.post("/api/runs", json={"mission": mission, "live": True, "speed": 10}).json()
+    run_id = record["id"]
+    deadline = time.monotonic() + 120.0
+    while (first_s := client.get(f"/api/runs/{run_id}").json()["live"]["t_s"]) == 0.0:
+        assert time.monotonic() < deadline, "no frame in 2 minutes"
+        time.sleep(0.01)  # the first frame (the kernel may still be loading)
+    started = time.monotonic()
+    time.sleep(1.5)
+    flown_s = client.get(f"/api/runs/{run_id}").json()["live"]["t_s"] - first_s
+    wall_s = time.monotonic() - started
+    assert 5.0 <= flown_s <= 10.0 * wall_s + 2.0, (flown_s, wall_s)  # 10x real time, 1 s frames
+    paused = client.post(f"/api/runs/{run_id}/pause").json()
+    assert paused["live"]["paused"] and paused["status"] == "running"
+    time.sleep(0.3)
+    held = client.get(f"/api/runs/{run_id}").json()["live"]["t_s"]
+    time.sleep(1.0)
+    assert client.get(f"/api/runs/{run_id}").json()["live"]["t_s"] == held  # time stands still
+    assert not client.post(f"/api/runs/{run_id}/resume").json()["live"]["paused"]
+    time.sleep(1.0)
+    assert client.get(f"/api/runs/{run_id}").json()["live"]["t_s"] > held
+    stopped = client.post(f"/api/runs/{run_id}/stop").json()
+    assert stopped["status"] == "succeeded" and stopped["stopped"] is True
+    assert stopped["steps"] < mission["sim"]["max_time_s"] / 0.2 / 4  # far from the goal
+    table = _trajectory(client, run_id)
+    assert table.shape[0] == stopped["steps"] + 1
+    assert client.post(f"/api/runs/{run_id}/pause").status_code == 409  # over
+    events = _events(client, run_id)
+    assert events == [("end", {"status": "succeeded", "error": None, "metrics": stopped["metrics"],
+                               "stopped": True})]
+
+
+def test_a_live_run_flies_in_its_viewers_scene(client: TestClient, caplog: pytest.LogCaptureFixture) -> None:
+    session = client.post("/api/live/sessions").json()
+    with client.websocket_connect(session["viser_socket"], subprotocols=[PROTOCOL]) as ws:
+        hello(ws)
+        record = client.post("/api/runs", json={"mission": short_target(), "live": True, "speed": 10,
+                                                "session_id": session["id"]}).json()
+        state = client.get(f"/api/live?session={session['id']}").json()
+        assert state["run_id"] == record["id"] and state["live"]
+        names = _until(ws, "/run/grid/0_0")  # the grid as the sonar fills it
+        names |= _until(ws, "/run/trail/0")
+        control = client.post(f"/api/live/control?session={session['id']}", json={"playing": False})
+        assert control.status_code == 409 and "/pause" in control.json()["detail"]
+        assert wait_until_over(client, f"/api/runs/{record['id']}")["status"] == "succeeded"
+    assert {"/run/vehicle", "/run/pings"} <= names
+    # 40 s of mission in 1 s frames: the scene was drawn at (nearly) every one, without an error
+    assert client.get(f"/api/live?session={session['id']}").json()["frames_sent"] >= 20
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR], caplog.text
+
+
+def test_bad_live_requests(client: TestClient) -> None:
+    mission = short_target()
+    missing = client.post("/api/runs", json={"mission": mission, "live": True, "session_id": "nope"})
+    assert missing.status_code == 422 and missing.json()["detail"][0]["path"] == "session_id"
+    bad_speed = client.post("/api/runs", json={"mission": mission, "live": True, "speed": 3})
+    assert bad_speed.status_code == 422
+    queued = client.post("/api/runs", json={"mission": mission}).json()
+    assert client.post(f"/api/runs/{queued['id']}/pause").status_code == 409
+    assert client.post("/api/runs/r_nope/stop").status_code == 404
+    events = _events(client, queued["id"])  # a queued run's events: its status, then its end
+    assert events[-1][0] == "end" and events[-1][1]["status"] == "succeeded"
+    assert client.get("/api/runs/r_nope/events").status_code == 404
