@@ -57,6 +57,8 @@ class Provenance(MissionModel):
     trust: Annotated[float, Field(gt=0.0, le=1.0, allow_inf_nan=False,
                                   description="the search's trust region around the hand-written rules "
                                               "(None: the whole box)")] | None = None
+    evaporation: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False,
+                                        description="ACO-PSO's eq 17 rho, if not the default")] | None = None
     tune: Literal["all", "open_water", "cautious"] = Field("all",
                                                            description="which rule parameters were optimised")
     also_trained_on: Annotated[list[TrainingMission], Field(max_length=MAX_TRAINING_MISSIONS - 1,

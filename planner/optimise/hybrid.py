@@ -7,11 +7,13 @@ count rises linearly from ``N_aN`` to ``K_end`` (eq 14)::
 
 Particles move by constriction PSO (eqs 15-16, ``planner.optimise.pso``); as ants take over, the
 particles with the worst personal bests retire. Ants work on an archive of the best ``K_N``
-solutions found by anyone, sorted best first, each rank carrying a pheromone level updated as
-``tau <- rho tau + dtau`` (eq 17) with ``dtau`` Socha's rank weights. Each ant takes a temporary
-solution from the ``L_Ic = int(K_Ic I_N / I_max)`` elite (eq 18; at least 1), drawn in proportion to
-pheromone, samples around it with ``sigma_d = zeta sum_l |s~_d - s_ld| / (N - 1)`` (eq 19), and is
-refined towards the best solution, ``s <- s + psi3 (s_1 - s)`` with ``psi3 ~ U[0, refine]^N``
+solutions found by anyone, sorted best first, each solution carrying a pheromone level updated every
+iteration as ``tau <- rho tau + dtau`` (eq 17) with ``dtau`` the Socha rank weight of its rank then;
+a new solution starts with none, so one that stays among the best gathers more than a newcomer of the
+same rank, the more so the higher ``rho`` (at ``rho = 0`` the choice is by rank alone). Each ant takes
+a temporary solution from the ``L_Ic = int(K_Ic I_N / I_max)`` elite (eq 18; at least 1), drawn in
+proportion to pheromone, samples around it with ``sigma_d = zeta sum_l |s~_d - s_ld| / (N - 1)``
+(eq 19), and is refined towards the best solution, ``s <- s + psi3 (s_1 - s)`` with ``psi3 ~ U[0, refine]^N``
 (eq 20; ``refine = 1`` as printed). The ants' finds guide the particles through the shared best.
 """
 

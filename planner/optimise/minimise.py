@@ -80,11 +80,16 @@ def _population(method: str, params: Any) -> int:
 
 def _merge_archive(arrays: dict[str, NDArray[np.float64]], x: NDArray[np.float64], f: NDArray[np.float64],
                    size: int) -> None:
+    """Keep the ``size`` best of the archive and ``x``; a solution's pheromone (ACO-PSO) goes with it,
+    a new one starts with none."""
     allx = np.concatenate([arrays["archive"], x]) if "archive" in arrays else x
     allf = np.concatenate([arrays["archive_cost"], f]) if "archive_cost" in arrays else f
     order = np.argsort(allf, kind="stable")[:size]
     arrays["archive"] = allx[order]
     arrays["archive_cost"] = allf[order]
+    if "pheromone" in arrays:
+        kept = arrays["pheromone"][: allx.shape[0] - x.shape[0]]
+        arrays["pheromone"] = np.concatenate([kept, np.zeros(x.shape[0])])[order]
 
 
 def _initial(method: str, params: Any, x: NDArray[np.float64], f: NDArray[np.float64],
@@ -97,8 +102,8 @@ def _initial(method: str, params: Any, x: NDArray[np.float64], f: NDArray[np.flo
     if method == "aco":
         _merge_archive(arrays, x, f, params.archive_size)
     if method == "aco_pso":
+        arrays["pheromone"] = np.zeros(0)  # per archived solution, kept in step by _merge_archive
         _merge_archive(arrays, x, f, params.population)
-        arrays["pheromone"] = np.zeros(params.population)
 
 
 def _step(method: str, params: Any, cost: Cost, arrays: dict[str, NDArray[np.float64]], iteration: int,
@@ -132,7 +137,9 @@ def _step(method: str, params: Any, cost: Cost, arrays: dict[str, NDArray[np.flo
     best = archive[0]
     xp, vp = pso_velocity_step(arrays["x"], arrays["v"], arrays["personal"], best, lo, hi, params, rng)
     k = archive.shape[0]
-    tau = params.rho * arrays["pheromone"][:k] + rank_weights(k, params.q)  # eq 17
+    # eq 17 on each archived solution: its pheromone evaporates by rho and gains its rank's weight,
+    # so a solution that stays among the best gathers more than one just found at the same rank
+    tau = params.rho * arrays["pheromone"] + rank_weights(k, params.q)
     arrays["pheromone"] = tau
     elite = elite_count(n_ants, iteration, iterations, k)  # eq 18
     if n_ants > 0:

@@ -222,6 +222,9 @@ class OptimizeJobRequest(MissionChoice):
         None, description="search only within this fraction of each parameter's range around the "
                           "hand-written rules (default: the whole box)"
     )
+    evaporation: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)] | None = Field(
+        None, description="aco_pso: eq 17's pheromone persistence rho (default 0.9)"
+    )
     also_mission_ids: Annotated[list[Id], Field(max_length=MAX_TRAINING_MISSIONS - 1)] = Field(
         default_factory=list,
         description="stored missions of the same task kind to train the same rules on as well (the "
@@ -235,6 +238,8 @@ class OptimizeJobRequest(MissionChoice):
         if self.population * self.iterations * self.episodes * missions > MAX_EPISODES_PER_JOB:
             raise ValueError("population x iterations x episodes x missions must be <= "
                              f"{MAX_EPISODES_PER_JOB}")
+        if self.evaporation is not None and self.method != "aco_pso":
+            raise ValueError("evaporation (eq 17's rho) is for method aco_pso only")
         return self
 
 

@@ -78,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--trust", type=float, default=None,
                      help="search only within this fraction (0-1] of each range around the hand-written "
                           "rules (default: the whole box)")
+    opt.add_argument("--evaporation", type=float, default=None, metavar="RHO",
+                     help="aco_pso: eq 17's pheromone persistence rho in [0, 1) (default 0.9); lower forgets "
+                          "the solutions that stayed among the best sooner")
     opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
     opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")

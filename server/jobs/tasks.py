@@ -240,6 +240,7 @@ def optimisation_provenance(
     trust: float | None = None,
     tune: str = "all",
     also: Sequence[Mission] = (),
+    evaporation: float | None = None,
 ) -> dict[str, Any]:
     """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation (on ``mission``
     and the missions ``also``)."""
@@ -257,6 +258,7 @@ def optimisation_provenance(
         "fitness_history": per_iteration_best(result.state, population),
         "training_time_s": round(training_time_s, 3),
         "trust": trust,
+        **({} if evaporation is None else {"evaporation": evaporation}),
         "tune": tune,
         "also_trained_on": [{"mission_name": m.name, "mission_sha256": mission_sha256(m)} for m in also],
     }
@@ -299,6 +301,7 @@ def optimise_chunk(
         state=state,
         trust=request.get("trust"),
         encoding=RuleEncoding.for_scope(request.get("tune", "all")),
+        evaporation=request.get("evaporation"),
     )
     spent_s += time.perf_counter() - started
     done = result.iterations >= iterations
@@ -328,6 +331,7 @@ def optimise_chunk(
             trust=request.get("trust"),
             tune=request.get("tune", "all"),
             also=also,
+            evaporation=request.get("evaporation"),
         )
         named = replace(rules, name=rule_set_name(method, mission.name))
         out["rules_document"] = rules_document(named, provenance)

@@ -238,3 +238,44 @@ def test_hybrid_converges_early_on_ackley_d10_beside_pyswarms() -> None:
     assert min(ours) <= 10.0 * theirs
     assert max(ours) < 1.7
     assert sum(c > 1.0 for c in ours) >= 2  # the weakness itself: a fix changes this and docs/RESULTS.md
+
+
+def test_eq17_pheromone_gathers_on_each_solution_as_it_stays_among_the_best() -> None:
+    """Eq 17, tau <- rho tau + dtau, on each archived solution: when no later candidate beats the
+    first population, each keeps its rank and after k iterations holds w_r (1 - rho^k) / (1 - rho)
+    (a geometric sum of its rank weight). It used to live on ranks, where the same sum for every
+    rank made the ants' choice tau / sum(tau) independent of rho."""
+    calls = {"n": 0}
+
+    def first_population_best(x: np.ndarray) -> np.ndarray:
+        calls["n"] += 1
+        return np.sum(x**2, axis=1) if calls["n"] == 1 else np.full(x.shape[0], 1e9)
+
+    params = AcoPsoParams(population=12, ants_start=2, ants_end=8, rho=0.7)
+    k = 5
+    result = minimise(first_population_best, [[-1.0, 1.0]] * 3, method="aco_pso", params=params,
+                      iterations=k + 1, rng=np.random.default_rng(3))
+    tau = result.state.arrays["pheromone"]
+    expected = rank_weights(12, params.q) * (1.0 - params.rho**k) / (1.0 - params.rho)
+    np.testing.assert_allclose(tau, expected, rtol=1e-12)
+
+
+def test_the_evaporation_rate_changes_the_search() -> None:
+    """Same seed, two evaporation rates: the ants draw different elite solutions, so the candidates
+    evaluated and the best found differ (they were identical for every rho)."""
+    seen: dict[float, list[np.ndarray]] = {}
+    results = {}
+    for rho in (0.1, 0.95):
+        evaluated: list[np.ndarray] = []
+
+        def recorded(x: np.ndarray, store: list[np.ndarray] = evaluated) -> np.ndarray:
+            store.append(x.copy())
+            return rastrigin(x)
+
+        results[rho] = minimise(recorded, [[-5.12, 5.12]] * 6, method="aco_pso",
+                                params=AcoPsoParams(population=24, ants_start=4, ants_end=20, rho=rho),
+                                iterations=30, rng=np.random.default_rng(11))
+        seen[rho] = evaluated
+    np.testing.assert_array_equal(seen[0.1][0], seen[0.95][0])  # the same first population
+    assert not np.array_equal(np.concatenate(seen[0.1]), np.concatenate(seen[0.95]))
+    assert results[0.1].cost != results[0.95].cost

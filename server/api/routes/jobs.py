@@ -104,6 +104,7 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         "train_time_s": body.train_time_s,
         "trust": body.trust,
         "tune": body.tune,
+        "evaporation": body.evaporation,
         "also_missions": [other.text for other in also],
         "also_mission_ids": [other.mission_id for other in also],
     }

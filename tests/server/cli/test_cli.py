@@ -322,3 +322,29 @@ def test_the_progress_bar_ends_full_with_why_it_stopped(tmp_path: Path,
     assert lines[-1].startswith("[" + "#" * 30 + "] 100.0% goal reached after ")
     steps = int(lines[-1].split("after ")[1].split()[0])
     assert steps < round(doc["sim"]["max_time_s"] / doc["sim"].get("dt_s", 0.2))  # it ended early
+
+
+def test_optimize_takes_the_evaporation_rate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--evaporation RHO`` is eq 17's rho: the optimisation equals ``optimise_rules`` with that rho
+    in-process, and the rule set's provenance records it; it is refused for PSO and outside [0, 1)."""
+    from missions import load_mission
+    from missions.rules_file import load_rules
+    from planner.rule_optimisation import optimise_rules, training_seeds
+    from server.jobs.tasks import optimisation_scenario
+
+    mission = _short_target(tmp_path)
+    scenario = optimisation_scenario(load_mission(mission), None)
+    for rho in (0.2, 0.95):
+        out = tmp_path / f"rules-{rho}.json"
+        assert main(["optimize", str(mission), "--population", "8", "--iterations", "4", "--episodes", "1",
+                     "--seed", "3", "--evaporation", str(rho), "--out", str(out), "--quiet"]) == 0
+        provenance = load_rules(out)[1].provenance
+        assert provenance.evaporation == rho and provenance.method == "aco_pso"
+    _, reference = optimise_rules(scenario, method="aco_pso", population=8, iterations=4,
+                                  seeds=training_seeds(3, 1), rng=np.random.default_rng(3), evaporation=0.95)
+    assert provenance.best_fitness == reference.cost
+    capsys.readouterr()
+    for bad in (["--method", "pso", "--evaporation", "0.5"], ["--evaporation", "1.0"],
+                ["--evaporation", "-0.1"]):
+        assert main(["optimize", str(mission), "--quiet", *bad]) == 2
+        assert "--evaporation is eq 17's rho of --method aco_pso, in [0, 1)" in capsys.readouterr().err
