@@ -227,8 +227,8 @@ def test_beside_pyswarms_at_the_same_budget(method: str, function: str, dim: int
 
 def test_hybrid_converges_early_on_ackley_d10_beside_pyswarms() -> None:
     """A measured weakness, kept visible: the hybrid as printed (elite of one at the start, eq 18,
-    and refinement towards the best, eq 20) settles in one of Ackley's first local minima (1.155,
-    1.646) on about half of the seeds at D = 10, where pyswarms reaches ~3e-3 on every seed. Its
+    and refinement towards the best, eq 20) settles in one of Ackley's first local minima (1.155)
+    on some seeds at D = 10 (2 of these 8), where pyswarms reaches ~3e-3 on every seed. Its
     good seeds are as good as pyswarms, and it never ends worse than those minima."""
     f, bound = FUNCTIONS["ackley"]
     shift = 0.17 * bound
