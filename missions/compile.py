@@ -10,14 +10,16 @@ numbers (walls first), and the route is finished here: a coverage task's lawnmow
 
 from __future__ import annotations
 
+import math
 import re
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from missions.bundled_rules import bundled_rules
 from missions.current import Current, GridCurrent, TimeSeriesCurrent, UniformCurrent
-from missions.environment import CircleObstacle, Environment
+from missions.environment import AddObstacle, CircleObstacle, CurrentChange, Environment, MoveObstacle
 from missions.errors import MissionError
 from missions.navigation import navigation_params
 from missions.planner_settings import InlineRules, PlannerSettings
@@ -87,7 +89,44 @@ def _array(values: object) -> NDArray[np.float64]:
     return np.ascontiguousarray(values, dtype=np.float64)
 
 
-def _current(current: Current) -> CurrentField:
+CHANGE_RAMP_S = 1e-6  # a current change is a step: the old field up to t_s - this, the new from t_s
+
+
+def _changed_current(field: CurrentField, changes: list[CurrentChange]) -> CurrentField:
+    """``field`` with each change's uniform current from its time on (what was after it is dropped)."""
+    times, north, east = field.times_s, field.north_mps, field.east_mps
+    for change in changes:
+        new_n = np.full(north.shape[1:], change.velocity_mps[0])[None]
+        new_e = np.full(east.shape[1:], change.velocity_mps[1])[None]
+        before = change.t_s - CHANGE_RAMP_S
+        if before <= times[0]:
+            times, north, east = np.array([change.t_s]), new_n, new_e
+            continue
+        if times.size == 1:  # a steady field is held before its one sample: it can sit at `before`, so
+            # every step before the change samples it exactly (no interpolation between equal maps)
+            times, north, east = np.array([before, change.t_s]), np.concatenate([north, new_n]), \
+                np.concatenate([east, new_e])
+            continue
+        keep = times < before
+        weight = np.interp(before, times, np.arange(times.size, dtype=np.float64))  # the field at `before`
+        k = min(int(weight), times.size - 1)
+        w = weight - k
+        upper = min(k + 1, times.size - 1)
+        at_n = ((1.0 - w) * north[k] + w * north[upper])[None]
+        at_e = ((1.0 - w) * east[k] + w * east[upper])[None]
+        times = np.concatenate([times[keep], [before, change.t_s]])
+        north = np.concatenate([north[keep], at_n, new_n])
+        east = np.concatenate([east[keep], at_e, new_e])
+    return CurrentField(times, field.origin_m, field.cell_m, north, east, field.gust)
+
+
+def _current(current: Current, changes: list[CurrentChange] | None = None) -> CurrentField:
+    field = _steady_current(current)
+    return _changed_current(field, changes) if changes else field
+
+
+def _steady_current(current: Current) -> CurrentField:
+    """The mission's current as written (no timed changes)."""
     gust = GustParams(current.gust.sigma_mps, current.gust.time_constant_s) if current.gust else None
     if isinstance(current, UniformCurrent):
         return CurrentField.uniform(current.velocity_mps, gust)
@@ -104,16 +143,43 @@ def _current(current: Current) -> CurrentField:
 
 
 def _world(environment: Environment, target: TargetTrack | None) -> World:
-    circles: list[tuple[ArrayLike, float, ArrayLike]] = []
+    """The truth: obstacles in mission order, then those the changes add; a moved circle is one
+    body of several rows, each there from its change to the next."""
+    rows: list[list[tuple[Any, ...]]] = []  # per obstacle: its circle rows in time order
     polygons: list[ArrayLike] = []
-    order: list[tuple[str, int]] = []
+    kinds: list[str | int] = []  # per obstacle: "circle" or its polygon index
     for obstacle in environment.obstacles:
         if isinstance(obstacle, CircleObstacle):
-            order.append(("circle", len(circles)))
-            circles.append((obstacle.center_m, obstacle.radius_m, obstacle.velocity_mps or (0.0, 0.0)))
+            kinds.append("circle")
+            rows.append([(obstacle.center_m, obstacle.radius_m, obstacle.velocity_mps or (0.0, 0.0),
+                          -math.inf, math.inf)])
         else:
-            order.append(("polygon", len(polygons)))
+            kinds.append(len(polygons))
+            rows.append([])
             polygons.append(_array(obstacle.points_m))
+    for change in environment.changes:
+        if isinstance(change, AddObstacle):
+            added = change.obstacle
+            kinds.append("circle")
+            rows.append([(added.center_m, added.radius_m, added.velocity_mps or (0.0, 0.0), change.t_s,
+                          math.inf)])
+        elif isinstance(change, MoveObstacle):
+            center, radius, velocity, t_on, _ = rows[change.index][-1]
+            if t_on >= change.t_s:  # moved as it appears (or twice at once): where it goes
+                rows[change.index][-1] = (change.center_m, radius, velocity, t_on, math.inf)
+            else:
+                rows[change.index][-1] = (center, radius, velocity, t_on, change.t_s)
+                rows[change.index].append((change.center_m, radius, velocity, change.t_s, math.inf))
+    circles: list[tuple[Any, ...]] = []
+    order: list[tuple[str, Any]] = []
+    for kind, obstacle_rows in zip(kinds, rows, strict=True):
+        if kind != "circle":
+            order.append(("polygon", kind))
+            continue
+        first = len(circles)
+        circles.extend(obstacle_rows)
+        order.append(("circle", first) if len(obstacle_rows) == 1 else
+                     ("circles", list(range(first, len(circles)))))
     walls: list[ArrayLike] = [_array(wall.points_m) for wall in environment.walls]
     names = [wall.name or f"wall {i}" for i, wall in enumerate(environment.walls)]
     return build_world(walls, names, circles, polygons, target=target, body_order=order)
@@ -282,7 +348,8 @@ def compile_mission(mission: Mission, *, planner_kind: str | None = None, seed: 
     with _at("grid"):
         grid = GridParams(cell_m=mission.grid.cell_m, discount=mission.grid.discount)
     with _at("environment.current"):
-        current = _current(mission.environment.current)
+        current = _current(mission.environment.current,
+                           [c for c in mission.environment.changes if isinstance(c, CurrentChange)])
     target = _target(mission)
     with _at("environment"):
         world = _world(mission.environment, target)

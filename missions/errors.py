@@ -24,6 +24,7 @@ UNION_TAGS: dict[str, frozenset[str]] = {
     "current": frozenset({"uniform", "time_series", "grid"}),
     "task": frozenset({"wall_following", "target_following", "waypoints", "coverage"}),
     "obstacles": frozenset({"circle", "polygon"}),
+    "changes": frozenset({"current", "add_obstacle", "move_obstacle"}),
     "rules": frozenset({"id", "inline"}),
     "u_north_mps": frozenset({"2d", "3d"}),
     "v_east_mps": frozenset({"2d", "3d"}),

@@ -69,6 +69,8 @@ def _clearance_at(t_s, p_n, p_e, segments, circles, meta, starts, items, reach_m
     """Distance from a point at time ``t_s`` to the nearest wall or (moving) circle."""
     best = _nearest_segment_distance(p_n, p_e, segments, meta, starts, items, reach_m)
     for c in range(circles.shape[0]):
+        if t_s < circles[c, 5] or t_s >= circles[c, 6]:
+            continue  # not there at t_s (a mission's timed changes)
         c_n = circles[c, 0] + circles[c, 3] * t_s
         c_e = circles[c, 1] + circles[c, 4] * t_s
         d = math.hypot(p_n - c_n, p_e - c_e) - circles[c, 2]
@@ -191,7 +193,8 @@ def _occupancy_kernel(north_c, east_c, cell_m, segments, circles, mask, out):
                     break
             if not hit:
                 for c in range(circles.shape[0]):
-                    if circles[c, 3] == 0.0 and circles[c, 4] == 0.0:
+                    if circles[c, 3] == 0.0 and circles[c, 4] == 0.0 and circles[c, 5] == -math.inf \
+                            and circles[c, 6] == math.inf:  # static and there all along
                         if math.hypot(p_n - circles[c, 0], p_e - circles[c, 1]) <= circles[c, 2] + half_diag:
                             hit = True
                             break

@@ -78,6 +78,8 @@ def cast_beam(o_n, o_e, dirs, n_rays, t_s, max_range_m, env, tgt_n, tgt_e, tgt_r
         ray_best = hits[k]
         kind = HIT_WALL
         for c in range(circles.shape[0]):
+            if t_s < circles[c, 5] or t_s >= circles[c, 6]:
+                continue  # not there yet, or moved away (a mission's timed changes)
             c_n = circles[c, 0] + circles[c, 3] * t_s
             c_e = circles[c, 1] + circles[c, 4] * t_s
             t = ray_circle(o_n, o_e, d_n, d_e, c_n, c_e, circles[c, 2])

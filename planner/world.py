@@ -4,15 +4,19 @@ The planner never reads this; it perceives the world through the sonar. Everythi
 stored as one of two primitive kinds so ray casting and clearance need no dispatch:
 
 - segments ``(S, 4)`` ``[n0, e0, n1, e1]`` with ``segment_body (S,)`` (walls, then polygon edges);
-- circles ``(C, 5)`` ``[n, e, radius, v_north, v_east]`` at ``t = 0`` (moving if v != 0), with
-  ``circle_body (C,)``.
+- circles ``(C, 7)`` ``[n, e, radius, v_north, v_east, t_on_s, t_off_s]``: at ``n + v_north t,
+  e + v_east t`` (moving if v != 0) while ``t_on_s <= t < t_off_s`` (``-inf, inf``: always; a
+  mission's timed changes add and move obstacles), with ``circle_body (C,)`` (an obstacle moved by a
+  change is two rows of one body, one ending where the other begins).
 
 Bodies are numbered walls first (``0..n_walls-1``), then obstacles in mission order.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -83,18 +87,34 @@ class World:
         return np.concatenate([p.reshape(-1, 2) for p in parts], axis=0)
 
 
+def _circle_row(circle: tuple[Any, ...], index: int) -> list[float]:
+    """``[n, e, radius, v_n, v_e, t_on_s, t_off_s]`` of ``(center_m, radius_m, velocity_mps[, t_on_s,
+    t_off_s])``, the position held as where it would be at t = 0."""
+    center, radius, velocity, *window = circle
+    t_on, t_off = (float(window[0]), float(window[1])) if window else (-math.inf, math.inf)
+    c = np.asarray(center, dtype=np.float64).reshape(2)
+    v = np.asarray(velocity, dtype=np.float64).reshape(2)
+    if not t_on < t_off:
+        raise PlannerError(f"circle obstacle {index} must appear before it goes (t_on_s < t_off_s)")
+    at_zero = c - v * t_on if math.isfinite(t_on) else c
+    return [float(at_zero[0]), float(at_zero[1]), float(radius), float(v[0]), float(v[1]), t_on, t_off]
+
+
 def build_world(walls: list[ArrayLike], wall_names: list[str] | None = None,
-                circles: list[tuple[ArrayLike, float, ArrayLike]] | None = None,
+                circles: list[tuple[Any, ...]] | None = None,
                 polygons: list[ArrayLike] | None = None, target: TargetTrack | None = None,
-                body_order: list[tuple[str, int]] | None = None) -> World:
+                body_order: list[tuple[str, Any]] | None = None) -> World:
     """Assemble a :class:`World`.
 
     Args:
         walls: polylines ``(k, 2)`` (open).
-        circles: ``(center_m (2,), radius_m, velocity_mps (2,))``.
+        circles: ``(center_m (2,), radius_m, velocity_mps (2,))`` (there from start to end), or with
+            ``t_on_s, t_off_s`` after them: there from ``t_on_s`` (``center_m`` is where it is then) to
+            ``t_off_s``.
+        body_order: obstacle numbering as ``("circle"|"polygon", index)`` in mission order, or
+            ``("circles", [index, ...])`` for one obstacle that is several circle rows in turn (moved
+            by a timed change); default circles then polygons.
         polygons: closed polygons ``(k, 2)`` (the last edge joins back to the first point).
-        body_order: obstacle numbering as ``("circle"|"polygon", index)`` in mission order; default
-            circles then polygons.
     """
     circles = circles or []
     polygons = polygons or []
@@ -113,12 +133,11 @@ def build_world(walls: list[ArrayLike], wall_names: list[str] | None = None,
     circle_body: list[int] = []
     for k, (kind, i) in enumerate(body_order):
         body = len(walls) + k
-        if kind == "circle":
-            center, radius, velocity = circles[i]
-            c = np.asarray(center, dtype=np.float64).reshape(2)
-            v = np.asarray(velocity, dtype=np.float64).reshape(2)
-            circle_rows.append([c[0], c[1], float(radius), v[0], v[1]])
-            circle_body.append(body)
+        if kind in ("circle", "circles"):
+            rows: list[int] = [int(i)] if kind == "circle" else [int(r) for r in i]  # type: ignore[union-attr]
+            for row in rows:
+                circle_rows.append(_circle_row(circles[row], row))
+                circle_body.append(body)
         else:
             p = np.asarray(polygons[i], dtype=np.float64).reshape(-1, 2)
             if p.shape[0] < 3:
@@ -130,7 +149,7 @@ def build_world(walls: list[ArrayLike], wall_names: list[str] | None = None,
     return World(
         segments=np.ascontiguousarray(np.concatenate(segs) if segs else np.zeros((0, 4))),
         segment_body=np.ascontiguousarray(np.concatenate(seg_body) if seg_body else np.zeros(0, np.int64)),
-        circles=np.ascontiguousarray(np.array(circle_rows, dtype=np.float64).reshape(-1, 5)),
+        circles=np.ascontiguousarray(np.array(circle_rows, dtype=np.float64).reshape(-1, 7)),
         circle_body=np.asarray(circle_body, dtype=np.int64),
         n_walls=len(walls),
         wall_names=names,

@@ -105,7 +105,9 @@ def test_world_keeps_mission_order(minimal: dict[str, Any]) -> None:
     np.testing.assert_array_equal(world.segment_body, [0, 0, 1, 2, 2, 2, 2])
     np.testing.assert_array_equal(world.segments[-1], [40, 5, 40, 0])  # polygon closed
     np.testing.assert_array_equal(world.circle_body, [3, 4])
-    np.testing.assert_array_equal(world.circles, [[60, 5, 2, 0.3, -0.1], [80, -5, 1, 0, 0]])
+    # [n, e, radius, v_n, v_e, t_on_s, t_off_s]: there from the start to the end (no changes)
+    np.testing.assert_array_equal(world.circles, [[60, 5, 2, 0.3, -0.1, -np.inf, np.inf],
+                                                  [80, -5, 1, 0, 0, -np.inf, np.inf]])
     assert world.target is None
 
 

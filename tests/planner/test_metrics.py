@@ -42,7 +42,7 @@ def test_nearest_distances_match_a_full_scan(seed: int, n_segments: int, spread_
     got = polyline_distance_series(north, east, segments)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     times = np.zeros_like(north)
-    circle = np.array([[0.0, 0.0, 2.0, 0.0, 0.0]])
+    circle = np.array([[0.0, 0.0, 2.0, 0.0, 0.0, -np.inf, np.inf]])  # there the whole time
     with_circle = clearance_series(times, north, east, segments, circle)
     np.testing.assert_allclose(with_circle, np.minimum(expected, np.hypot(north, east) - 2.0), rtol=1e-12,
                                atol=1e-12)
