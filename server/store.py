@@ -381,13 +381,15 @@ class Store:
         trajectory: bytes | None = None,
         replay: bytes | None = None,
         error: str | None = None,
+        mission: str | None = None,
     ) -> bool:
-        """Record a run's outcome, unless it was cancelled meanwhile (then False)."""
+        """Record a run's outcome (``mission``: the mission it flew, if not the one it was given: a
+        live run's with the operator's changes), unless it was cancelled meanwhile (then False)."""
         with self.transaction() as db:
             return (
                 db.execute(
                     "UPDATE runs SET status = ?, metrics = ?, summary = ?, trajectory = ?, replay = ?, "
-                    "error = ?, finished_at = ? "
+                    "error = ?, finished_at = ?, mission = COALESCE(?, mission) "
                     "WHERE id = ? AND status IN ('queued', 'running')",
                     (
                         status,
@@ -397,6 +399,7 @@ class Store:
                         replay,
                         error,
                         utc_now(),
+                        mission,
                         run_id,
                     ),
                 ).rowcount

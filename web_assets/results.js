@@ -311,6 +311,34 @@ async function renameRules() {
   say(`rule set ${id} is now "${r.data.name}"`);
 }
 
+// ---- a live run's world changed by the operator --------------------------------------------------
+async function changeLive(body) {
+  if (!S.liveRun) { return; }
+  const r = await api("POST", `/api/runs/${S.liveRun}/changes`, body);
+  if (!r.ok) { $("chg-status").textContent = `refused: ${problemText(r)}`; return; }
+  const changes = r.data.live ? r.data.live.changes : [];
+  const last = changes[changes.length - 1];
+  $("chg-status").textContent = last ? `${last.kind.replace("_", " ")} at ${last.t_s.toFixed(1)} s` : "recorded";
+}
+
+function obstacleField() {  // "north,east,radius" -> numbers (the API checks them)
+  const [north, east, radius] = $("chg-obstacle").value.split(",").map((v) => Number(v.trim()));
+  return { north, east, radius };
+}
+
+function wireLiveChanges() {
+  $("chg-current").onclick = () => changeLive({ kind: "current",
+    velocity_mps: [Number($("chg-current-n").value), Number($("chg-current-e").value)] });
+  $("chg-add").onclick = () => {
+    const o = obstacleField();
+    changeLive({ kind: "add_obstacle", obstacle: { shape: "circle", center_m: [o.north, o.east], radius_m: o.radius } });
+  };
+  $("chg-move").onclick = () => {
+    const o = obstacleField();
+    changeLive({ kind: "move_obstacle", index: Number($("chg-index").value), center_m: [o.north, o.east] });
+  };
+}
+
 function wireResults() {
   fillSweepPlanners();
   wireFigureExports();

@@ -475,7 +475,12 @@ function watchLive(runId) {  // a live run: its events as it flies (the 3-D view
   $("play").disabled = false; $("play").textContent = "Pause"; $("stop").disabled = false;
   $("scrub").disabled = true;
   chart.setTracks([]); chart.setLive(null);
+  $("live-changes").hidden = false; $("chg-status").textContent = "";
   const events = new EventSource(`/api/runs/${runId}/events`);
+  events.addEventListener("change", (ev) => {
+    const d = JSON.parse(ev.data);
+    $("chg-status").textContent = `${d.kind.replace("_", " ")} at ${d.t_s.toFixed(1)} s`;
+  });
   events.addEventListener("step", (ev) => {
     const d = JSON.parse(ev.data);
     $("clock").textContent = `${d.t_s.toFixed(1)} s live`;
@@ -486,6 +491,7 @@ function watchLive(runId) {  // a live run: its events as it flies (the 3-D view
     events.close();
     const d = JSON.parse(ev.data);
     S.liveRun = null; $("stop").disabled = true; $("play").disabled = true; chart.setLive(null);
+    $("live-changes").hidden = true;
     $("run-status").textContent = d.status === "succeeded"
       ? `${d.stopped ? "stopped" : "succeeded"}: ${headlineOf(d.metrics)}, ${d.metrics.collisions} collisions`
       : `${d.status}: ${d.error || ""}`;
@@ -753,6 +759,7 @@ function wire() {
   $("view").onchange = () => api("POST", live("/api/live/camera"), { view: $("view").value });
   $("follow").onchange = () => api("POST", live("/api/live/camera"), { follow: $("follow").checked });
   $("stop").onclick = () => { if (S.liveRun) { api("POST", `/api/runs/${S.liveRun}/stop`); } };
+  wireLiveChanges();
   $("play").onclick = async () => {
     if (S.liveRun) {
       const r = await api("POST", `/api/runs/${S.liveRun}/${S.playing ? "pause" : "resume"}`);

@@ -10,10 +10,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from missions.environment import CircleObstacle
 from missions.planner_settings import PlannerKind
 from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
-from missions.types import Name
+from missions.types import MissionModel, Name, Point2, Velocity2
 from server.store import Status
 
 __all__ = [
@@ -169,6 +170,33 @@ class LiveRunState(BaseModel):
     paused: bool
     speed: float | Literal["max"]
     over: bool
+    changes: list[dict[str, Any]] = Field(default_factory=list,
+                                          description="the operator's changes so far, with their times")
+
+
+class LiveCurrentChange(MissionModel):  # mission types: JSON arrays as pairs
+    """From now on, a uniform current of ``velocity_mps`` (north, east)."""
+
+    kind: Literal["current"]
+    velocity_mps: Velocity2
+
+
+class LiveAddObstacle(MissionModel):  # mission types: JSON arrays as pairs
+    """Now, a circle obstacle appears."""
+
+    kind: Literal["add_obstacle"]
+    obstacle: CircleObstacle
+
+
+class LiveMoveObstacle(MissionModel):  # mission types: JSON arrays as pairs
+    """Now, circle obstacle ``index`` (of the mission's obstacles, then those added) is at ``center_m``."""
+
+    kind: Literal["move_obstacle"]
+    index: Annotated[int, Field(strict=True, ge=0, lt=2000)]
+    center_m: Point2
+
+
+LiveChange = Annotated[LiveCurrentChange | LiveAddObstacle | LiveMoveObstacle, Field(discriminator="kind")]
 
 
 class RunRecord(BaseModel):

@@ -13,6 +13,13 @@ for bit), with a watch on every frame (``GRID_EVERY_STEPS`` steps, 1 s of missio
 - grows a ``LiveSource`` the live view's sessions draw from: the trajectory so far, the pings so
   far, the grid cells each frame changed.
 
+While it flies the operator can change the current and add or move a circle obstacle
+(``POST /api/runs/{id}/changes``). A change is stamped half a step after the last frame shown and
+appended to the mission's ``environment.changes``; the flight then starts again from t = 0 on the
+mission with its changes, at full speed and unseen up to the frame it had shown (the same steps:
+nothing has changed before then), and goes on from there in step with the clock. So the run that
+is stored is a flight of the recorded mission from start to end, what a batch run of it gives.
+
 Nothing here imports viser: the scene is ``server.live.view``'s.
 """
 
@@ -31,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from missions.schema import Mission, load_mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS, history_table
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
@@ -88,6 +96,9 @@ class LiveSource:
     speed: float = 1.0  # the flight's pace (inf: as fast as it flies)
     ping_rows: NDArray[np.float64] | None = None
     n_pings: int = 0
+    mission: Mission | None = None  # what is flown, its changes so far: the view redraws on a new revision
+    scenario: Scenario | None = None
+    revision: int = 0
 
     @property
     def table(self) -> NDArray[np.float64]:
@@ -153,21 +164,40 @@ class _Clock:
         self.origin_s = time.monotonic() - (0.0 if math.isinf(self.speed) else t_s / self.speed)
 
 
+def _changes_of(mission: Mission | None) -> list[dict[str, Any]]:
+    if mission is None:
+        return []
+    return [c.model_dump(mode="json", exclude_unset=True) for c in mission.environment.changes]
+
+
+class _Restart(Exception):
+    """A change came: fly again from the start with it."""
+
+
 class LiveRun:
-    """One live run: ``start()`` flies it in a thread; ``pause``, ``resume``, ``stop`` from any
-    thread; ``subscribe`` for its events. ``on_end(run_id, outcome | None, error | None)`` is
-    called in the flight's thread when it is over (``outcome``: what ``fly_scenario`` returns)."""
+    """One live run: ``start()`` flies it in a thread; ``pause``, ``resume``, ``stop`` and ``change``
+    from any thread; ``subscribe`` for its events. ``on_end(run_id, outcome | None, error | None)`` is
+    called in the flight's thread when it is over (``outcome``: what ``fly_scenario`` returns; the
+    mission flown, with its changes, is ``mission``). ``compile_run(mission)`` makes the scenario of
+    the mission changed (the run's planner, seed and rules)."""
 
     def __init__(self, run_id: str, scenario: Scenario, speed: float,
-                 on_end: Callable[[str, dict[str, Any] | None, str | None], None]) -> None:
+                 on_end: Callable[[str, dict[str, Any] | None, str | None], None],
+                 mission: Mission | None = None,
+                 compile_run: Callable[[Mission], Scenario] | None = None) -> None:
         self.run_id = run_id
         self.scenario = scenario
+        self.mission = mission
+        self._compile_run = compile_run
+        self._pending: Mission | None = None  # the mission with a change not flown yet
+        self._shown_rows = 0  # a flight started again is unseen up to here
         layout = grid_layout_for(scenario)
         self._layout = layout
         self.source = LiveSource(
             np.full((scenario.sim.n_steps + 1, len(TRAJECTORY_COLUMNS)), np.nan), LiveGrid(*layout.shape),
             np.array([layout.origin_m[0], layout.origin_m[1], layout.cell_m, *layout.shape]))
         self.source.speed = speed
+        self.source.mission, self.source.scenario = mission, scenario
         self._on_end = on_end
         self._clock = _Clock(speed)
         self._clock_running = False
@@ -210,13 +240,46 @@ class LiveRun:
             self.stopping = True
             self._cond.notify_all()
 
+    def change(self, change: dict[str, Any]) -> dict[str, Any]:
+        """Record ``change`` (a ``missions.environment.Change`` without its time) half a step after
+        the last frame shown; the flight starts again with it. Returns the change as recorded.
+
+        Raises:
+            RuntimeError: the run is over, or it cannot take changes (no mission to change).
+            MissionError: the change does not fit the mission (e.g. no such obstacle).
+        """
+        with self._cond:
+            if self.over or self.stopping or self.mission is None or self._compile_run is None:
+                raise RuntimeError("the run is not flying")
+            base = self._pending or self.mission
+            t_s = self.source.t_s + 0.5 * self.scenario.sim.dt_s if self.source.n_rows else 0.0
+            recorded = {**change, "t_s": t_s}
+            document = base.model_dump(mode="json", exclude_unset=True)
+            environment = document.setdefault("environment", {})
+            environment["changes"] = [*environment.get("changes", []), recorded]
+            self._pending = load_mission(document)  # MissionError: said at the change's path
+            self._cond.notify_all()
+        self._publish("change", recorded)
+        return recorded
+
+    @property
+    def changes(self) -> list[dict[str, Any]]:
+        """The changes recorded so far, with their times (the last may not be flown yet)."""
+        return _changes_of(self._pending or self.mission)
+
+    @property
+    def flown_changes(self) -> list[dict[str, Any]]:
+        """The changes of the mission flown (what the stored run holds)."""
+        return _changes_of(self.mission)
+
     def join(self, timeout_s: float | None = None) -> None:
         self._thread.join(timeout_s)
 
     def describe(self) -> dict[str, Any]:
         """``{"t_s", "paused", "speed", "over"}``: what a run record shows of a live run."""
         return {"t_s": round(self.source.t_s, 3), "paused": self.paused,
-                "speed": "max" if math.isinf(self.speed) else self.speed, "over": self.over}
+                "speed": "max" if math.isinf(self.speed) else self.speed, "over": self.over,
+                "changes": self.changes}
 
     # ---- events -----------------------------------------------------------------------------------
     def subscribe(self, loop: asyncio.AbstractEventLoop) -> Subscriber:
@@ -244,7 +307,7 @@ class LiveRun:
         outcome: dict[str, Any] | None = None
         error: str | None = None
         try:
-            outcome = fly_scenario(self.scenario, self._watch)
+            outcome = self._fly_with_changes()
         except Exception as exc:  # reported as the run's error, like a worker's failure
             log.exception("live run %s failed", self.run_id)
             error = f"{type(exc).__name__}: {exc}"
@@ -258,9 +321,37 @@ class LiveRun:
                    "stopped": bool(outcome and outcome["summary"]["stopped"])}
             self._publish("end", end)
 
+    def _fly_with_changes(self) -> dict[str, Any]:
+        """Fly until the end, again from the start after each change (see the module docstring)."""
+        while True:
+            try:
+                return fly_scenario(self.scenario, self._watch)
+            except _Restart:
+                pass
+            with self._cond:
+                mission, self._pending = self._pending, None
+                assert mission is not None and self._compile_run is not None
+            scenario = self._compile_run(mission)
+            with self._cond:
+                self.mission, self.scenario = mission, scenario
+                self._shown_rows = self.source.n_rows
+                self.source.mission, self.source.scenario = mission, scenario
+                self.source.revision += 1
+
     def _watch(self, progress: SimProgress, recorder: GridRecorder) -> bool:
-        """After each frame: grow the source, publish the step, keep to the clock; False stops."""
-        self._grow(progress, recorder)
+        """After each frame: grow the source, publish the step, keep to the clock; False stops. A
+        change pending ends this flight (``_Restart``); a flight started again is unseen, and not held
+        to the clock, up to the rows already shown."""
+        with self._cond:
+            if self._pending is not None and not self.stopping:
+                raise _Restart
+            if self._shown_rows:
+                done = int(np.count_nonzero(np.isfinite(progress.history[0, :progress.step + 1, H_T])))
+                if done <= self._shown_rows:
+                    return True
+                self._shown_rows = 0
+                self._clock.rebase(self.source.t_s)  # go on in step with the clock from where it was
+            self._grow(progress, recorder)  # under the lock: a change is timed after what is shown
         step = self._step_event(progress)
         with self._cond:
             self._last_step = step
@@ -314,7 +405,7 @@ class LiveRun:
             if not self._clock_running:
                 self._clock.rebase(t_s)
                 self._clock_running = True
-            while not self.stopping:
+            while not self.stopping and self._pending is None:
                 if self.paused:
                     self._cond.wait(0.5)
                     continue

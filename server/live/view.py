@@ -106,6 +106,7 @@ class _Playback:
     current_scale: float | None = None
     current_bucket: int = 0
     live: LiveSource | None = None  # a live run's (server.live.runs), else None
+    revision: int = 0  # of the live run's mission (a change makes a new one)
 
     @property
     def duration_s(self) -> float:
@@ -315,14 +316,15 @@ class LiveSession:
                 scene.add_line_segments(
                     f"/mission/walls/{w}", polyline_segments(wall.points_m), (90, 90, 90), thickness=0.6
                 )
+            moved = {c.index for c in env.changes if c.kind == "move_obstacle"}
             for o, obstacle in enumerate(env.obstacles):
                 if (
                     obstacle.shape == "circle"
                     and not moving
-                    and obstacle.velocity_mps is not None
-                    and any(v != 0.0 for v in obstacle.velocity_mps)
+                    and (o in moved or (obstacle.velocity_mps is not None
+                                        and any(v != 0.0 for v in obstacle.velocity_mps)))
                 ):
-                    continue
+                    continue  # the run being played draws it where it is at its time
                 if obstacle.shape == "circle":
                     ring = circle_points((0.0, 0.0), obstacle.radius_m)
                     scene.add_line_segments(
@@ -649,15 +651,7 @@ class LiveSession:
                     thickness=0.15,
                     visible=False,
                 )
-            circles = scenario.world.circles
-            for k in np.flatnonzero(np.hypot(circles[:, 3], circles[:, 4]) > 0.0):
-                nodes[f"obstacle_{k}"] = scene.add_line_segments(
-                    f"/run/moving_obstacles/{k}",
-                    polyline_segments(circle_points((0.0, 0.0), circles[k, 2])),
-                    (40, 40, 40),
-                    thickness=0.4,
-                    position=enu(circles[k, 0:2]),
-                )
+            nodes.update(_moving_obstacle_nodes(scene, scenario))
         return nodes
 
     def tick(self) -> None:
@@ -673,6 +667,8 @@ class LiveSession:
                 # frames come a second of mission at a time: move smoothly towards the newest at the
                 # flight's pace (a tick behind it), or jump when far behind (at "max")
                 p.table = p.live.table
+                if p.live.revision != p.revision:
+                    self._changed(p)
                 newest = p.live.t_s
                 if newest != p.t_s:
                     step_s = p.live.speed * TICK_S
@@ -684,6 +680,29 @@ class LiveSession:
                 else:
                     p.t_s = min(p.t_s + p.speed * TICK_S, p.duration_s)
                     self._render(p)
+
+    def _changed(self, p: _Playback) -> None:
+        """The live run's mission has a new change: its obstacles as they now are, in time."""
+        live = p.live
+        assert live is not None
+        p.revision = live.revision
+        if live.mission is None or live.scenario is None:
+            return
+        p.mission, p.scenario = live.mission, live.scenario
+        client = self.client
+        if client is None or not p.nodes:
+            return
+        moved = {c.index for c in p.mission.environment.changes if c.kind == "move_obstacle"}
+        with client.atomic():
+            for key in [k for k in p.nodes if k.startswith("obstacle_")]:
+                p.nodes.pop(key).remove()
+            for o, obstacle in enumerate(p.mission.environment.obstacles):
+                if o in moved and obstacle.shape == "circle":  # drawn where it is at its time instead
+                    ring = polyline_segments(circle_points((0.0, 0.0), obstacle.radius_m))
+                    client.scene.add_line_segments(f"/mission/obstacles/{o}", ring, (40, 40, 40),
+                                                   thickness=0.4, position=enu(obstacle.center_m),
+                                                   visible=False)
+            p.nodes.update(_moving_obstacle_nodes(client.scene, p.scenario))
 
     def _render(self, p: _Playback, rewind: bool = False) -> None:
         """Send the scene at ``p.t_s`` (one atomic batch of small updates)."""
@@ -812,6 +831,7 @@ class LiveSession:
             if key.startswith("obstacle_"):
                 k = int(key.removeprefix("obstacle_"))
                 handle.position = enu(circles[k, 0:2] + p.t_s * circles[k, 3:5])
+                handle.visible = bool(circles[k, 5] <= p.t_s < circles[k, 6])
 
 
 class LiveView:
@@ -935,6 +955,23 @@ class LiveView:
                 self._stop.wait(delay)
             else:
                 next_tick = time.perf_counter()
+
+
+def _moving_obstacle_nodes(scene: Any, scenario: Scenario) -> dict[str, Any]:
+    """A ring per circle row that moves, or that a timed change adds or moves (shown in its time)."""
+    circles = scenario.world.circles
+    timed = np.isfinite(circles[:, 5]) | np.isfinite(circles[:, 6])
+    nodes = {}
+    for k in np.flatnonzero((np.hypot(circles[:, 3], circles[:, 4]) > 0.0) | timed):
+        nodes[f"obstacle_{k}"] = scene.add_line_segments(
+            f"/run/moving_obstacles/{k}",
+            polyline_segments(circle_points((0.0, 0.0), circles[k, 2])),
+            (40, 40, 40),
+            thickness=0.4,
+            position=enu(circles[k, 0:2]),
+            visible=not bool(timed[k]),
+        )
+    return nodes
 
 
 def mission_bounds_m(mission: Mission) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -67,6 +67,17 @@ def test_two_viewers_and_a_live_run(service: Service, browser: Browser) -> None:
     _wait_for(service, f"/api/runs/{run_id}", lambda r: r["live"]["paused"])
     page_a.click("#play")  # and resume it
     _wait_for(service, f"/api/runs/{run_id}", lambda r: not r["live"]["paused"])
+    # the operator adds an obstacle ahead and sets a current: recorded at the run's time
+    assert page_a.is_visible("#live-changes")
+    page_a.fill("#chg-obstacle", "40, 2, 1.5")
+    page_a.click("#chg-add")
+    page_a.fill("#chg-current-e", "0.2")
+    page_a.click("#chg-current")
+    changed = _wait_for(service, f"/api/runs/{run_id}", lambda r: len(r["live"]["changes"]) == 2)
+    kinds = [c["kind"] for c in changed["live"]["changes"]]
+    assert kinds == ["add_obstacle", "current"]
+    assert changed["live"]["changes"][0]["obstacle"]["center_m"] == [40.0, 2.0]
+    page_a.wait_for_function("/at \\d+\\.\\d s/.test(document.getElementById('chg-status').textContent)")
     time.sleep(3)  # software WebGL: let a few frames render
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page_a.screenshot(path=str(ARTIFACTS / "studio-live-run.png"))

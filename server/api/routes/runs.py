@@ -13,17 +13,19 @@ from collections.abc import AsyncIterator
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Body, Query, Response
 from fastapi.responses import StreamingResponse
 
+from missions.errors import MissionError
 from missions.formats.trajectory_geo import geo_table_csv, trajectory_geojson
 from missions.geodetic import GeoFrame
-from missions.schema import load_mission
+from missions.schema import Mission, load_mission
 from missions.trajectory_export import TRAJECTORY_COLUMNS
+from planner.scenario import Scenario
 from server.api.dependencies import Studio, StudioDep, refuse_if_busy, refuse_if_full
 from server.api.errors import ApiError, error_responses, problem
-from server.api.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
-from server.api.models import Id, LiveRunState, RunPage, RunRecord, RunRequest
+from server.api.mission_refs import MissionRef, check_compiles, mission_text, resolve_mission, resolve_rules
+from server.api.models import Id, LiveChange, LiveRunState, RunPage, RunRecord, RunRequest
 from server.api.routes.paging import Cursor, Limit, list_page
 from server.compile_state import waiting_note
 from server.jobs.tasks import decode_table, run_scenario
@@ -125,13 +127,20 @@ async def _start_live_run(studio: Studio, body: RunRequest, ref: MissionRef, pla
     store.start_run(row["id"])  # no await since the insert: the queue's runner never sees it queued
 
     def ended(run_id: str, outcome: dict[str, Any] | None, error: str | None) -> None:
+        changed = run.mission if run.flown_changes else None  # the mission flown, with the operator's changes
+        text = None if changed is None else mission_text(changed)
         if outcome is None:
-            store.finish_run(run_id, "failed", error=error)
+            store.finish_run(run_id, "failed", error=error, mission=text)
             return
-        store.finish_run(run_id, "succeeded", metrics=outcome["metrics"], summary=outcome["summary"],
-                         trajectory=outcome["trajectory"], replay=outcome["replay"])
+        summary = {**outcome["summary"], "changes": run.flown_changes}
+        store.finish_run(run_id, "succeeded", metrics=outcome["metrics"], summary=summary,
+                         trajectory=outcome["trajectory"], replay=outcome["replay"], mission=text)
 
-    run = LiveRun(row["id"], scenario, math.inf if body.speed == "max" else float(body.speed), ended)
+    def compile_run(mission: Mission) -> Scenario:
+        return run_scenario(mission_text(mission), planner, seed, rules_text)
+
+    run = LiveRun(row["id"], scenario, math.inf if body.speed == "max" else float(body.speed), ended,
+                  mission=ref.mission, compile_run=compile_run)
     studio.live_runs.add(run)
     if session is not None:
         session.watch(run.run_id, run.source, ref.mission, scenario)
@@ -230,6 +239,34 @@ async def stop_run(run_id: Id, studio: StudioDep) -> RunRecord:
     live.stop()
     await asyncio.to_thread(live.join, 30.0)
     return _controlled(studio, run_id, live)
+
+
+@router.post(
+    "/{run_id}/changes",
+    response_model=RunRecord,
+    responses=error_responses(401, 404, 409, 413, 422),
+    summary="Change a live run's world now: its current, or add or move a circle obstacle",
+)
+async def change_run(run_id: Id, change: Annotated[LiveChange, Body(discriminator="kind")],
+                     studio: StudioDep) -> RunRecord:
+    """The change is recorded at the run's time (``live.changes``, and ``environment.changes`` of the
+    mission the run stores) and acts from then on; a rerun of the stored mission is this run."""
+    live = _flying(studio, run_id)
+    try:
+        live.change(change.model_dump(mode="json", exclude_unset=True))
+    except RuntimeError:
+        raise ApiError(409, f"run {run_id} is not a live run in flight") from None
+    except MissionError as exc:
+        problems = [{"in": "body", "path": _change_path(e["path"]), "message": e["message"]}
+                    for e in exc.errors]
+        raise ApiError(422, problems) from None
+    return _controlled(studio, run_id, live)
+
+
+def _change_path(mission_path: str) -> str:
+    """``environment.changes[3].index`` -> ``index`` (the change's own field)."""
+    head, _, rest = mission_path.partition("].")
+    return rest if head.startswith("environment.changes[") else mission_path
 
 
 @router.get(

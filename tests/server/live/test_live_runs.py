@@ -139,3 +139,67 @@ def test_bad_live_requests(client: TestClient) -> None:
     events = _events(client, queued["id"])  # a queued run's events: its status, then its end
     assert events[-1][0] == "end" and events[-1][1]["status"] == "succeeded"
     assert client.get("/api/runs/r_nope/events").status_code == 404
+
+
+def _live_t_s(client: TestClient, run_id: str, at_least_s: float) -> dict[str, Any]:
+    deadline = time.monotonic() + 60
+    while True:
+        record: dict[str, Any] = client.get(f"/api/runs/{run_id}").json()
+        if record["live"] is not None and record["live"]["t_s"] >= at_least_s:
+            return record
+        assert record["status"] == "running" and time.monotonic() < deadline, record
+        time.sleep(0.05)
+
+
+def test_changes_during_a_live_run_are_recorded_and_a_rerun_reproduces_them(client: TestClient) -> None:
+    """Issue 28 item 1: while it flies, the operator sets a current, adds an obstacle ahead and
+    moves it; each change is recorded at its time in the run. The stored mission holds them, and a
+    batch run of it is the live run bit for bit; until the first change the run is the one without
+    changes, and after it is not."""
+    mission = example("canal_wall_following", max_time_s=60.0)
+    body = {"mission": mission, "seed": 2, "live": True, "speed": 10}
+    run_id = client.post("/api/runs", json=body).json()["id"]
+    shown = _live_t_s(client, run_id, 15.0)
+    north, east = _trajectory_so_far(client, run_id)
+    current = client.post(f"/api/runs/{run_id}/changes", json={"kind": "current", "velocity_mps": [0.0, 0.3]})
+    assert current.status_code == 200, current.text
+    first = current.json()["live"]["changes"][0]
+    assert first["kind"] == "current" and shown["live"]["t_s"] < first["t_s"] < shown["live"]["t_s"] + 2.0
+    added = client.post(f"/api/runs/{run_id}/changes", json={"kind": "add_obstacle", "obstacle": {
+        "shape": "circle", "center_m": [north + 25.0, east], "radius_m": 1.5}})
+    assert added.status_code == 200, added.text
+    _live_t_s(client, run_id, first["t_s"] + 5.0)
+    moved = client.post(f"/api/runs/{run_id}/changes",
+                        json={"kind": "move_obstacle", "index": 0, "center_m": [north + 45.0, east - 2.0]})
+    assert moved.status_code == 200, moved.text
+    bad = client.post(f"/api/runs/{run_id}/changes",
+                      json={"kind": "move_obstacle", "index": 4, "center_m": [0, 0]})
+    assert bad.status_code == 422 and bad.json()["detail"][0]["path"] == "index", bad.text
+    assert client.post(f"/api/runs/{run_id}/changes", json={"kind": "teleport"}).status_code == 422
+    done = wait_until_over(client, f"/api/runs/{run_id}")
+    assert done["status"] == "succeeded"
+    store = client.app.state.studio.store  # type: ignore[attr-defined]
+    recorded = json.loads(store.run_work(run_id)["mission"])
+    changes = recorded["environment"]["changes"]
+    assert [c["kind"] for c in changes] == ["current", "add_obstacle", "move_obstacle"]
+    assert changes[0]["t_s"] == first["t_s"] and changes[2]["t_s"] > changes[1]["t_s"]
+    rerun = client.post("/api/runs", json={"mission": recorded, "seed": 2}).json()["id"]
+    assert wait_until_over(client, f"/api/runs/{rerun}")["metrics"] == done["metrics"]
+    flown, again = _trajectory(client, run_id), _trajectory(client, rerun)
+    assert np.array_equal(flown, again, equal_nan=True)
+    plain = client.post("/api/runs", json={"mission": mission, "seed": 2}).json()["id"]
+    wait_until_over(client, f"/api/runs/{plain}")
+    unchanged = _trajectory(client, plain)
+    before = flown[:, 0] < first["t_s"]
+    assert np.array_equal(flown[before], unchanged[before], equal_nan=True)
+    assert not np.array_equal(flown[~before][:50], unchanged[~before][:50], equal_nan=True)
+    assert client.post(f"/api/runs/{run_id}/changes",
+                       json={"kind": "current", "velocity_mps": [0, 0]}).status_code == 409  # over
+
+
+def _trajectory_so_far(client: TestClient, run_id: str) -> tuple[float, float]:
+    """Where the live run's vehicle is now (its last streamed step)."""
+    for kind, data in _events(client, run_id, max_events=1):
+        if kind == "step":
+            return data["position_m"][0], data["position_m"][1]
+    raise AssertionError("no step streamed")
