@@ -24,7 +24,7 @@ _LOS = LosParams()
 _QL = QLearningParams()
 _GUARD = GuardParams()
 
-PlannerKind = Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los"]
+PlannerKind = Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los", "carrot"]
 
 RuleSetId = Annotated[str, Field(strict=True, min_length=1, max_length=200,
                                  description="id of a stored optimised rule set")]

@@ -1,8 +1,10 @@
 """Decide: the course and speed commanded each step, by the mission's planner kind.
 
 ``reference_speed`` is the speed the task asks for (cruise; behind a tracked target, the range
-controller's). ``choose_course`` then steers by line-of-sight (ILOS on route legs) or by the local
-planner's APF/fuzzy decision (eqs 5-13, ``planner.local_planner.decide``), learning on the way with
+controller's). ``choose_course`` then steers by line-of-sight (ILOS on route legs), straight at the
+goal geometry's carrot (``carrot``: the baseline that shows what the rules add, see
+``carrot_course``) or by the local planner's APF/fuzzy decision (eqs 5-13,
+``planner.local_planner.decide``), learning on the way with
 fuzzy Q-learning where the mission asks (eqs 21-25). ``keep_target_in_view`` turns the command into a
 water speed through the current and keeps a target inside a sector sonar's view.
 """
@@ -26,7 +28,8 @@ from planner.local_planner import (
 from planner.q_learning import choose_candidates, td_update
 from planner.state import A_INTEGRAL, A_VG_E, A_VG_N, V_E, V_N, V_RATE, V_SPEED, V_YAW
 
-__all__ = ["reference_speed", "choose_course", "los_course", "keep_target_in_view", "SEARCH_SPEED_FRACTION"]
+__all__ = ["reference_speed", "choose_course", "los_course", "carrot_course", "keep_target_in_view",
+           "SEARCH_SPEED_FRACTION"]
 
 # looking for a target not yet acquired, or lost: at least this share of the cruise speed
 SEARCH_SPEED_FRACTION = 0.5
@@ -72,6 +75,21 @@ def los_course(cfg, task, vs, loop, goal, v_ref, sigma, dt_s):
     return course, v_ref
 
 
+@jit
+def carrot_course(pos_n, pos_e, yaw_rad, goal, v_ref):
+    """The ``carrot`` baseline: course straight at the goal geometry's carrot (the point on the
+    wall's offset line ``lookahead`` ahead, the leg's carrot, the target's lead station point), at
+    the reference speed: what the fuzzy planner's rules start from, without them and without the
+    potential field. Where the carrot is the vehicle itself (on a still target), at the target's
+    estimate; where that is too, the heading held."""
+    goal_n, goal_e, tgt_n, tgt_e, tgt_w, _cross, _has_path = goal
+    if math.hypot(goal_n - pos_n, goal_e - pos_e) > 1e-6:
+        return math.atan2(goal_e - pos_e, goal_n - pos_n), v_ref
+    if tgt_w > 0.0 and math.hypot(tgt_n - pos_n, tgt_e - pos_e) > 1e-6:
+        return math.atan2(tgt_e - pos_e, tgt_n - pos_n), v_ref
+    return yaw_rad, v_ref
+
+
 @jit_phase
 def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_step, goal, waypoints, v_ref,
                   sigma, dt_s):
@@ -82,6 +100,8 @@ def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_st
     vs = veh.vs
     if kind == L.KIND_LOS:
         return los_course(cfg, task, vs, veh.loop, goal, v_ref, sigma, dt_s)
+    if kind == L.KIND_CARROT:
+        return carrot_course(vs[V_N], vs[V_E], vs[V_YAW], goal, v_ref)
     goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, _has_path = goal
     pos_n = vs[V_N]
     pos_e = vs[V_E]

@@ -137,7 +137,7 @@ class QLearningParams:
 class PlannerConfig:
     """Which planner flies and with what parameters."""
 
-    kind: Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los"] = "fixed_fuzzy"
+    kind: Literal["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los", "carrot"] = "fixed_fuzzy"
     rules: FuzzyRules | None = None
     apf: ApfParams = field(default_factory=ApfParams)
     fuzzy: FuzzyParams = field(default_factory=FuzzyParams)

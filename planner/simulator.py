@@ -349,7 +349,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
         cfg[L.C_TASK] = L.TASK_WAYPOINTS
     # the course held until the sonar has found what the task follows
     cfg[L.C_START_YAW] = scenario.start.yaw_rad
-    cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS}.get(p.kind, L.KIND_FUZZY)
+    cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS, "carrot": L.KIND_CARROT}.get(p.kind, L.KIND_FUZZY)
     cfg[L.C_FIRING] = p.fuzzy.firing_code
     cfg[L.C_TYPE2_SPREAD] = p.fuzzy.type2_spread
     cfg[L.C_SENSE_RANGE] = p.fuzzy.sense_range_m

@@ -4,7 +4,7 @@
 // exported as PNG or SVG, mission builders and renaming rule sets. Uses studio.js's api, $, S, say,
 // labelled, downloadFrom, problemsOf, openRun, openDocument, drawRunPlots and chart.
 
-const PLANNER_NAMES = ["fixed_fuzzy", "apf", "los", "pso_fuzzy", "aco_pso_fuzzy"];
+const PLANNER_NAMES = ["fixed_fuzzy", "apf", "los", "carrot", "pso_fuzzy", "aco_pso_fuzzy"];
 
 function problemText(r) {  // a refusal in a line: each problem's path and message
   return problemsOf(r).map((e) => (e.path ? `${e.path}: ${e.message}` : e.message)).join("; ");

@@ -28,7 +28,7 @@ const FIELDS = [
   ["sonar.range_noise_m", "range noise m", "number", 0.01],
   ["environment.current.velocity_mps.0", "current north m/s", "number", 0.05, null, "uniform"],
   ["environment.current.velocity_mps.1", "current east m/s", "number", 0.05, null, "uniform"],
-  ["planner.kind", "planner", "select:fixed_fuzzy,pso_fuzzy,aco_pso_fuzzy,apf,los"],
+  ["planner.kind", "planner", "select:fixed_fuzzy,pso_fuzzy,aco_pso_fuzzy,apf,los,carrot"],
   ["navigation.model", "navigation", "select:ideal,dead_reckoning"],
   ["planner.guard.enabled", "collision guard", "checkbox:true"],  // checkbox:<default when unset>
   ["sim.max_time_s", "max time s", "number", 10],

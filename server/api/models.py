@@ -15,6 +15,7 @@ from missions.planner_settings import PlannerKind
 from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
 from missions.types import MissionModel, Name, Point2, Velocity2
+from planner.kinds import PLANNER_KINDS
 from server.store import Status
 
 __all__ = [
@@ -279,7 +280,7 @@ class SweepJobRequest(StrictBody):
         list[Id | Mission],
         Field(min_length=1, max_length=16, description="stored mission ids or inline missions"),
     ]
-    planners: Annotated[list[PlannerKind], Field(min_length=1, max_length=5)]
+    planners: Annotated[list[PlannerKind], Field(min_length=1, max_length=len(PLANNER_KINDS))]
     seeds: (
         Annotated[int, Field(ge=1, le=100)] | Annotated[list[Seed], Field(min_length=1, max_length=100)]
     ) = Field(description="N (seeds 0 .. N-1) or the list of seeds")

@@ -210,13 +210,13 @@ def test_compare_pairs_seeds_and_reports_median_iqr(tmp_path: Path,
 
 def test_compare_flies_every_planner_with_rules_by_default(tmp_path: Path,
                                                            capsys: pytest.CaptureFixture[str]) -> None:
-    # the paper's comparison: the target task has bundled PSO and ACO-PSO sets, so all five fly; the
+    # the paper's comparison: the target task has bundled PSO and ACO-PSO sets, so all six fly; the
     # optimised ones with the bundled sets (the same runs as naming them)
     path = str(_short_target(tmp_path))
     assert main(["compare", path, "--seeds", "2", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     by_planner = {p["planner"]: p for p in report["planners"]}
-    assert list(by_planner) == ["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los"]
+    assert list(by_planner) == ["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los", "carrot"]
     assert main(["compare", path, "--seeds", "2", "--planners", "aco_pso_fuzzy", "--json"]) == 0
     named = json.loads(capsys.readouterr().out)["planners"][0]
     assert named["per_seed"] == by_planner["aco_pso_fuzzy"]["per_seed"]
@@ -229,7 +229,8 @@ def test_compare_flies_every_planner_with_rules_by_default(tmp_path: Path,
     short_transit.write_text(json.dumps(short))
     assert main(["compare", str(short_transit), "--seeds", "1", "--json"]) == 0
     captured = capsys.readouterr()
-    assert [p["planner"] for p in json.loads(captured.out)["planners"]] == ["fixed_fuzzy", "apf", "los"]
+    planners = [p["planner"] for p in json.loads(captured.out)["planners"]]
+    assert planners == ["fixed_fuzzy", "apf", "los", "carrot"]
     assert "left out pso_fuzzy, aco_pso_fuzzy" in captured.err and "--rules" in captured.err
 
 
