@@ -21,16 +21,18 @@ from planner.state import HISTORY_COLUMNS
 from planner.tasks import TargetFollowingTask, WallFollowingTask
 from server.flight import compile_flight, fly
 
-__all__ = ["plot_comparison", "PLOT_FILES"]
+__all__ = ["plot_comparison", "PLOT_FILES", "distance_series", "break_at_wrap"]
 
 PLOT_FILES = ("trajectories.png", "heading.png", "distance.png", "speed.png")
 _T, _N, _E, _YAW, _SPEED = (HISTORY_COLUMNS.index(c) for c in
                             ("t_s", "north_m", "east_m", "yaw_rad", "speed_mps"))
 
 
-def _distance(result: SimResult) -> tuple[np.ndarray, str] | None:
+def distance_series(result: SimResult, b: int = 0) -> tuple[np.ndarray, str] | None:
+    """Vehicle ``b``'s true distance to the followed wall or to the target at each recorded row, and
+    its axis label (None for a task with neither)."""
     scenario = result.scenario
-    rows = result.trajectory(0)
+    rows = result.trajectory(b)
     task = scenario.task
     north, east = np.ascontiguousarray(rows[:, _N]), np.ascontiguousarray(rows[:, _E])
     if isinstance(task, WallFollowingTask):
@@ -105,7 +107,7 @@ def plot_comparison(mission: Mission, planners: Sequence[str], out_dir: Path, *,
     fig, ax = plt.subplots(figsize=(9, 4))
     label = "distance (m)"
     for kind, result in runs.items():
-        distance = _distance(result)
+        distance = distance_series(result)
         if distance is not None:
             values, label = distance
             ax.plot(result.trajectory(0)[:, _T], values, label=kind)

@@ -16,6 +16,7 @@ from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
 from missions.types import MissionModel, Name, Point2, Velocity2
 from planner.kinds import PLANNER_KINDS
+from server.experiment.plan import MAX_PLAN_MISSIONS, ExperimentPlan
 from server.store import Status
 
 __all__ = [
@@ -300,7 +301,26 @@ class SweepJobRequest(StrictBody):
         return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
 
 
-JobRequest = Annotated[OptimizeJobRequest | SweepJobRequest, Field(discriminator="kind")]
+MAX_EXPERIMENT_EPISODES = 20_000_000  # about a day of this 2-core machine at paper scale
+
+
+class ExperimentPlanBody(ExperimentPlan):
+    """An ``auv-experiment/1`` plan whose missions are stored mission ids or inline missions."""
+
+    train: Annotated[list[Id | Mission], Field(min_length=1, max_length=MAX_PLAN_MISSIONS)]
+    evaluate: Annotated[list[Id | Mission], Field(min_length=1, max_length=MAX_PLAN_MISSIONS)]
+
+
+class ExperimentJobRequest(StrictBody):
+    """Run an experiment (``auv-studio experiment``'s plan): train, evaluate, report. The result is
+    ``results.json``'s content with ``report_md``, the report."""
+
+    kind: Literal["experiment"]
+    plan: ExperimentPlanBody
+
+
+JobRequest = Annotated[OptimizeJobRequest | SweepJobRequest | ExperimentJobRequest,
+                       Field(discriminator="kind")]
 
 
 class JobProgress(BaseModel):
@@ -316,7 +336,7 @@ class JobProgress(BaseModel):
 
 class JobRecord(BaseModel):
     id: str
-    kind: Literal["optimize", "sweep"]
+    kind: Literal["optimize", "sweep", "experiment"]
     title: str = Field("", description="what the job does, in a line (method or planners, missions, size)")
     status: Status
     progress: JobProgress

@@ -93,6 +93,19 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--rules", type=Path, action="append", default=[],
                       help="an auv-rules/1 file; flies as its planner kind (repeatable)")
     cmp_.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    expt = sub.add_parser("experiment", help="run an auv-experiment/1 plan: train, evaluate every planner, "
+                                             "write results.json, report.md and figures")
+    expt.add_argument("plan", help="the plan (JSON); its missions are paths relative to it")
+    expt.add_argument("--out", type=Path, required=True,
+                      help="folder for results.json, report.md, figures/ and the checkpoint (run the "
+                           "command again to go on after an interruption)")
+    expt.add_argument("--workers", type=_bounded(1, 256, "workers"), default=max(os.cpu_count() or 1, 1),
+                      help="pieces of work at once (local worker processes)")
+    expt.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
+                      help="run the work on this dask.distributed scheduler (e.g. tcp://10.0.0.5:8786)")
+    expt.add_argument("--chunk-s", type=float, default=30.0,
+                      help="seconds of an optimisation between checkpoints")
+    expt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     bench = sub.add_parser("bench", help="closed-loop vehicle-steps/s of the full pipeline on a mission")
     bench.add_argument("mission", nargs="?", help="mission JSON file (default: the canal example)")
     bench.add_argument("--batch", type=_bounded(1, 1000, "batch"), action="append",

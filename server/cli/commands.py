@@ -43,9 +43,9 @@ CANAL_EXAMPLE = Path(__file__).resolve().parents[2] / "missions" / "examples" / 
 def dispatch(args: argparse.Namespace) -> int:
     """Run the chosen subcommand; bad missions become a message and exit code 2."""
     commands = {"serve": _serve, "validate": _validate, "optimize": _optimize, "compare": _compare,
-                "bench": _bench, "compile": _compile, "run": _run}
+                "bench": _bench, "compile": _compile, "run": _run, "experiment": _experiment}
     try:
-        if args.command in ("run", "optimize", "compare", "bench") and not kernels_compiled():
+        if args.command in ("run", "optimize", "compare", "bench", "experiment") and not kernels_compiled():
             sys.stderr.write(f"auv-studio: {COMPILE_NOTE}\n")
         return commands[args.command](args)
     except MissionError as exc:
@@ -95,6 +95,12 @@ def _stop_reason(result: Any) -> str:
 def _error(message: str) -> int:
     sys.stderr.write(f"auv-studio: {message}\n")
     return EXIT_USAGE
+
+
+def _experiment(args: argparse.Namespace) -> int:
+    from server.cli.experiment_command import run_experiment_command
+
+    return run_experiment_command(args)
 
 
 def _validate(args: argparse.Namespace) -> int:

@@ -9,7 +9,9 @@ outcome in the store:
   after every chunk its progress and checkpoint are committed together, so a crash loses at most
   the chunk in hand and ``resume`` goes on from the last checkpoint;
 - a sweep is a set of ``fly_sweep_batch`` calls (mission x planner x batch of seeds), up to
-  ``settings.workers`` at once; finished batches are the checkpoint.
+  ``settings.workers`` at once; finished batches are the checkpoint;
+- an experiment is its optimisations (in chunks) and evaluation batches, up to ``settings.workers``
+  at once (``server.experiment.driver``), checkpointed after each.
 
 Cancelling (DELETE) marks the item over in the store at once and cancels its driver: work not yet
 started is withdrawn from the executor; a run a local worker is flying sees its cancel mark (a file
@@ -37,6 +39,9 @@ from typing import Any
 from missions.errors import MissionError
 from planner.errors import PlannerError
 from server.analysis.comparison import headline_metrics, summarise_planners
+from server.experiment.driver import drive_experiment, experiment_progress
+from server.experiment.report import report_markdown
+from server.experiment.results import experiment_results
 from server.jobs.executors import close_executor
 from server.jobs.tasks import fly_run, fly_sweep_batch, optimise_chunk
 from server.settings import Settings
@@ -312,6 +317,8 @@ class JobRunner:
         try:
             if work["kind"] == "optimize":
                 await self._drive_optimisation(job_id, work["request"], work["checkpoint"])
+            elif work["kind"] == "experiment":
+                await self._drive_experiment(job_id, work["request"], work["checkpoint"])
             else:
                 await self._drive_sweep(job_id, work["request"], work["checkpoint"])
         except asyncio.CancelledError:
@@ -373,3 +380,18 @@ class JobRunner:
         self.store.finish_job(
             job_id, "succeeded", progress=sweep_progress(request, done), result=_sweep_result(request, done)
         )
+
+    async def _drive_experiment(self, job_id: str, request: dict[str, Any], checkpoint: bytes | None) -> None:
+        """An experiment (``server.experiment.driver``): its checkpoint after every piece of work."""
+
+        def save(progress: dict[str, Any], blob: bytes) -> bool:
+            return self.store.save_checkpoint(job_id, progress, blob)
+
+        state = await drive_experiment(request, self._submit, save, workers=self.settings.workers,
+                                       checkpoint=checkpoint, chunk_s=self.settings.chunk_s)
+        if state is None:
+            return  # cancelled meanwhile
+        results = experiment_results(request, state)
+        results["report_md"] = report_markdown(results)
+        progress = experiment_progress(request, state)
+        self.store.finish_job(job_id, "succeeded", progress=progress, result=results)

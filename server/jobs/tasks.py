@@ -8,6 +8,8 @@ runner records what comes back.
 - ``optimise_chunk``: about ``budget_s`` seconds of a rule optimisation, from a checkpoint to the next
   (bit-exact resume: the optimiser's whole state and random stream are in the checkpoint).
 - ``fly_sweep_batch``: one planner on one mission over a batch of paired seeds.
+- ``fly_experiment_batch``: the same with, for some seeds, the time series an experiment's figures
+  show.
 """
 
 from __future__ import annotations
@@ -28,14 +30,17 @@ from numpy.typing import NDArray
 from missions.rules_file import load_rules, mission_sha256, rules_document
 from missions.schema import Mission, load_mission
 from missions.trajectory_export import trajectory_table
+from planner.angles import heading_deg_from_yaw_rad
 from planner.fuzzy import FuzzyRules
 from planner.optimise import OptimiseResult, OptimiseState
 from planner.rule_encoding import RuleEncoding
 from planner.rule_optimisation import PLANNER_OF_METHOD, optimise_rules, training_seeds
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
-from planner.sim_result import SimProgress
+from planner.sim_result import SimProgress, SimResult
+from planner.state import HISTORY_COLUMNS
 from server.analysis.comparison import fly_seeds
+from server.analysis.plots import distance_series
 from server.flight import compile_flight, fly
 from server.live.replay import GRID_EVERY_STEPS, GridRecorder, encode_replay
 
@@ -46,6 +51,7 @@ __all__ = [
     "run_scenario",
     "optimise_chunk",
     "fly_sweep_batch",
+    "fly_experiment_batch",
     "optimisation_provenance",
     "encode_table",
     "decode_table",
@@ -350,3 +356,32 @@ def fly_sweep_batch(
 ) -> list[dict[str, Any]]:
     """Metrics of ``planner`` on the mission for each of ``seeds`` (one batch, paired seeds)."""
     return fly_seeds(_mission(mission_json), planner, seeds, _rules(rules_json))
+
+
+SERIES_EVERY_S = 1.0  # the time step of an experiment episode's series
+
+
+def fly_experiment_batch(mission_json: str, planner: str, seeds: list[int],
+                         series_seeds: list[int]) -> list[dict[str, Any]]:
+    """``[{"seed", "metrics", "series"}]`` of ``planner`` on the mission (its rules inline) for each
+    of ``seeds``; ``series`` (every ``SERIES_EVERY_S``: ``t_s``, ``distance_m`` to the wall or
+    target, ``heading_deg`` unwrapped) for the seeds in ``series_seeds``, else None."""
+    result = fly(compile_flight(_mission(mission_json), planner_kind=planner), seeds, record_pings=False)
+    out = []
+    for b, seed in enumerate(seeds):
+        out.append({"seed": seed, "metrics": compute_metrics(result, b),
+                    "series": _episode_series(result, b) if seed in series_seeds else None})
+    return out
+
+
+def _episode_series(result: SimResult, b: int) -> dict[str, list[float | None]]:
+    rows = result.trajectory(b)
+    t_col, yaw_col = HISTORY_COLUMNS.index("t_s"), HISTORY_COLUMNS.index("yaw_rad")
+    every = max(int(round(SERIES_EVERY_S / result.scenario.sim.dt_s)), 1)
+    picked = slice(None, None, every)
+    heading = np.degrees(np.unwrap(np.radians(heading_deg_from_yaw_rad(rows[:, yaw_col]))))
+    distance = distance_series(result, b)
+    values = (np.full(rows.shape[0], np.nan) if distance is None else distance[0])
+    return {"t_s": [round(float(v), 3) for v in rows[picked, t_col]],
+            "distance_m": [None if not np.isfinite(v) else round(float(v), 3) for v in values[picked]],
+            "heading_deg": [round(float(v), 2) for v in heading[picked]]}

@@ -28,6 +28,8 @@ from server.api.dependencies import Studio, StudioDep, get_studio, refuse_if_bus
 from server.api.errors import ApiError, error_responses, problem
 from server.api.mission_refs import MissionRef, check_compiles, resolve_mission, resolve_rules
 from server.api.models import (
+    MAX_EXPERIMENT_EPISODES,
+    ExperimentJobRequest,
     Id,
     JobPage,
     JobProgress,
@@ -41,6 +43,8 @@ from server.api.models import (
 from server.api.routes.paging import Cursor, Limit, list_page
 from server.api.routes.runs import run_record
 from server.compile_state import waiting_note
+from server.experiment.driver import experiment_progress, new_state
+from server.experiment.plan import PlanError, PlanMission, experiment_request, mission_entry
 from server.jobs.runner import sweep_progress
 from server.store import ACTIVE_STATUSES, Status
 
@@ -69,6 +73,11 @@ def job_record(row: dict[str, Any]) -> JobRecord:
 
 def job_title(request: dict[str, Any]) -> str:
     """A job in a line: what it flies, on which missions, how much."""
+    if request["kind"] == "experiment":
+        plan = request["plan"]
+        return (f"experiment: {', '.join(plan['planners'])} on {len(request['evaluate'])} missions, "
+                f"trained on {len(request['train'])}; {plan['optimiser']['seeds']} optimiser seeds, "
+                f"{plan['eval_seeds']} evaluation seeds")
     if request["kind"] == "optimize":
         names = ", ".join([request["mission_name"], *(f"+{len(request['also_missions'])} more"
                                                      for _ in request["also_missions"][:1])])
@@ -175,6 +184,26 @@ def _sweep(studio: Studio, body: SweepJobRequest) -> tuple[dict[str, Any], dict[
     return request, sweep_progress(request, {})
 
 
+def _experiment(studio: Studio, body: ExperimentJobRequest) -> tuple[dict[str, Any], dict[str, Any]]:
+    sides: dict[str, list[PlanMission]] = {"train": [], "evaluate": []}
+    for side in sides:
+        for index, item in enumerate(getattr(body.plan, side)):
+            ref = resolve_mission(studio.store, item if isinstance(item, str) else None,
+                                  item if isinstance(item, Mission) else None, f"plan.{side}[{index}]")
+            check_compiles(ref, "fixed_fuzzy")
+            sides[side].append(mission_entry(ref.mission, ref.mission_id or "inline"))
+    try:
+        request = experiment_request(body.plan, sides["train"], sides["evaluate"])
+    except PlanError as exc:
+        raise ApiError(422, [{"in": "body", "path": f"plan.{e['path']}", "message": e["message"]}
+                             for e in exc.errors]) from None
+    progress = experiment_progress(request, new_state(None))
+    if progress["evaluations_total"] > MAX_EXPERIMENT_EPISODES:
+        raise problem("body", "plan", f"the plan flies {progress['evaluations_total']} episodes; at most "
+                                      f"{MAX_EXPERIMENT_EPISODES} in one job")
+    return request, progress
+
+
 IdempotencyKey = Annotated[
     str | None,
     Header(min_length=1, max_length=200, description="retries with the same key return the same job"),
@@ -204,6 +233,8 @@ async def submit_job(
     # the missions' checks (A*, compile) run off the event loop
     if isinstance(body, OptimizeJobRequest):
         request, progress = await asyncio.to_thread(_optimisation, studio, body)
+    elif isinstance(body, ExperimentJobRequest):
+        request, progress = await asyncio.to_thread(_experiment, studio, body)
     else:
         request, progress = await asyncio.to_thread(_sweep, studio, body)
     row, created = studio.store.insert_job(

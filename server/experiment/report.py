@@ -1,0 +1,182 @@
+"""``report.md`` and the figures of an experiment's results: tables, one paragraph per finding, and
+no claim the numbers do not make (a difference is called one only where its Holm-adjusted p is
+below 0.05, and a speed mismatch is said beside it).
+
+Figures (matplotlib, the ``plots`` extra) follow the paper's Figures 5 and 7: per evaluation mission
+the distance to the wall or target and the heading against time, median and 10-90 % band over the
+recorded episodes, one colour per planner.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from server.experiment.results import COMPARED_METRICS
+
+__all__ = ["report_markdown", "write_figures", "ALPHA"]
+
+ALPHA = 0.05
+
+
+def _fmt(value: float | None) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+
+
+def _setup(results: dict[str, Any]) -> list[str]:
+    plan = results["plan"]
+    opt = plan["optimiser"]
+    lines = [
+        "# Experiment report",
+        "",
+        "## Set-up",
+        "",
+        f"- Trained on: {', '.join(m['name'] for m in results['train'])}",
+        f"- Evaluated on (never trained on): {', '.join(m['name'] for m in results['evaluate'])}",
+        f"- Planners: {', '.join(plan['planners'])}; ablations: {', '.join(plan['ablations']) or 'none'}",
+        f"- Optimiser: {', '.join(opt['methods'])}, {opt['seeds']} seeds, population {opt['population']} x "
+        f"{opt['iterations']} iterations, {opt['episodes']} episode(s) per candidate",
+        f"- Evaluation seeds: {plan['eval_seeds']}; settings: {', '.join(results['settings'])}",
+        "- Means with 95 % BCa bootstrap intervals; an optimised planner's interval is over its "
+        "optimiser seeds. Paired Wilcoxon tests over evaluation seeds, Holm-adjusted over the whole "
+        "report.",
+        "",
+    ]
+    return lines
+
+
+def _optimiser_table(results: dict[str, Any]) -> list[str]:
+    runs = results["optimiser_runs"]
+    if not runs:
+        return []
+    lines = [
+        "## Optimiser runs",
+        "",
+        "| method | task | seed | final fitness (lower is better) | training s |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['method']} | {r['task_kind']} | {r['seed']} | {_fmt(r['final_fitness'])} | "
+        f"{_fmt(r['training_time_s'])} |"
+        for r in runs
+    ]
+    return [*lines, ""]
+
+
+def _mission_tables(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    for mission in results["evaluate"]:
+        for setting in results["settings"]:
+            rows = [
+                r for r in results["results"] if r["mission"] == mission["name"] and r["setting"] == setting
+            ]
+            if not rows:
+                continue
+            metrics = list(dict.fromkeys(r["metric"] for r in rows))
+            planners = list(dict.fromkeys(r["planner"] for r in rows))
+            title = mission["name"] if setting == "base" else f"{mission['name']}, {setting}"
+            lines += [
+                f"## {title}",
+                "",
+                "| planner | n | " + " | ".join(metrics) + " |",
+                "|---|---|" + "---|" * len(metrics),
+            ]
+            for planner in planners:
+                cells = {r["metric"]: r for r in rows if r["planner"] == planner}
+                n = next(iter(cells.values()))["n"]
+                lines.append(
+                    f"| {planner} | {n} | "
+                    + " | ".join(
+                        f"{_fmt(c['mean'])} [{_fmt(c['ci95'][0])}, {_fmt(c['ci95'][1])}]"
+                        if (c := cells.get(m))
+                        else "-"
+                        for m in metrics
+                    )
+                    + " |"
+                )
+            lines.append("")
+    return lines
+
+
+def _findings(results: dict[str, Any]) -> list[str]:
+    lines = ["## Findings", ""]
+    for mission in results["evaluate"]:
+        metric = COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"])[0]
+        rows = [
+            c for c in results["comparisons"] if c["mission"] == mission["name"] and c["metric"] == metric
+        ]
+        significant = [c for c in rows if c["p_holm"] is not None and c["p_holm"] < ALPHA]
+        if not rows:
+            continue
+        if not significant:
+            lines += [
+                f"On {mission['name']}, no pair of planners differs in {metric} after Holm's correction "
+                f"({len(rows)} comparisons).",
+                "",
+            ]
+            continue
+        parts = []
+        for c in significant:
+            direction = "higher" if c["mean_difference"] > 0 else "lower"
+            speed = (
+                f"; mean speeds differ {abs(c['speed_ratio'] - 1.0):.0%}, compare with care"
+                if c["speed_mismatch"]
+                else ""
+            )
+            parts.append(
+                f"{c['a']} is {direction} than {c['b']} by {_fmt(abs(c['mean_difference']))} "
+                f"(Holm p {c['p_holm']:.2g}{speed})"
+            )
+        lines += [
+            f"On {mission['name']}, {metric}: " + "; ".join(parts) + ". Other pairs do not differ "
+            f"after correction ({len(rows) - len(significant)} of {len(rows)}).",
+            "",
+        ]
+    return lines
+
+
+def report_markdown(results: dict[str, Any], figures: list[str] | None = None) -> str:
+    """The report of ``results`` (``figures``: file names to link, relative to the report)."""
+    lines = _setup(results) + _findings(results) + _mission_tables(results) + _optimiser_table(results)
+    if figures:
+        lines += ["## Figures", ""] + [f"![{name}]({name})" for name in figures] + [""]
+    return "\n".join(lines)
+
+
+def write_figures(results: dict[str, Any], out_dir: Path) -> list[str]:
+    """One PNG per evaluation mission (distance and heading against time, median and 10-90 % band);
+    the file names written, relative to ``out_dir``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = []
+    for k, mission in enumerate(results["evaluate"]):
+        bands = [b for b in results["bands"] if b["mission"] == mission["name"]]
+        if not bands:
+            continue
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+        for band in bands:
+            for ax, name in ((top, "distance_m"), (bottom, "heading_deg")):
+                if name not in band:
+                    continue
+                (line,) = ax.plot(band["t_s"], band[name]["p50"], label=band["planner"])
+                lows = [float("nan") if v is None else v for v in band[name]["p10"]]
+                highs = [float("nan") if v is None else v for v in band[name]["p90"]]
+                ax.fill_between(band["t_s"], lows, highs, color=line.get_color(), alpha=0.2)
+        target = "wall" if mission["task_kind"] == "wall_following" else "target"
+        top.set_ylabel(f"distance to the {target} (m)")
+        bottom.set_ylabel("heading (deg, unwrapped)")
+        bottom.set_xlabel("time (s)")
+        top.set_title(f"{mission['name']}: median and 10-90 % over episodes")
+        top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        fig.tight_layout()
+        name = f"figures/mission_{k}.png"
+        (out_dir / "figures").mkdir(parents=True, exist_ok=True)
+        fig.savefig(out_dir / name, dpi=90)
+        plt.close(fig)
+        names.append(name)
+    return names

@@ -1,0 +1,204 @@
+"""The experiment runner: its statistics against scipy and the textbook, the plan's refusals, and a
+small plan end to end from the CLI and the API (the same results; a resumed run equals an
+uninterrupted one; the paired tests equal scipy's on independently flown seeds)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import shutil
+from concurrent.futures import Executor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy.stats import wilcoxon
+
+from missions import load_mission
+from missions.builders import CanalSpec, build_canal
+from server.analysis.comparison import fly_seeds
+from server.cli import main
+from server.experiment.driver import drive_experiment
+from server.experiment.plan import PlanError, load_plan
+from server.experiment.results import experiment_results
+from server.experiment.statistics import holm, mean_interval, paired_p_value
+from tests.server.api_helpers import wait_until_over
+from tests.server.conftest import Clients
+
+
+def test_holm_adjusts_as_the_step_down_rule_says() -> None:
+    # sorted 0.005, 0.01, 0.03, 0.04 of m = 4: 4 x 0.005, 3 x 0.01, max(0.03, 2 x 0.03), max(0.06, 1 x 0.04)
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([None, 0.5, 0.9]) == [None, 1.0, 1.0]  # capped at 1; None is not counted
+
+
+def test_the_bootstrap_interval_of_a_mean_is_the_normal_one_for_normal_data() -> None:
+    rng = np.random.default_rng(3)
+    values = rng.normal(10.0, 2.0, 400)
+    mean, (low, high) = mean_interval(values.tolist(), np.random.default_rng(0))
+    half = 1.96 * values.std(ddof=1) / np.sqrt(values.size)  # the analytic 95 % half width
+    assert mean == pytest.approx(values.mean())
+    assert low == pytest.approx(mean - half, abs=0.15 * half) and high == pytest.approx(
+        mean + half, abs=0.15 * half
+    )
+    assert mean_interval([0.0, 0.0, 0.0], np.random.default_rng(0)) == (0.0, (0.0, 0.0))
+
+
+def test_the_paired_test_is_scipys_and_says_none_without_enough_pairs() -> None:
+    a, b = [1.0, 2.5, 3.1, 4.0, 5.2, 6.6], [1.2, 2.0, 3.0, 4.4, 5.0, 6.0]
+    assert paired_p_value(a, b) == pytest.approx(wilcoxon(a, b).pvalue)
+    assert paired_p_value(a[:4], b[:4]) is None
+    assert paired_p_value(a, a) is None
+    assert paired_p_value([*a, None], [*b, 1.0]) == pytest.approx(wilcoxon(a, b).pvalue)
+
+
+def _canal(name: str, centreline: list[tuple[float, float]], width_m: float = 20.0) -> dict[str, Any]:
+    mission = build_canal(CanalSpec(name=name, centreline_m=centreline, width_m=width_m))
+    return mission.model_dump(mode="json", exclude_defaults=True)
+
+
+def _write_plan(folder: Path, **plan: Any) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    missions = {
+        "train.json": _canal("train-canal", [(0.0, 0.0), (50.0, 0.0)]),
+        "bend.json": _canal("eval-bend", [(0.0, 0.0), (35.0, 0.0), (35.0, 30.0)]),
+        "narrow.json": _canal("eval-narrow", [(0.0, 0.0), (40.0, 8.0)], width_m=16.0),
+    }
+    for name, data in missions.items():
+        (folder / name).write_text(json.dumps(data))
+    body = {
+        "format": "auv-experiment/1",
+        "train": ["train.json"],
+        "evaluate": ["bend.json", "narrow.json"],
+        "planners": ["fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"],
+        "optimiser": {"methods": ["aco_pso"], "seeds": 2, "population": 4, "iterations": 2, "episodes": 1},
+        "eval_seeds": 6,
+        "ablations": ["no_repulsion", "random_rules"],
+        **plan,
+    }
+    path = folder / "plan.json"
+    path.write_text(json.dumps(body))
+    return path
+
+
+def test_a_plan_that_evaluates_on_what_it_trains_on_is_refused(tmp_path: Path) -> None:
+    path = _write_plan(tmp_path, evaluate=["bend.json", "train.json"])
+    with pytest.raises(PlanError) as same_file:
+        load_plan(path)
+    assert same_file.value.errors[0]["path"] == "evaluate[1]"
+    shutil.copy(tmp_path / "train.json", tmp_path / "copy.json")  # another file, the same mission
+    with pytest.raises(PlanError) as same_hash:
+        load_plan(_write_plan(tmp_path, evaluate=["copy.json"]))
+    assert "SHA-256" in same_hash.value.errors[0]["message"]
+    with pytest.raises(PlanError) as no_method:
+        load_plan(_write_plan(tmp_path, planners=["pso_fuzzy"]))
+    assert "optimiser.methods" in str(no_method.value)
+    with pytest.raises(PlanError) as bad_sweep:
+        load_plan(_write_plan(tmp_path, sweeps={"sonar.range_m": [60, -5]}))
+    assert bad_sweep.value.errors[0]["path"] == "sweeps.sonar.range_m[1]"
+
+
+def test_the_cli_refuses_a_bad_plan_with_a_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _write_plan(tmp_path, evaluate=["train.json"])
+    assert main(["experiment", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "invalid experiment plan" in err and "evaluate[0]" in err and "Traceback" not in err
+
+
+async def _run(
+    request: dict[str, Any], pool: Executor, stop_after: int | None = None, checkpoint: bytes | None = None
+) -> tuple[dict[str, Any] | None, bytes | None]:
+    loop = asyncio.get_running_loop()
+    saved: list[bytes] = []
+
+    async def submit(fn: Any, *args: Any) -> Any:
+        return await asyncio.wrap_future(pool.submit(fn, *args), loop=loop)
+
+    def save(_progress: dict[str, Any], blob: bytes) -> bool:
+        saved.append(blob)
+        return stop_after is None or len(saved) < stop_after
+
+    state = await drive_experiment(request, submit, save, workers=2, checkpoint=checkpoint, chunk_s=0.05)
+    return state, (saved[-1] if saved else None)
+
+
+def test_a_small_plan_end_to_end(tmp_path: Path, pool: Executor) -> None:
+    path = _write_plan(tmp_path)
+    out = tmp_path / "out"
+    assert main(["experiment", str(path), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert (out / "report.md").read_text().startswith("# Experiment report")
+    assert sorted(p.name for p in (out / "figures").iterdir()) == ["mission_0.png", "mission_1.png"]
+    # the fixed names, and n: evaluation seeds for a baseline, optimiser seeds for a trained planner
+    row = next(
+        r
+        for r in results["results"]
+        if r["planner"] == "los"
+        and r["mission"] == "eval-bend"
+        and r["metric"] == "wall_distance_rmse_m"
+        and r["setting"] == "base"
+    )
+    assert set(row) >= {"planner", "mission", "metric", "mean", "ci95", "n"} and row["n"] == 6
+    trained = next(
+        r for r in results["results"] if r["planner"] == "aco_pso_fuzzy" and r["setting"] == "base"
+    )
+    assert trained["n"] == 2 and trained["episodes"] == 12
+    assert [(r["method"], r["seed"]) for r in results["optimiser_runs"]] == [("aco_pso", 0), ("aco_pso", 1)]
+    # a comparison's p is scipy's Wilcoxon on the same seeds flown here, another way
+    mission = json.loads((tmp_path / "bend.json").read_text())
+    los = fly_seeds(load_mission(mission), "los", list(range(6)))
+    carrot = fly_seeds(load_mission(mission), "carrot", list(range(6)))
+    comparison = next(
+        c
+        for c in results["comparisons"]
+        if c["a"] == "los"
+        and c["b"] == "carrot"
+        and c["mission"] == "eval-bend"
+        and c["metric"] == "wall_distance_rmse_m"
+    )
+    key = "wall_distance_rmse_m"
+    assert comparison["p"] == pytest.approx(wilcoxon([m[key] for m in los], [m[key] for m in carrot]).pvalue)
+    assert comparison["mean_difference"] == pytest.approx(
+        np.mean([a[key] - b[key] for a, b in zip(los, carrot, strict=True)])
+    )
+    assert comparison["p_holm"] >= comparison["p"]
+    assert row["mean"] == pytest.approx(np.mean([m[key] for m in los]))
+    # the same plan driven in pieces, stopped after three checkpoints and resumed: the same results
+    request = load_plan(path)
+    stopped, blob = asyncio.run(_run(request, pool, stop_after=3))
+    assert stopped is None and blob is not None
+    resumed, _ = asyncio.run(_run(request, pool, checkpoint=blob))
+    assert resumed is not None
+    assert _without_clock(experiment_results(request, resumed)) == _without_clock(results)
+
+
+def _without_clock(results: dict[str, Any]) -> dict[str, Any]:
+    """The results less what depends on when and how fast the optimisers ran."""
+    runs = [
+        {**r, "training_time_s": None, "rules": {**r["rules"], "name": None}}
+        for r in results["optimiser_runs"]
+    ]
+    return {**results, "optimiser_runs": runs}
+
+
+def test_an_experiment_job_over_the_api(clients: Clients, tmp_path: Path) -> None:
+    client = clients.open()
+    _write_plan(tmp_path)
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    stored = client.post("/api/missions", json=json.loads((tmp_path / "train.json").read_text())).json()["id"]
+    plan["train"] = [stored]
+    plan["evaluate"] = [json.loads((tmp_path / "bend.json").read_text())]
+    plan["ablations"] = []
+    bad = client.post("/api/jobs", json={"kind": "experiment", "plan": {**plan, "evaluate": [stored]}})
+    assert bad.status_code == 422 and bad.json()["detail"][0]["path"] == "plan.evaluate[0]", bad.text
+    submitted = client.post("/api/jobs", json={"kind": "experiment", "plan": plan})
+    assert submitted.status_code == 202, submitted.text
+    job = wait_until_over(client, f"/api/jobs/{submitted.json()['id']}", timeout_s=300.0)
+    assert job["status"] == "succeeded", job["error"]
+    assert job["kind"] == "experiment" and job["title"].startswith("experiment: fixed_fuzzy")
+    progress = job["progress"]
+    assert progress["evaluations_done"] == progress["evaluations_total"] == 2 * 4 * 2 + 6 * 3 + 12
+    result = job["result"]
+    assert result["report_md"].startswith("# Experiment report")
+    assert {r["planner"] for r in result["results"]} == {"fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"}
