@@ -203,6 +203,19 @@ function jobActions(job) {
     show.onclick = () => { $("jobs").close(); showSweep(job); $("results").scrollIntoView(); };
     td.append(show);
   }
+  if (job.status === "succeeded" && job.kind === "experiment" && job.result) {
+    // an experiment's report and results, as auv-studio experiment writes them
+    const { report_md: report, ...results } = job.result;
+    for (const [name, text, type] of [["report.md", report, "text/markdown"],
+                                      ["results.json", JSON.stringify(results, null, 1), "application/json"]]) {
+      const save = labelled("button", name);
+      save.onclick = () => {
+        const a = document.createElement("a");
+        a.href = URL.createObjectURL(new Blob([text], { type })); a.download = name; a.click();
+      };
+      td.append(save);
+    }
+  }
   if (job.status === "succeeded" && job.kind === "optimize" && job.result && job.result.rules_id) {
     const use = labelled("button", "Use rules");
     use.onclick = () => { $("rules").value = job.result.rules_id; $("jobs").close(); say(`rules ${job.result.rules_id} chosen`); };
