@@ -25,6 +25,7 @@ from planner.rule_encoding import RuleEncoding
 from server.experiment.plan import METHOD_OF_PLANNER, PlanError, apply_setting, planner_kind
 
 __all__ = [
+    "planned_episodes",
     "Variant",
     "variants",
     "settings",
@@ -185,6 +186,18 @@ def evaluation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
                             }
                         )
     return units
+
+
+def planned_episodes(request: dict[str, Any]) -> int:
+    """The episodes the plan flies, counted without listing its pieces (a size check before any
+    work is laid out): the optimisations' candidates x episodes x missions, and the evaluations."""
+    plan = request["plan"]
+    total = sum(u["evaluations_total"] for u in optimisation_units(request))
+    n_settings = len(settings(plan))
+    for variant in variants(plan):
+        per_mission = len(_rule_sets(plan, variant)) * plan["eval_seeds"]
+        total += len(request["evaluate"]) * per_mission * (1 if variant.ablation is not None else n_settings)
+    return total
 
 
 def random_rules(plan_seed: int, rule_set: int) -> dict[str, Any]:

@@ -45,6 +45,7 @@ from server.api.routes.runs import run_record
 from server.compile_state import waiting_note
 from server.experiment.driver import experiment_progress, new_state
 from server.experiment.plan import PlanError, PlanMission, experiment_request, mission_entry
+from server.experiment.work import planned_episodes
 from server.jobs.runner import sweep_progress
 from server.store import ACTIVE_STATUSES, Status
 
@@ -197,11 +198,11 @@ def _experiment(studio: Studio, body: ExperimentJobRequest) -> tuple[dict[str, A
     except PlanError as exc:
         raise ApiError(422, [{"in": "body", "path": f"plan.{e['path']}", "message": e["message"]}
                              for e in exc.errors]) from None
-    progress = experiment_progress(request, new_state(None))
-    if progress["evaluations_total"] > MAX_EXPERIMENT_EPISODES:
-        raise problem("body", "plan", f"the plan flies {progress['evaluations_total']} episodes; at most "
+    episodes = planned_episodes(request)  # counted before any piece is laid out
+    if episodes > MAX_EXPERIMENT_EPISODES:
+        raise problem("body", "plan", f"the plan flies {episodes} episodes; at most "
                                       f"{MAX_EXPERIMENT_EPISODES} in one job")
-    return request, progress
+    return request, experiment_progress(request, new_state(None))
 
 
 IdempotencyKey = Annotated[

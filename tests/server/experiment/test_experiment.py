@@ -19,10 +19,11 @@ from missions import load_mission
 from missions.builders import CanalSpec, build_canal
 from server.analysis.comparison import fly_seeds
 from server.cli import main
-from server.experiment.driver import drive_experiment
+from server.experiment.driver import drive_experiment, experiment_progress, new_state
 from server.experiment.plan import PlanError, load_plan
 from server.experiment.results import experiment_results
 from server.experiment.statistics import holm, mean_interval, paired_p_value
+from server.experiment.work import planned_episodes
 from tests.server.api_helpers import wait_until_over
 from tests.server.conftest import Clients
 
@@ -166,6 +167,8 @@ def test_a_small_plan_end_to_end(tmp_path: Path, pool: Executor) -> None:
     assert row["mean"] == pytest.approx(np.mean([m[key] for m in los]))
     # the same plan driven in pieces, stopped after three checkpoints and resumed: the same results
     request = load_plan(path)
+    # the size check's count (no pieces laid out) is the pieces' count
+    assert planned_episodes(request) == experiment_progress(request, new_state(None))["evaluations_total"]
     stopped, blob = asyncio.run(_run(request, pool, stop_after=3))
     assert stopped is None and blob is not None
     resumed, _ = asyncio.run(_run(request, pool, checkpoint=blob))
@@ -199,6 +202,11 @@ def test_an_experiment_job_over_the_api(clients: Clients, tmp_path: Path) -> Non
     assert job["kind"] == "experiment" and job["title"].startswith("experiment: fixed_fuzzy")
     progress = job["progress"]
     assert progress["evaluations_done"] == progress["evaluations_total"] == 2 * 4 * 2 + 6 * 3 + 12
+    # too big for one job: refused before any work is laid out
+    huge = {**plan, "eval_seeds": 200, "sweeps": {"sonar.range_m": list(range(20, 32))}}
+    huge["optimiser"] = {**plan["optimiser"], "seeds": 100, "population": 200, "iterations": 1000}
+    too_big = client.post("/api/jobs", json={"kind": "experiment", "plan": huge})
+    assert too_big.status_code == 422 and too_big.json()["detail"][0]["path"] == "plan", too_big.text
     result = job["result"]
     assert result["report_md"].startswith("# Experiment report")
     assert {r["planner"] for r in result["results"]} == {"fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"}
