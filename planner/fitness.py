@@ -11,6 +11,14 @@ Per episode, from the run's ground-truth metrics (``planner.run_metrics``):
   in m, 20 m if the target was never acquired);
 - route tasks: ``0.01 path_length_m + 50 collisions + 20 [goal not reached] + 5 slowness``.
 
+Speed matched (issue 26): on every task kind, an episode that flies more than ``SPEED_TOLERANCE``
+(5 %) slower over ground than the speed the mission asks for pays ``SPEED_MATCH_WEIGHT`` (50) per
+unit of the shortfall beyond that: ``50 max(0, 0.95 - mean_speed / asked_speed)``, so 10 % slower
+costs 2.5, more than any accuracy a rule set could buy with it. The asked speed is what the
+mission's executive commands with no rule scaling it: the ``carrot`` planner's mean ground speed on
+the same episode (the same seed: its cruise speed, corner and wall-end caps, a target's range law).
+Reports flag pairs whose mean speeds differ by the same 5 %.
+
 A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
 candidate of a run meets the same seeds).
 """
@@ -21,12 +29,14 @@ from typing import Any
 
 from planner.tasks import TargetFollowingTask, Task, WallFollowingTask
 
-__all__ = ["episode_fitness"]
+__all__ = ["episode_fitness", "speed_shortfall", "SPEED_TOLERANCE", "SPEED_MATCH_WEIGHT"]
 
 COLLISION_PENALTY = 50.0
 MISSED_GOAL_PENALTY = 20.0
 NO_SIGNAL_ERROR_M = 20.0
 SLOWNESS_WEIGHT = 5.0
+SPEED_TOLERANCE = 0.05  # as the comparisons' speed flag (server.analysis.comparison.SPEED_MISMATCH)
+SPEED_MATCH_WEIGHT = 50.0
 
 
 def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
@@ -34,8 +44,23 @@ def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
     return float(value) if value is not None else missing
 
 
-def episode_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float) -> float:
-    """Fitness of one episode (lower is better); see the module docstring for the formulas."""
+def speed_shortfall(mean_speed_mps: float | None, asked_speed_mps: float | None) -> float:
+    """How far the episode's mean ground speed fell below ``1 - SPEED_TOLERANCE`` of the asked speed,
+    as a share of it (0 within the tolerance, or with no asked speed)."""
+    if mean_speed_mps is None or asked_speed_mps is None or asked_speed_mps <= 0.0:
+        return 0.0
+    return max(0.0, 1.0 - SPEED_TOLERANCE - float(mean_speed_mps) / asked_speed_mps)
+
+
+def episode_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float,
+                    asked_speed_mps: float | None = None) -> float:
+    """Fitness of one episode (lower is better); see the module docstring for the formulas.
+    ``asked_speed_mps``: the speed the mission asks for on this episode (None: not speed matched)."""
+    return _task_fitness(task, metrics, cruise_speed_mps) + SPEED_MATCH_WEIGHT * speed_shortfall(
+        metrics.get("mean_speed_mps"), asked_speed_mps)
+
+
+def _task_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float) -> float:
     collisions = COLLISION_PENALTY * float(metrics["collisions"])
     missed = 0.0 if metrics["reached_goal"] else MISSED_GOAL_PENALTY
     duration = max(float(metrics["duration_s"]), 1e-9)

@@ -3,9 +3,10 @@
 ``rule_cost(scenario, encoding, seeds)`` is a vectorised cost ``(S, N) -> (S,)`` for
 ``planner.optimise.minimise``: candidate ``s`` decodes to a rule base and is flown on every seed in
 ``seeds`` (common random numbers), all ``S x len(seeds)`` episodes in one ``simulate`` call; its cost
-is the mean ``planner.fitness.episode_fitness``. Given several scenarios (of one task kind), the cost
-is the mean over them of each one's cost relative to the hand-written rules' there: one rule set
-trained for canals with and without obstacles, say.
+is the mean ``planner.fitness.episode_fitness``, speed matched: each seed's asked speed is the
+``carrot`` planner's mean ground speed on it (flown once, when the cost is made). Given several
+scenarios (of one task kind), the cost is the mean over them of each one's cost relative to the
+hand-written rules' there: one rule set trained for canals with and without obstacles, say.
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
     fuzzy = scenario if scenario.planner.is_fuzzy else replace(
         scenario, planner=replace(scenario.planner, kind="fixed_fuzzy"))
     n_seeds = len(seeds)
+    asked = _asked_speeds(fuzzy, seeds)
     workspace = SimWorkspace()  # every iteration flies the same batch shape: reuse its memory
 
     def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -74,11 +76,19 @@ def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
         rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
         result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False, workspace=workspace)
         cruise = fuzzy.vehicle.cruise_speed_mps
-        scores = np.array([episode_fitness(fuzzy.task, metrics, cruise)
-                           for metrics in compute_batch_metrics(result, with_grid=False)])
+        scores = np.array([episode_fitness(fuzzy.task, metrics, cruise, asked[k % n_seeds])
+                           for k, metrics in enumerate(compute_batch_metrics(result, with_grid=False))])
         return scores.reshape(len(rules), n_seeds).mean(axis=1)
 
     return cost
+
+
+def _asked_speeds(scenario: Scenario, seeds: Sequence[int]) -> list[float | None]:
+    """The speed the mission asks for on each seed: the ``carrot`` planner's mean ground speed there
+    (the executive's command with no rule scaling it; ``planner.fitness``)."""
+    carrot = replace(scenario, planner=replace(scenario.planner, kind="carrot"))
+    result = simulate(carrot, rngs=[np.random.default_rng(seed) for seed in seeds], record_pings=False)
+    return [m["mean_speed_mps"] for m in compute_batch_metrics(result, with_grid=False)]
 
 
 def training_seeds(seed: int, episodes: int) -> list[int]:

@@ -28,13 +28,16 @@ def test_cost_is_the_mean_fitness_over_common_seeds(short_canal) -> None:
     costs = rule_cost(short_canal, encoding, seeds=(4, 5))(np.stack([fixed, other]))
     assert costs.shape == (2,)
     expected = []
+    carrot = replace(short_canal, planner=replace(short_canal.planner, kind="carrot"))
+    asked = {seed: compute_metrics(simulate(carrot, rngs=[np.random.default_rng(seed)]), 0)["mean_speed_mps"]
+             for seed in (4, 5)}  # speed matched: the speed the mission asks for on each seed
     for vector in (fixed, other):
         scores = []
         for seed in (4, 5):
             result = simulate(short_canal, rngs=[np.random.default_rng(seed)],
                               rules=[encoding.decode(vector)])
             scores.append(episode_fitness(short_canal.task, compute_metrics(result, 0),
-                                          short_canal.vehicle.cruise_speed_mps))
+                                          short_canal.vehicle.cruise_speed_mps, asked[seed]))
         expected.append(np.mean(scores))
     np.testing.assert_allclose(costs, expected)
 
