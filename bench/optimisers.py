@@ -54,7 +54,9 @@ def ackley(x: np.ndarray) -> np.ndarray:
 FUNCTIONS: dict[str, tuple[Function, float]] = {
     "Sphere": (sphere, 100.0), "Rosenbrock": (rosenbrock, 30.0), "Rastrigin": (rastrigin, 5.12),
     "Ackley": (ackley, 32.768)}
-OURS = {"PSO (ours)": ("pso", PsoParams()), "ACO-PSO": ("aco_pso", AcoPsoParams()),
+OURS = {"PSO (ours)": ("pso", PsoParams()), "PSO, eq 15 as printed": ("pso", PsoParams(constants="paper")),
+        "ACO-PSO": ("aco_pso", AcoPsoParams()),
+        "ACO-PSO, eq 15 as printed": ("aco_pso", AcoPsoParams(constants="paper")),
         "ACO_R (Socha)": ("aco", AcoParams())}
 
 

@@ -59,6 +59,9 @@ class Provenance(MissionModel):
                                               "(None: the whole box)")] | None = None
     evaporation: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False,
                                         description="ACO-PSO's eq 17 rho, if not the default")] | None = None
+    pso_constants: Literal["standard", "paper"] | None = Field(
+        None, description="the particles' eq 15 constants (pso, aco_pso; absent in rule sets made before "
+                          "the choice: standard)")
     tune: Literal["all", "open_water", "cautious"] = Field("all",
                                                            description="which rule parameters were optimised")
     also_trained_on: Annotated[list[TrainingMission], Field(max_length=MAX_TRAINING_MISSIONS - 1,

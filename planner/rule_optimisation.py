@@ -96,19 +96,25 @@ def training_seeds(seed: int, episodes: int) -> list[int]:
     return [int(s) for s in np.random.default_rng(seed).integers(0, 2**32, size=episodes)]
 
 
-def optimiser_params(method: str, population: int, evaporation: float | None = None) -> object:
+def optimiser_params(method: str, population: int, evaporation: float | None = None,
+                     pso_constants: str | None = None) -> object:
     """The optimiser parameters for ``population`` evaluations per iteration (ants rise 1/6 -> 5/6);
-    ``evaporation``: ACO-PSO's eq 17 rho (default ``AcoPsoParams.rho``)."""
+    ``evaporation``: ACO-PSO's eq 17 rho (default ``AcoPsoParams.rho``); ``pso_constants``: the
+    particles' eq 15 constants, ``standard`` (default) or ``paper`` (as printed;
+    ``planner.optimise.pso`` says why the default deviates)."""
     from planner.optimise import AcoParams, AcoPsoParams, PsoParams
 
     if evaporation is not None and method != "aco_pso":
         raise PlannerError("an evaporation rate (eq 17's rho) is ACO-PSO's alone")
+    if pso_constants is not None and method == "aco":
+        raise PlannerError("PSO constants are for methods with particles: pso, aco_pso")
+    constants = pso_constants or "standard"
     if method == "aco_pso":
-        rho = {} if evaporation is None else {"rho": evaporation}
+        rho = AcoPsoParams.rho if evaporation is None else evaporation
         return AcoPsoParams(population=population, ants_start=population // 6,
-                            ants_end=(5 * population) // 6, **rho)
+                            ants_end=(5 * population) // 6, rho=rho, constants=constants)
     if method == "pso":
-        return PsoParams(population=population)
+        return PsoParams(population=population, constants=constants)
     if method == "aco":
         return AcoParams(archive_size=max(2, (5 * population) // 6), ants=population)
     raise PlannerError("method must be one of aco_pso, pso, aco")
@@ -120,17 +126,18 @@ def optimise_rules(scenario: Scenario | Sequence[Scenario], *, method: str = "ac
                    callback: Callable[[OptimiseProgress], bool | None] | None = None,
                    state: OptimiseState | None = None,
                    trust: float | None = None,
-                   evaporation: float | None = None) -> tuple[FuzzyRules, OptimiseResult]:
+                   evaporation: float | None = None,
+                   pso_constants: str | None = None) -> tuple[FuzzyRules, OptimiseResult]:
     """Optimise the rule base of ``scenario`` (or of several: their mean fitness, ``rule_cost``);
     returns the best rules and the optimiser's result.
 
     ``state`` (from a result or a progress of an earlier call with the same arguments) resumes a
     stopped run exactly; ``rng`` may then be None. ``trust`` limits the search to a region around
     the hand-written rules (``RuleEncoding.bounds``); None searches the whole box. ``evaporation`` is
-    ACO-PSO's pheromone persistence rho (eq 17).
+    ACO-PSO's pheromone persistence rho (eq 17); ``pso_constants`` the particles' eq 15 constants.
     """
     encoding = encoding or RuleEncoding.default()
-    params = optimiser_params(method, population, evaporation)
+    params = optimiser_params(method, population, evaporation, pso_constants)
     # the hand-written rules seed the first population: the paper optimises its preliminary rules
     start = encoding.encode(encoding.template)[None, :]
     result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(trust), method=method,  # type: ignore[arg-type]

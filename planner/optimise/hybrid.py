@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from planner.errors import PlannerError
-from planner.optimise.pso import constriction_factor
+from planner.optimise.pso import PSO_CONSTANTS, constriction_factor
 
 __all__ = ["AcoPsoParams", "ant_count", "elite_count"]
 
@@ -40,6 +40,7 @@ class AcoPsoParams:
     q: float = 0.1
     zeta: float = 0.85
     refine: float = 1.0
+    constants: str = "standard"  # the particles' eq 15 constants (``planner.optimise.pso``)
 
     def __post_init__(self) -> None:
         if self.population < 4:
@@ -51,6 +52,8 @@ class AcoPsoParams:
         if not 0.0 <= self.refine <= 1.0:
             raise PlannerError("aco_pso.refine must be in [0, 1]")
         constriction_factor(self.phi)
+        if self.constants not in PSO_CONSTANTS:
+            raise PlannerError(f"aco_pso constants must be one of {', '.join(PSO_CONSTANTS)}")
 
     @property
     def chi(self) -> float:

@@ -255,6 +255,10 @@ class OptimizeJobRequest(MissionChoice):
     evaporation: Annotated[float, Field(ge=0.0, lt=1.0, allow_inf_nan=False)] | None = Field(
         None, description="aco_pso: eq 17's pheromone persistence rho (default 0.9)"
     )
+    pso_constants: Literal["standard", "paper"] | None = Field(
+        None, description="pso, aco_pso: the particles' eq 15 constants: standard (Clerc-Kennedy, the "
+                          "default) or paper (constriction 0.7 as printed)"
+    )
     also_mission_ids: Annotated[list[Id], Field(max_length=MAX_TRAINING_MISSIONS - 1)] = Field(
         default_factory=list,
         description="stored missions of the same task kind to train the same rules on as well (the "
@@ -270,6 +274,8 @@ class OptimizeJobRequest(MissionChoice):
                              f"{MAX_EPISODES_PER_JOB}")
         if self.evaporation is not None and self.method != "aco_pso":
             raise ValueError("evaporation (eq 17's rho) is for method aco_pso only")
+        if self.pso_constants is not None and self.method == "aco":
+            raise ValueError("pso_constants are for methods with particles: pso, aco_pso")
         return self
 
 

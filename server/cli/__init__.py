@@ -81,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--evaporation", type=float, default=None, metavar="RHO",
                      help="aco_pso: eq 17's pheromone persistence rho in [0, 1) (default 0.9); lower forgets "
                           "the solutions that stayed among the best sooner")
+    opt.add_argument("--pso-constants", choices=("standard", "paper"), default=None,
+                     help="pso, aco_pso: the particles' eq 15 constants: standard (the default: "
+                          "Clerc-Kennedy, chi 0.7298) or paper (constriction 0.7 on the velocity and "
+                          "cognitive term, k1 = k2 = 1)")
     opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
     opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")

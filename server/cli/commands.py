@@ -174,6 +174,8 @@ def _optimize(args: argparse.Namespace) -> int:
         return _error("--trust must be in (0, 1]")
     if args.evaporation is not None and (args.method != "aco_pso" or not 0.0 <= args.evaporation < 1.0):
         return _error("--evaporation is eq 17's rho of --method aco_pso, in [0, 1)")
+    if args.pso_constants is not None and args.method == "aco":
+        return _error("--pso-constants is for the methods with particles: pso, aco_pso")
     scenarios = [optimisation_scenario(m, args.train_time) for m in missions]
     seeds = training_seeds(args.seed, args.episodes)
     started = time.perf_counter()
@@ -191,14 +193,15 @@ def _optimize(args: argparse.Namespace) -> int:
     rules, result = optimise_rules(scenarios, method=args.method, population=args.population,
                                    iterations=args.iterations, seeds=seeds,
                                    rng=np.random.default_rng(args.seed), callback=progress, trust=args.trust,
-                                   encoding=RuleEncoding.for_scope(args.tune), evaporation=args.evaporation)
+                                   encoding=RuleEncoding.for_scope(args.tune), evaporation=args.evaporation,
+                                   pso_constants=args.pso_constants)
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     provenance = optimisation_provenance(mission, method=args.method, seed=args.seed, seeds=seeds,
                                          population=args.population, iterations=args.iterations,
                                          result=result, training_time_s=time.perf_counter() - started,
                                          trust=args.trust, tune=args.tune, also=also,
-                                         evaporation=args.evaporation)
+                                         evaporation=args.evaporation, pso_constants=args.pso_constants)
     named = replace(rules, name=rule_set_name(args.method, mission.name))
     text = json.dumps(rules_document(named, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:

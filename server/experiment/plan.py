@@ -80,6 +80,7 @@ class OptimiserPlan(_Strict):
     population: Annotated[int, Field(ge=4, le=200)] = 60
     iterations: Annotated[int, Field(ge=1, le=1000)] = 150
     episodes: Annotated[int, Field(ge=1, le=10)] = 2
+    pso_constants: Literal["standard", "paper"] | None = None  # eq 15's (planner.optimise.pso)
 
 
 SweepValue = float | int | str | bool

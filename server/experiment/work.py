@@ -128,6 +128,7 @@ def optimisation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
                             "trust": None,
                             "tune": "all",
                             "evaporation": None,
+                            "pso_constants": opt.get("pso_constants"),
                             "also_missions": [m["text"] for m in missions[1:]],
                         },
                         "evaluations_total": opt["population"]

@@ -247,6 +247,7 @@ def optimisation_provenance(
     tune: str = "all",
     also: Sequence[Mission] = (),
     evaporation: float | None = None,
+    pso_constants: str | None = None,
 ) -> dict[str, Any]:
     """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation (on ``mission``
     and the missions ``also``)."""
@@ -265,6 +266,8 @@ def optimisation_provenance(
         "training_time_s": round(training_time_s, 3),
         "trust": trust,
         **({} if evaporation is None else {"evaporation": evaporation}),
+        # the particles' eq 15 constants (standard unless asked, as in rule sets made before the choice)
+        **({} if method == "aco" else {"pso_constants": pso_constants or "standard"}),
         "tune": tune,
         "also_trained_on": [{"mission_name": m.name, "mission_sha256": mission_sha256(m)} for m in also],
     }
@@ -308,6 +311,7 @@ def optimise_chunk(
         trust=request.get("trust"),
         encoding=RuleEncoding.for_scope(request.get("tune", "all")),
         evaporation=request.get("evaporation"),
+        pso_constants=request.get("pso_constants"),
     )
     spent_s += time.perf_counter() - started
     done = result.iterations >= iterations
@@ -338,6 +342,7 @@ def optimise_chunk(
             tune=request.get("tune", "all"),
             also=also,
             evaporation=request.get("evaporation"),
+            pso_constants=request.get("pso_constants"),
         )
         named = replace(rules, name=rule_set_name(method, mission.name))
         out["rules_document"] = rules_document(named, provenance)

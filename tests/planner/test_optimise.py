@@ -279,3 +279,30 @@ def test_the_evaporation_rate_changes_the_search() -> None:
     np.testing.assert_array_equal(seen[0.1][0], seen[0.95][0])  # the same first population
     assert not np.array_equal(np.concatenate(seen[0.1]), np.concatenate(seen[0.95]))
     assert results[0.1].cost != results[0.95].cost
+
+
+def test_eq_15_as_printed_constricts_the_velocity_and_cognitive_term_only() -> None:
+    """The paper's eq 15: v' = 0.7 (v + k1 r1 (p - x)) + k2 r2 (g - x), k1 = k2 = 1, written out here
+    with the same draws; the standard step is Clerc-Kennedy's
+    chi (v + phi/2 r1 (p - x) + phi/2 r2 (g - x))."""
+    from planner.optimise.pso import pso_velocity_step
+
+    rng = np.random.default_rng(4)
+    x, v, personal = rng.uniform(-1, 1, (3, 5, 4))
+    best = rng.uniform(-1, 1, 4)
+    lo, hi = -10.0 * np.ones(4), 10.0 * np.ones(4)  # wide: no clamp
+    draws = np.random.default_rng(9)
+    r1, r2 = draws.random(x.shape), draws.random(x.shape)
+    x_paper, v_paper = pso_velocity_step(x, v, personal, best, lo, hi, PsoParams(constants="paper"),
+                                         np.random.default_rng(9))
+    expected = 0.7 * (v + r1 * (personal - x)) + r2 * (best[None, :] - x)
+    np.testing.assert_allclose(v_paper, expected, rtol=1e-14)
+    np.testing.assert_allclose(x_paper, x + expected, rtol=1e-14)
+    _, v_standard = pso_velocity_step(x, v, personal, best, lo, hi, PsoParams(), np.random.default_rng(9))
+    chi = constriction_factor(4.1)
+    np.testing.assert_allclose(v_standard, chi * (v + 2.05 * r1 * (personal - x) + 2.05 * r2 * (best - x)),
+                               rtol=1e-14)
+    with pytest.raises(PlannerError, match="constants"):
+        PsoParams(constants="textbook")
+    with pytest.raises(PlannerError, match="constants"):
+        AcoPsoParams(constants="textbook")

@@ -115,6 +115,7 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         "trust": body.trust,
         "tune": body.tune,
         "evaporation": body.evaporation,
+        "pso_constants": body.pso_constants,
         "also_missions": [other.text for other in also],
         "also_mission_ids": [other.mission_id for other in also],
     }

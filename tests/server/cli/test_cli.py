@@ -133,8 +133,19 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     vector = encoding.encode(rules)
     assert np.all(vector >= box[:, 0] - 1e-12) and np.all(vector <= box[:, 1] + 1e-12)
     assert len(provenance.fitness_history) == 2 and provenance.planner_kind == "pso_fuzzy"
+    assert provenance.pso_constants == "standard"  # the default (planner.optimise.pso says why)
     assert main(["run", str(mission), "--rules", str(out), "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["planner"] == "pso_fuzzy"
+    # eq 15 as printed on request: another search from the same seed, and said so
+    standard = tmp_path / "paper.json"
+    assert main(["optimize", str(mission), "--method", "pso", "--population", "4", "--iterations", "2",
+                 "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water",
+                 "--pso-constants", "paper", "--out", str(standard), "--quiet"]) == 0
+    other, other_document = load_rules(standard)
+    assert other_document.provenance.pso_constants == "paper"
+    assert not np.array_equal(encoding.encode(other), vector)
+    assert main(["optimize", str(mission), "--method", "aco", "--pso-constants", "paper", "--quiet"]) == 2
+    assert "pso, aco_pso" in capsys.readouterr().err
 
 
 def test_optimize_trains_one_rule_set_on_several_missions(tmp_path: Path,
