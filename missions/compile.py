@@ -289,7 +289,8 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
             kind=kind,  # type: ignore[arg-type]  # checked against PLANNER_KINDS above
             rules=_rules(settings, kind, rules, task.kind),
             apf=apf,
-            fuzzy=FuzzyParams(firing=settings.firing),
+            fuzzy=FuzzyParams(firing=settings.firing, consequent_form=settings.consequent_form,
+                              speed_input=settings.speed_input),
             los=LosParams(lookahead_m=settings.los.lookahead_m, integral_gain=settings.los.integral_gain),
             tracker=tracker,
             q_learning=QLearningParams(**settings.q_learning.model_dump()),

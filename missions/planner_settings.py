@@ -125,6 +125,13 @@ class PlannerSettings(MissionModel):
     rules: Rules | None = None
     apf: ApfSettings = ApfSettings()
     firing: Literal["type1", "interval_type2"] = "type1"
+    consequent_form: Literal["conventional", "as_printed"] = Field(
+        "conventional", description="fuzzy rules, eq 12: conventional (attraction not scaled by speed; "
+        "repulsion k_rep (1 + xi v_approach)(1/d - 1/d_max), continuous at d_max) or as_printed (attraction "
+        "times |v_a - v_c|; repulsion k_rep (xi |v_a - v_c| / d - 1/d_max))")
+    speed_input: Literal["water_speed", "current_speed"] = Field(
+        "water_speed", description="fuzzy rules, eq 11: the ninth input, the speed through the water "
+        "|v_a - v_c| or the speed of the current the vehicle estimates (over the vehicle's max speed)")
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
     guard: GuardSettings = GuardSettings()

@@ -53,7 +53,9 @@ C_TRK_MAX_EXTENT = 93
 C_NAV_DVL_REACH, C_NAV_DROPOUT_NEAR_Z = 94, 95
 # unlabelled echoes: how far a ping without an echo reads the water as free (m; echo_model.free_reach_m)
 C_ECHO_FREE_REACH = 96
-N_CONFIG = 97
+# the fuzzy rules: eq 12's consequent form (planner.fuzzy.CONSEQUENT_FORMS), the ninth input (SPEED_INPUTS)
+C_CONSEQUENT_FORM, C_SPEED_INPUT = 97, 98
+N_CONFIG = 99
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

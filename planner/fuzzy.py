@@ -42,6 +42,11 @@ N_CONSEQUENTS = len(CONSEQUENT_NAMES)
 DONT_CARE_WIDTH = 50.0
 SECTOR_CENTRES_DEG = (-90.0, -60.0, -30.0, 0.0, 30.0, 60.0, 90.0)
 FIRING_CODES = {"type1": 0, "interval_type2": 1}
+# eq 12's consequent forces: ours (``planner.potential_field`` says why) or as printed
+CONSEQUENT_FORMS = {"conventional": 0, "as_printed": 1}
+# the ninth rule input (eq 11's premise, "the AUV speed is v_a and the current speed is v_c"): the
+# speed through the water |v_a - v_c| (default), or the speed of the current the vehicle estimates
+SPEED_INPUTS = {"water_speed": 0, "current_speed": 1}
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,8 @@ class FuzzyParams:
     goal_scale_m: float = 30.0
     firing: Literal["type1", "interval_type2"] = "type1"
     type2_spread: float = 0.2
+    consequent_form: Literal["conventional", "as_printed"] = "conventional"
+    speed_input: Literal["water_speed", "current_speed"] = "water_speed"
 
     def __post_init__(self) -> None:
         if not self.sense_range_m > 0.0 or not self.goal_scale_m > 0.0:
@@ -60,6 +67,9 @@ class FuzzyParams:
             raise PlannerError(f"fuzzy firing must be one of {sorted(FIRING_CODES)}")
         if not 0.0 <= self.type2_spread < 1.0:
             raise PlannerError("fuzzy type2_spread must be in [0, 1)")
+        if self.consequent_form not in CONSEQUENT_FORMS or self.speed_input not in SPEED_INPUTS:
+            raise PlannerError(f"fuzzy consequent_form must be one of {sorted(CONSEQUENT_FORMS)} and "
+                               f"speed_input one of {sorted(SPEED_INPUTS)}")
 
     @property
     def firing_code(self) -> int:

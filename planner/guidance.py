@@ -26,7 +26,7 @@ from planner.local_planner import (
     water_speed_for_ground_speed,
 )
 from planner.q_learning import choose_candidates, td_update
-from planner.state import A_INTEGRAL, A_VG_E, A_VG_N, V_E, V_N, V_RATE, V_SPEED, V_YAW
+from planner.state import A_INTEGRAL, A_VG_E, A_VG_N, NV_CUR_E, NV_CUR_N, V_E, V_N, V_RATE, V_SPEED, V_YAW
 
 __all__ = ["reference_speed", "choose_course", "los_course", "carrot_course", "keep_target_in_view",
            "SEARCH_SPEED_FRACTION"]
@@ -110,7 +110,10 @@ def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_st
     else:
         task_distance = math.hypot(waypoints[-1, 0] - pos_n, waypoints[-1, 1] - pos_e)
     if kind == L.KIND_FUZZY:
-        fire(cfg, vs[V_SPEED], task_distance, sectors.distance_m, fuzzy.inputs, fuzzy.firing, rules.centres,
+        # the ninth input: the speed through the water, or the current's speed the vehicle estimates
+        speed_input = vs[V_SPEED] if cfg[L.C_SPEED_INPUT] < 0.5 else math.hypot(veh.nav[NV_CUR_N],
+                                                                                  veh.nav[NV_CUR_E])
+        fire(cfg, speed_input, task_distance, sectors.distance_m, fuzzy.inputs, fuzzy.firing, rules.centres,
              rules.widths)
         if cfg[L.C_QL_ENABLED] > 0.5:
             # fuzzy Q-learning (eqs 21-25): learn from the step just flown, then choose

@@ -56,7 +56,7 @@ from planner.perception import (
     W_TE,
     W_TN,
 )
-from planner.potential_field import attraction_magnitude, repulsion_magnitude
+from planner.potential_field import attraction_magnitude, repulsion_magnitude, repulsion_magnitude_as_printed
 
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
@@ -380,13 +380,17 @@ def field_geometry(aims, pos_n, pos_e, sectors, gamma_goal, gamma_target, form, 
 
 
 @jit
-def gain_force(k_att, k_rep, d_max, xi, lam, k_tangent, target_weight, sect_dist, field):
+def gain_force(k_att, k_rep, d_max, xi, lam, k_tangent, target_weight, sect_dist, field, printed_speed):
     """Total APF force (eq 10) for one gain set, given ``field_geometry`` (filled for this
-    ``d_max`` or a larger one): attraction eq 9, repulsion eq 5 / eq 12."""
+    ``d_max`` or a larger one): attraction eq 9, repulsion eq 5 / eq 12. ``printed_speed >= 0``:
+    eq 12 as printed at that ``|v_a - v_c|`` (attraction times it, ``repulsion_magnitude_as_printed``);
+    negative: our reading (``planner.potential_field``)."""
     f_n = 0.0
     f_e = 0.0
     att = field[F_ATTRACTION]
     w_goal = lam if target_weight > 0.0 else 1.0
+    if printed_speed >= 0.0:
+        k_att = k_att * printed_speed
     if att[0] > 1e-9:
         mag = k_att * w_goal * att[1]
         f_n += mag * att[2] / att[0]
@@ -398,24 +402,28 @@ def gain_force(k_att, k_rep, d_max, xi, lam, k_tangent, target_weight, sect_dist
     for s in range(N_SECTORS):
         d = sect_dist[s]
         if d < d_max:
-            mag = repulsion_magnitude(k_rep, d, d_max, xi, field[F_APPROACH, s])
+            if printed_speed >= 0.0:
+                mag = repulsion_magnitude_as_printed(k_rep, d, d_max, xi, printed_speed)
+            else:
+                mag = repulsion_magnitude(k_rep, d, d_max, xi, field[F_APPROACH, s])
             f_n += mag * (field[F_AWAY_N, s] + k_tangent * field[F_SIDE_N, s])
             f_e += mag * (field[F_AWAY_E, s] + k_tangent * field[F_SIDE_E, s])
     return f_n, f_e
 
 
 @jit
-def fire(cfg, water_speed, task_distance_m, sect_dist, fuzzy_x, firing, centres, widths):
+def fire(cfg, speed_mps, task_distance_m, sect_dist, fuzzy_x, firing, centres, widths):
     """Fuzzy inputs ``fuzzy_x (9,)`` and normalised firing ``firing (R,)`` of the rule base.
 
     ``task_distance_m`` feeds the ``goal`` input: the distance to the route's end (wall and route
-    tasks) or the range error to the target (target tasks), not to the carrot.
+    tasks) or the range error to the target (target tasks), not to the carrot; ``speed_mps`` the
+    speed input (eq 11: the speed through the water, or the current's, ``planner.fuzzy.SPEED_INPUTS``).
     """
     sense = cfg[L.C_SENSE_RANGE]
     for i in range(7):
         fuzzy_x[i] = min(sect_dist[FUZZY_SECTORS[i]] / sense, 1.0)
     fuzzy_x[7] = min(task_distance_m / cfg[L.C_GOAL_SCALE], 1.0)
-    fuzzy_x[8] = min(water_speed / cfg[L.C_MAX_SPEED], 1.0)
+    fuzzy_x[8] = min(speed_mps / cfg[L.C_MAX_SPEED], 1.0)
     fire_rules(fuzzy_x, centres, widths, int(cfg[L.C_FIRING]), cfg[L.C_TYPE2_SPREAD], firing)
 
 
@@ -444,9 +452,11 @@ def decide(cfg, pose, water_speed, aims, sectors, firing, consequents, choice, s
         field_geometry(aims, pos_n, pos_e, sectors, gamma_goal, gamma_target, form, water_speed, heading_n,
                        heading_e, cfg[L.C_D_MAX])
         f_n, f_e = gain_force(cfg[L.C_K_ATT], cfg[L.C_K_REP], cfg[L.C_D_MAX], cfg[L.C_XI], cfg[L.C_LAMBDA],
-                              k_tangent, target_weight, sect_dist, field)
+                              k_tangent, target_weight, sect_dist, field, -1.0)
         speed = v_ref
     else:
+        # eq 12 as printed scales by |v_a - v_c|, the speed through the water
+        printed_speed = water_speed if cfg[L.C_CONSEQUENT_FORM] > 0.5 else -1.0
         d_limit = 0.0
         for p in range(firing.shape[0]):
             if firing[p] >= 1e-9:
@@ -464,7 +474,7 @@ def decide(cfg, pose, water_speed, aims, sectors, firing, consequents, choice, s
             k_att = consequents[p, 0] * scales[c, 0]
             k_rep = consequents[p, 1] * scales[c, 1]
             r_n, r_e = gain_force(k_att, k_rep, consequents[p, 2], consequents[p, 3], consequents[p, 4],
-                                  k_tangent, target_weight, sect_dist, field)
+                                  k_tangent, target_weight, sect_dist, field, printed_speed)
             f_n += w * r_n
             f_e += w * r_e
             speed_factor += w * consequents[p, 5] * scales[c, 2]

@@ -33,7 +33,8 @@ from planner.errors import PlannerError
 from planner.jit import jit
 from planner.tasks import TARGET_BAND_ABOVE_M
 
-__all__ = ["ApfParams", "ATTRACTION_FORMS", "attraction_magnitude", "repulsion_magnitude"]
+__all__ = ["ApfParams", "ATTRACTION_FORMS", "attraction_magnitude", "repulsion_magnitude",
+           "repulsion_magnitude_as_printed"]
 
 ATTRACTION_FORMS = {"conventional": 0, "as_printed": 1}
 
@@ -94,3 +95,13 @@ def repulsion_magnitude(k_rep, distance_m, d_max_m, xi, relative_speed_mps):
         return 0.0
     d = max(distance_m, 0.05)
     return k_rep * (1.0 + xi * relative_speed_mps) * (1.0 / d - 1.0 / d_max_m)
+
+
+@jit
+def repulsion_magnitude_as_printed(k_rep, distance_m, d_max_m, xi, water_speed_mps):
+    """Eq 12's repulsion as printed: ``k_rep (xi |v_a - v_c| / d - 1/d_max)`` within ``d_max``, 0
+    beyond (it jumps there, and pulls towards the point when ``xi |v_a - v_c| < d / d_max``)."""
+    if distance_m >= d_max_m:
+        return 0.0
+    d = max(distance_m, 0.05)
+    return k_rep * (xi * water_speed_mps / d - 1.0 / d_max_m)

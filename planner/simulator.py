@@ -35,7 +35,7 @@ from planner.current import gust_decay
 from planner.detour import WINDOW_LOOKAHEADS
 from planner.echo_model import ECHO_DRAWS, ECHO_LABELLED, ECHO_UNLABELLED, free_reach_m
 from planner.errors import PlannerError
-from planner.fuzzy import FuzzyRules, fixed_rules
+from planner.fuzzy import CONSEQUENT_FORMS, SPEED_INPUTS, FuzzyRules, fixed_rules
 from planner.geometry import build_segment_index
 from planner.jit import jit_parallel, mark_kernels_compiled, prange
 from planner.navigation import NAV_DEAD_RECKONING, NAV_IDEAL, NavigationParams
@@ -351,6 +351,8 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_START_YAW] = scenario.start.yaw_rad
     cfg[L.C_KIND] = {"apf": L.KIND_APF, "los": L.KIND_LOS, "carrot": L.KIND_CARROT}.get(p.kind, L.KIND_FUZZY)
     cfg[L.C_FIRING] = p.fuzzy.firing_code
+    cfg[L.C_CONSEQUENT_FORM] = CONSEQUENT_FORMS[p.fuzzy.consequent_form]
+    cfg[L.C_SPEED_INPUT] = SPEED_INPUTS[p.fuzzy.speed_input]
     cfg[L.C_TYPE2_SPREAD] = p.fuzzy.type2_spread
     cfg[L.C_SENSE_RANGE] = p.fuzzy.sense_range_m
     cfg[L.C_GOAL_SCALE] = p.fuzzy.goal_scale_m
