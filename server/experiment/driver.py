@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
+import time
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -20,6 +21,7 @@ from server.jobs.tasks import fly_experiment_batch, optimise_chunk
 
 __all__ = ["drive_experiment", "experiment_progress", "new_state", "Submit", "SaveCheckpoint"]
 
+SAVE_EVERY_S = 10.0  # at most this much work is lost to a crash
 Submit = Callable[..., Awaitable[Any]]  # submit(fn, *args): fn(*args) on the executor
 SaveCheckpoint = Callable[[dict[str, Any], bytes], bool]  # False: the experiment was cancelled
 
@@ -106,10 +108,13 @@ async def drive_experiment(
     workers: int,
     checkpoint: bytes | None = None,
     chunk_s: float = 30.0,
+    save_every_s: float = SAVE_EVERY_S,
 ) -> dict[str, Any] | None:
     """Fly what ``checkpoint`` has not; the finished state (``state["done"]``: every piece's outcome)
-    or None when ``save`` says the experiment was cancelled."""
+    or None when ``save`` says the experiment was cancelled. The checkpoint is saved at most every
+    ``save_every_s`` (it grows with the episodes: tens of MB at paper scale) and at the end."""
     state = new_state(checkpoint)
+    last_save = time.monotonic()
     opts = [u for u in optimisation_units(request) if u["key"] not in state["done"]]
     evals = [u for u in evaluation_units(request) if u["key"] not in state["done"]]
     in_flight: dict[asyncio.Task[Any], tuple[str, dict[str, Any]]] = {}
@@ -135,9 +140,12 @@ async def drive_experiment(
                     opts.insert(0, unit)  # go on with it next
                 else:
                     task.result()
-            blob = json.dumps(state, allow_nan=False).encode()
-            if not save(experiment_progress(request, state), blob):
-                return None
+            over = not (opts or evals or in_flight)
+            if over or time.monotonic() - last_save >= save_every_s:
+                last_save = time.monotonic()
+                blob = json.dumps(state, allow_nan=False).encode()
+                if not save(experiment_progress(request, state), blob):
+                    return None
     finally:
         for task in in_flight:
             task.cancel()

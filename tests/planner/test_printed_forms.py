@@ -58,7 +58,8 @@ def test_the_current_speed_input_acts_only_through_the_rules_that_read_it() -> N
     assert not np.array_equal(_fly(canal), _fly(canal, speed_input="current_speed"), equal_nan=True)
     deaf = inline_rules(fixed_rules())
     deaf["widths"] = [[*row[:8], 100.0] for row in deaf["widths"]]  # > 50: don't care
-    np.testing.assert_array_equal(_fly(canal, rules=deaf), _fly(canal, rules=deaf, speed_input="current_speed"))
+    np.testing.assert_array_equal(_fly(canal, rules=deaf),
+                                  _fly(canal, rules=deaf, speed_input="current_speed"))
 
 
 def test_the_forms_are_named_in_the_mission_and_refused_when_unknown() -> None:

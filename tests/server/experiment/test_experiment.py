@@ -120,7 +120,8 @@ async def _run(
         saved.append(blob)
         return stop_after is None or len(saved) < stop_after
 
-    state = await drive_experiment(request, submit, save, workers=2, checkpoint=checkpoint, chunk_s=0.05)
+    state = await drive_experiment(request, submit, save, workers=2, checkpoint=checkpoint, chunk_s=0.05,
+                                   save_every_s=0.0)
     return state, (saved[-1] if saved else None)
 
 
