@@ -137,9 +137,79 @@ def _findings(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+PAPER_PLANNERS = ("aco_pso_fuzzy", "aco_pso_fuzzy+fql")
+BASELINES = ("fixed_fuzzy", "pso_fuzzy", "apf", "los", "carrot")
+HIGHER_IS_BETTER = frozenset({"target_band_frac", "min_clearance_m", "reached_goal"})
+
+
+def _verdict(comparison: dict[str, Any], paper: str) -> str:
+    """``better``, ``worse`` or ``no difference`` for ``paper`` in ``comparison`` (Holm p < ALPHA)."""
+    if comparison["p_holm"] is None or comparison["p_holm"] >= ALPHA or not comparison["mean_difference"]:
+        return "no difference"
+    paper_minus_other = comparison["mean_difference"] * (1.0 if comparison["a"] == paper else -1.0)
+    higher = paper_minus_other > 0.0
+    return "better" if higher == (comparison["metric"] in HIGHER_IS_BETTER) else "worse"
+
+
+def _paper_against_baselines(results: dict[str, Any]) -> list[str]:
+    """One table: the paper's planner against each baseline on each mission's first compared
+    metric, and a plain count."""
+    papers = [p for p in PAPER_PLANNERS if p in results["plan"]["planners"]]
+    if not papers:
+        return []
+    lines = [
+        "## The paper's planner against the baselines",
+        "",
+        "Each row: the paper's planner against one baseline on the mission's first compared metric "
+        "(paired over evaluation seeds, Holm-adjusted over the report).",
+        "",
+        "| planner | mission | metric | baseline | difference (planner - baseline) | Holm p | verdict "
+        "| speeds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    tally: dict[str, dict[str, int]] = {p: {"better": 0, "worse": 0, "no difference": 0} for p in papers}
+    for mission in results["evaluate"]:
+        metric = COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"])[0]
+        for paper in papers:
+            for c in results["comparisons"]:
+                pair = {c["a"], c["b"]}
+                if c["mission"] != mission["name"] or c["metric"] != metric or paper not in pair:
+                    continue
+                other = c["b"] if c["a"] == paper else c["a"]
+                if other not in BASELINES:
+                    continue
+                verdict = _verdict(c, paper)
+                tally[paper][verdict] += 1
+                sign = 1.0 if c["a"] == paper else -1.0
+                difference = None if c["mean_difference"] is None else sign * c["mean_difference"]
+                speed = (
+                    ("differ by " + f"{abs(c['speed_ratio'] - 1.0):.0%}")
+                    if c["speed_mismatch"]
+                    else "matched"
+                )
+                lines.append(
+                    f"| {paper} | {mission['name']} | {metric} | {other} | {_fmt(difference)} | "
+                    f"{_fmt(c['p_holm'])} | {verdict} | {speed} |"
+                )
+    lines.append("")
+    for paper, counts in tally.items():
+        total = sum(counts.values())
+        lines.append(
+            f"{paper} is better than a baseline in {counts['better']} of {total} comparisons, worse in "
+            f"{counts['worse']}, and not distinguishable in {counts['no difference']}."
+        )
+    return [*lines, ""]
+
+
 def report_markdown(results: dict[str, Any], figures: list[str] | None = None) -> str:
     """The report of ``results`` (``figures``: file names to link, relative to the report)."""
-    lines = _setup(results) + _findings(results) + _mission_tables(results) + _optimiser_table(results)
+    lines = (
+        _setup(results)
+        + _paper_against_baselines(results)
+        + _findings(results)
+        + _mission_tables(results)
+        + _optimiser_table(results)
+    )
     if figures:
         lines += ["## Figures", ""] + [f"![{name}]({name})" for name in figures] + [""]
     return "\n".join(lines)

@@ -211,3 +211,20 @@ def test_an_experiment_job_over_the_api(clients: Clients, tmp_path: Path) -> Non
     result = job["result"]
     assert result["report_md"].startswith("# Experiment report")
     assert {r["planner"] for r in result["results"]} == {"fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"}
+
+
+@pytest.mark.parametrize(("metric", "a", "difference", "p_holm", "verdict"), [
+    ("wall_distance_rmse_m", "aco_pso_fuzzy", -0.1, 0.01, "better"),  # a - b < 0: a smaller error
+    ("wall_distance_rmse_m", "carrot", -0.1, 0.01, "worse"),  # the baseline's error is smaller
+    ("target_band_frac", "aco_pso_fuzzy", 0.05, 0.01, "better"),  # more of the time in the band
+    ("target_band_frac", "aco_pso_fuzzy", -0.05, 0.01, "worse"),
+    ("wall_distance_rmse_m", "aco_pso_fuzzy", -0.1, 0.2, "no difference"),  # not after Holm
+    ("collisions", "aco_pso_fuzzy", 0.0, None, "no difference"),
+])
+def test_the_report_calls_a_difference_only_where_holm_does(metric: str, a: str, difference: float,
+                                                            p_holm: float | None, verdict: str) -> None:
+    from server.experiment.report import _verdict
+
+    b = "carrot" if a == "aco_pso_fuzzy" else "aco_pso_fuzzy"
+    comparison = {"a": a, "b": b, "metric": metric, "mean_difference": difference, "p_holm": p_holm}
+    assert _verdict(comparison, "aco_pso_fuzzy") == verdict
