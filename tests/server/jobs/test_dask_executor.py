@@ -4,6 +4,7 @@ as on the local process pool; an optimisation job and a run go through it too.""
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 from distributed import LocalCluster
@@ -71,3 +72,21 @@ def test_an_optimisation_on_dask_runs_in_chunks(clients: Clients, cluster: Local
     local_job = wait_until_over(local, f"/api/jobs/{local.post('/api/jobs', json=body).json()['id']}")
     assert job["result"]["best_fitness"] == local_job["result"]["best_fitness"]
     assert job["progress"]["history"] == local_job["progress"]["history"]
+
+
+def test_an_experiment_on_dask_is_the_one_on_the_local_pool(tmp_path: Path, cluster: LocalCluster) -> None:
+    """``auv-studio experiment --dask-scheduler``: the same plan, the same results.json."""
+    import json
+
+    from server.cli import main
+    from tests.server.experiment.test_experiment import _without_clock, _write_plan
+
+    plan = _write_plan(tmp_path / "plan", ablations=[], optimiser={"methods": ["aco_pso"], "seeds": 1,
+                                                                   "population": 4, "iterations": 1,
+                                                                   "episodes": 1})
+    assert main(["experiment", str(plan), "--out", str(tmp_path / "dask"), "--quiet",
+                 "--dask-scheduler", cluster.scheduler_address]) == 0
+    assert main(["experiment", str(plan), "--out", str(tmp_path / "local"), "--quiet", "--workers", "2"]) == 0
+    on_dask, local = (json.loads((tmp_path / side / "results.json").read_text())
+                      for side in ("dask", "local"))
+    assert _without_clock(on_dask) == _without_clock(local)
