@@ -11,12 +11,16 @@ Per episode, from the run's ground-truth metrics (``planner.run_metrics``):
   in m, 20 m if the target was never acquired);
 - route tasks: ``0.01 path_length_m + 50 collisions + 20 [goal not reached] + 5 slowness``.
 
-Speed matched (issue 26): on every task kind, an episode that flies more than ``SPEED_TOLERANCE``
-(5 %) slower over ground than the speed the mission asks for pays ``SPEED_MATCH_WEIGHT`` (50) per
-unit of the shortfall beyond that: ``50 max(0, 0.95 - mean_speed / asked_speed)``, so 10 % slower
-costs 2.5, more than any accuracy a rule set could buy with it. The asked speed is what the
-mission's executive commands with no rule scaling it: the ``carrot`` planner's mean ground speed on
-the same episode (the same seed: its cruise speed, corner and wall-end caps, a target's range law).
+Speed matched (issue 26; what the optimisers use): on every task kind, an episode whose mean ground
+speed is more than ``SPEED_TOLERANCE`` (5 %) off the speed the mission asks for, slower or faster,
+pays ``SPEED_MATCH_WEIGHT`` (50) per unit of the mismatch beyond that:
+``50 max(0, |mean_speed / asked_speed - 1| - 0.05)`` (10 % off costs 2.5, more than any accuracy a
+rule set could buy with it), in place of the slowness term. The asked speed is what the mission's
+executive commands with no rule scaling it: the ``carrot`` planner's mean ground speed on the same
+episode (the same seed: its cruise speed, corner and wall-end caps, a target's range law). Held to
+it, a rule set can neither buy accuracy with slowness nor fitness with haste (with only a
+one-sided penalty, beside the slowness term's pull towards cruise, the rules trained on a bend flew
+15-18 % faster than every baseline on the canals they were evaluated on, and less accurately).
 Reports flag pairs whose mean speeds differ by the same 5 %.
 
 A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
@@ -29,7 +33,7 @@ from typing import Any
 
 from planner.tasks import TargetFollowingTask, Task, WallFollowingTask
 
-__all__ = ["episode_fitness", "speed_shortfall", "SPEED_TOLERANCE", "SPEED_MATCH_WEIGHT"]
+__all__ = ["episode_fitness", "speed_mismatch", "SPEED_TOLERANCE", "SPEED_MATCH_WEIGHT"]
 
 COLLISION_PENALTY = 50.0
 MISSED_GOAL_PENALTY = 20.0
@@ -44,32 +48,43 @@ def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
     return float(value) if value is not None else missing
 
 
-def speed_shortfall(mean_speed_mps: float | None, asked_speed_mps: float | None) -> float:
-    """How far the episode's mean ground speed fell below ``1 - SPEED_TOLERANCE`` of the asked speed,
-    as a share of it (0 within the tolerance, or with no asked speed)."""
-    if mean_speed_mps is None or asked_speed_mps is None or asked_speed_mps <= 0.0:
+def speed_mismatch(mean_speed_mps: float | None, asked_speed_mps: float | None) -> float:
+    """How far the episode's mean ground speed was off the asked speed beyond ``SPEED_TOLERANCE``,
+    slower or faster, as a share of it (0 within the tolerance; 1 with no speed where one was asked)."""
+    if asked_speed_mps is None or asked_speed_mps <= 0.0:
         return 0.0
-    return max(0.0, 1.0 - SPEED_TOLERANCE - float(mean_speed_mps) / asked_speed_mps)
+    if mean_speed_mps is None:
+        return 1.0
+    return max(0.0, abs(float(mean_speed_mps) / asked_speed_mps - 1.0) - SPEED_TOLERANCE)
 
 
 def episode_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float,
                     asked_speed_mps: float | None = None) -> float:
     """Fitness of one episode (lower is better); see the module docstring for the formulas.
-    ``asked_speed_mps``: the speed the mission asks for on this episode (None: not speed matched)."""
-    return _task_fitness(task, metrics, cruise_speed_mps) + SPEED_MATCH_WEIGHT * speed_shortfall(
-        metrics.get("mean_speed_mps"), asked_speed_mps)
+    ``asked_speed_mps``: the speed the mission asks for on this episode (None: the slowness term
+    against cruise instead of the speed match)."""
+    if asked_speed_mps is None:
+        # the slowness term; none on a target (the range law sets a follower's speed)
+        slow = SLOWNESS_WEIGHT * _slowness(metrics, cruise_speed_mps)
+        return _task_fitness(task, metrics, 0.0 if isinstance(task, TargetFollowingTask) else slow)
+    return _task_fitness(task, metrics, SPEED_MATCH_WEIGHT * speed_mismatch(metrics.get("mean_speed_mps"),
+                                                                            asked_speed_mps))
 
 
-def _task_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float) -> float:
+def _slowness(metrics: dict[str, Any], cruise_speed_mps: float) -> float:
+    duration = max(float(metrics["duration_s"]), 1e-9)
+    return max(0.0, 1.0 - float(metrics["path_length_m"]) / duration / cruise_speed_mps)
+
+
+def _task_fitness(task: Task, metrics: dict[str, Any], speed_term: float) -> float:
+    """The task's terms plus ``speed_term`` (the weighted slowness or speed mismatch)."""
     collisions = COLLISION_PENALTY * float(metrics["collisions"])
     missed = 0.0 if metrics["reached_goal"] else MISSED_GOAL_PENALTY
-    duration = max(float(metrics["duration_s"]), 1e-9)
-    slowness = max(0.0, 1.0 - float(metrics["path_length_m"]) / duration / cruise_speed_mps)
     if isinstance(task, WallFollowingTask):
         return (_value(metrics, "wall_distance_rmse_m", NO_SIGNAL_ERROR_M) + collisions + missed
-                + SLOWNESS_WEIGHT * slowness + 0.2 * float(metrics["heading_rate_rms_dps"]))
+                + speed_term + 0.2 * float(metrics["heading_rate_rms_dps"]))
     if isinstance(task, TargetFollowingTask):
         return (_value(metrics, "target_distance_rmse_m", NO_SIGNAL_ERROR_M)
                 + 10.0 * (1.0 - _value(metrics, "target_band_frac", 0.0))
-                + 20.0 * float(metrics["track_losses"] or 0) + collisions)
-    return 0.01 * float(metrics["path_length_m"]) + collisions + missed + SLOWNESS_WEIGHT * slowness
+                + 20.0 * float(metrics["track_losses"] or 0) + collisions + speed_term)
+    return 0.01 * float(metrics["path_length_m"]) + collisions + missed + speed_term

@@ -95,14 +95,17 @@ def test_episode_fitness_follows_the_frozen_formulas(task, extra: dict, expected
 
 
 @pytest.mark.parametrize("task", [WALL, TARGET, WaypointsTask()])
-@pytest.mark.parametrize(("mean_speed", "penalty"), [(1.50, 0.0), (1.43, 0.0), (1.35, 50.0 * 0.05),
+@pytest.mark.parametrize(("mean_speed", "penalty"), [(1.50, 0.0), (1.43, 0.0), (1.57, 0.0),
+                                                     (1.35, 50.0 * 0.05), (1.65, 50.0 * 0.05),
                                                      (0.75, 50.0 * 0.45)])
-def test_a_slower_episode_than_the_mission_asks_pays_beyond_five_percent(task, mean_speed: float,
-                                                                         penalty: float) -> None:
-    """Asked 1.5 m/s: within 5 % nothing; 10 % slower 50 x (0.95 - 0.9); half speed 50 x 0.45."""
+def test_an_episode_off_the_speed_the_mission_asks_pays_beyond_five_percent(task, mean_speed: float,
+                                                                            penalty: float) -> None:
+    """Asked 1.5 m/s: within 5 % either way nothing; 10 % slower or faster 50 x (0.1 - 0.05); half
+    speed 50 x 0.45; in place of the slowness term (which a target task never had)."""
     metrics = BASE | {"wall_distance_rmse_m": 0.5, "target_distance_rmse_m": 0.4, "target_band_frac": 0.9,
                       "track_losses": 0, "mean_speed_mps": mean_speed}
-    plain = episode_fitness(task, metrics, 2.0)
+    slowness = 0.0 if task is TARGET else SLOW
+    plain = episode_fitness(task, metrics, 2.0) - slowness
     assert episode_fitness(task, metrics, 2.0, 1.5) - plain == pytest.approx(penalty)
 
 
