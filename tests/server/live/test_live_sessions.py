@@ -4,6 +4,7 @@ gives nothing to a client that did not come through the app's relay (issue 28, F
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -78,7 +79,11 @@ def test_a_reloaded_tab_gets_its_sessions_scene_again(client: TestClient) -> Non
     with client.websocket_connect(a["viser_socket"], subprotocols=[PROTOCOL]) as ws:
         hello(ws)
         _until(ws, "/mission/walls/0")  # drawn when the tab connects, though shown before
-    assert client.get(f"/api/live?session={a['id']}").json()["clients"] == 0
+    # the tab closed: its client is let go (viser hears of the close a moment later, not at once)
+    deadline = time.monotonic() + 10.0
+    while client.get(f"/api/live?session={a['id']}").json()["clients"] != 0:
+        assert time.monotonic() < deadline, "the closed tab's client was never let go"
+        time.sleep(0.05)
 
 
 def test_viser_port_refuses_clients_that_bypass_the_relay(client: TestClient) -> None:
