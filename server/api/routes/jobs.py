@@ -1,4 +1,4 @@
-"""``/api/jobs``: long work (rule optimisation, planner sweeps) with progress, cancel and resume.
+"""``/api/jobs``: long work (rule optimisation, planner sweeps, experiments) with progress, cancel and resume.
 
 ``POST`` returns 202 at once; the job runs in chunks on the executor. ``GET /{id}`` shows status,
 progress (evaluations done of total, best fitness so far, its history) and the result;
@@ -217,7 +217,7 @@ IdempotencyKey = Annotated[
     status_code=202,
     response_model=JobRecord,
     responses=error_responses(401, 409, 413, 422, 429),
-    summary="Submit an optimisation or a sweep",
+    summary="Submit an optimisation, a sweep or an experiment",
 )
 async def submit_job(
     body: Annotated[JobRequest, Body()],
