@@ -103,6 +103,9 @@ class LosSettings(MissionModel):
 
     lookahead_m: Annotated[FiniteFloat, Field(gt=0.0, le=500.0)] = _LOS.lookahead_m
     integral_gain: Annotated[FiniteFloat, Field(ge=0.0, le=10.0)] = _LOS.integral_gain
+    every_planner_on_wall: StrictBool = Field(
+        _LOS.every_planner_on_wall, description="wall following: the integral shifts every planner's "
+        "carrot on the wall's offset line (fuzzy, APF, carrot), not only LOS's")
 
 
 class GuardSettings(MissionModel):

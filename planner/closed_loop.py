@@ -254,7 +254,9 @@ def _decide(k_step, step, cfg, consts, veh, grid, route, rules, draws, pts, n_us
     task = int(cfg[L.C_TASK])
     kind = int(cfg[L.C_KIND])
     vs, ax = veh.vs, veh.loop
-    sigma = cfg[L.C_LOS_SIGMA] if kind == L.KIND_LOS else 0.0
+    # the ILOS integral: LOS's own; on a wall, every planner's where the mission asks (the default)
+    integral = kind == L.KIND_LOS or (task == L.TASK_WALL and cfg[L.C_WALL_INTEGRAL] > 0.5)
+    sigma = cfg[L.C_LOS_SIGMA] if integral else 0.0
     goal = goal_geometry(cfg, step * cfg[L.C_DT], vs[V_N], vs[V_E], wall, route.waypoints, ax[A_WAYPOINT],
                          route.start[0], route.start[1], veh.track, sigma, ax[A_INTEGRAL])
     if cfg[L.C_DETOUR_HALF] > 0.0:

@@ -55,7 +55,9 @@ C_NAV_DVL_REACH, C_NAV_DROPOUT_NEAR_Z = 94, 95
 C_ECHO_FREE_REACH = 96
 # the fuzzy rules: eq 12's consequent form (planner.fuzzy.CONSEQUENT_FORMS), the ninth input (SPEED_INPUTS)
 C_CONSEQUENT_FORM, C_SPEED_INPUT = 97, 98
-N_CONFIG = 99
+# wall following: 1 when every planner's carrot takes the ILOS integral (LosParams.every_planner_on_wall)
+C_WALL_INTEGRAL = 99
+N_CONFIG = 100
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -25,6 +25,7 @@ from planner.local_planner import (
     step_reward,
     water_speed_for_ground_speed,
 )
+from planner.perception import W_NEXT
 from planner.q_learning import choose_candidates, td_update
 from planner.state import A_INTEGRAL, A_VG_E, A_VG_N, NV_CUR_E, NV_CUR_N, V_E, V_N, V_RATE, V_SPEED, V_YAW
 
@@ -33,6 +34,12 @@ __all__ = ["reference_speed", "choose_course", "los_course", "carrot_course", "k
 
 # looking for a target not yet acquired, or lost: at least this share of the cruise speed
 SEARCH_SPEED_FRACTION = 0.5
+# the field planners' and the carrot's ILOS integral on a wall shifts the reference line by at most
+# this share of the room between the standoff and the safety radius (0.375 m at the canal example's
+# 4 m and 1.5 m; LOS's own bound, planner.los, still applies). At a quarter, a seed of the 2.5 m
+# standoff's corner in tests/planner/test_generality.py touched the bank after it; at this share 1
+# of 16 seeds there touches, as many as without the integral
+WALL_INTEGRAL_SHARE = 0.15
 
 
 @jit
@@ -66,13 +73,21 @@ def los_course(cfg, task, vs, loop, goal, v_ref, sigma, dt_s):
     aim_n = tgt_n if task == L.TASK_TARGET and tgt_w > 0.0 else goal_n
     aim_e = tgt_e if task == L.TASK_TARGET and tgt_w > 0.0 else goal_e
     course = math.atan2(aim_e - vs[V_E], aim_n - vs[V_N])
+    integrate_cross_track(cfg, loop, cross, has_path, sigma, dt_s)
+    return course, v_ref
+
+
+@jit
+def integrate_cross_track(cfg, loop, cross_m, has_path, sigma, dt_s):
+    """ILOS's integral of the cross-track error (``LosParams``; Borhaug, Pavlov & Pettersen 2008):
+    ``d y_int / dt = Delta y_e / ((y_e + sigma y_int)^2 + Delta^2)``, bounded, in ``loop[A_INTEGRAL]``;
+    only on a path (a wall's offset line, a route leg) and with ``sigma > 0``."""
     if has_path and sigma > 0.0:
         look = cfg[L.C_LOOKAHEAD]
-        shifted = cross + sigma * loop[A_INTEGRAL]
-        loop[A_INTEGRAL] += dt_s * look * cross / (shifted * shifted + look * look)
+        shifted = cross_m + sigma * loop[A_INTEGRAL]
+        loop[A_INTEGRAL] += dt_s * look * cross_m / (shifted * shifted + look * look)
         lim = cfg[L.C_LOS_LIMIT]
         loop[A_INTEGRAL] = min(max(loop[A_INTEGRAL], -lim), lim)
-    return course, v_ref
 
 
 @jit
@@ -80,8 +95,9 @@ def carrot_course(pos_n, pos_e, yaw_rad, goal, v_ref):
     """The ``carrot`` baseline: course straight at the goal geometry's carrot (the point on the
     wall's offset line ``lookahead`` ahead, the leg's carrot, the target's lead station point), at
     the reference speed: what the fuzzy planner's rules start from, without them and without the
-    potential field. Where the carrot is the vehicle itself (on a still target), at the target's
-    estimate; where that is too, the heading held."""
+    potential field (on a wall, shifted by the same ILOS integral as theirs,
+    ``LosParams.every_planner_on_wall``). Where the carrot is the vehicle itself (on a still
+    target), at the target's estimate; where that is too, the heading held."""
     goal_n, goal_e, tgt_n, tgt_e, tgt_w, _cross, _has_path = goal
     if math.hypot(goal_n - pos_n, goal_e - pos_e) > 1e-6:
         return math.atan2(goal_e - pos_e, goal_n - pos_n), v_ref
@@ -100,9 +116,17 @@ def choose_course(cfg, task, kind, veh, sectors, fuzzy, wall, rules, draws, k_st
     vs = veh.vs
     if kind == L.KIND_LOS:
         return los_course(cfg, task, vs, veh.loop, goal, v_ref, sigma, dt_s)
+    goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, has_path = goal
+    # the integral (sigma 0: not integrated for this planner) shifted the carrot; held while a
+    # corner is rounded, where the error is the arc's, not a steady offset (anti-windup)
+    integrate_cross_track(cfg, veh.loop, cross, has_path and wall[W_NEXT] < 0.5, sigma, dt_s)
+    if sigma > 0.0:
+        # nor may it move the wall's reference line into the safety margin: its shift at most
+        # WALL_INTEGRAL_SHARE of the room between the standoff and the safety radius
+        lim = WALL_INTEGRAL_SHARE * max(cfg[L.C_WALL_DISTANCE] - cfg[L.C_SAFETY], 0.0) / sigma
+        veh.loop[A_INTEGRAL] = min(max(veh.loop[A_INTEGRAL], -lim), lim)
     if kind == L.KIND_CARROT:
         return carrot_course(vs[V_N], vs[V_E], vs[V_YAW], goal, v_ref)
-    goal_n, goal_e, tgt_n, tgt_e, tgt_w, cross, _has_path = goal
     pos_n = vs[V_N]
     pos_e = vs[V_E]
     if task == L.TASK_TARGET:

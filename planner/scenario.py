@@ -83,6 +83,10 @@ class LosParams:
     lookahead_m: float = 8.0
     integral_gain: float = 0.2
     integral_limit_m: float = 3.0
+    # wall following: the integral shifts the carrot on the wall's offset line for every planner
+    # (fuzzy, APF, carrot), not only LOS: it cancels the steady offset a sonar's nearest-echo
+    # ranging and the wall's curvature leave (docs/experiments.md, "The integral on the wall")
+    every_planner_on_wall: bool = True
 
     def __post_init__(self) -> None:
         if not self.lookahead_m > 0.0 or self.integral_gain < 0.0 or self.integral_limit_m < 0.0:

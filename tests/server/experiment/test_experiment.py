@@ -147,22 +147,23 @@ def test_a_small_plan_end_to_end(tmp_path: Path, pool: Executor) -> None:
     )
     assert trained["n"] == 2 and trained["episodes"] == 12
     assert [(r["method"], r["seed"]) for r in results["optimiser_runs"]] == [("aco_pso", 0), ("aco_pso", 1)]
-    # a comparison's p is scipy's Wilcoxon on the same seeds flown here, another way
+    # a comparison's p is scipy's Wilcoxon on the same seeds flown here, another way (the
+    # hand-written rules against LOS: on a wall the carrot shares LOS's integral and flies its runs)
     mission = json.loads((tmp_path / "bend.json").read_text())
+    fixed = fly_seeds(load_mission(mission), "fixed_fuzzy", list(range(6)))
     los = fly_seeds(load_mission(mission), "los", list(range(6)))
-    carrot = fly_seeds(load_mission(mission), "carrot", list(range(6)))
     comparison = next(
         c
         for c in results["comparisons"]
-        if c["a"] == "los"
-        and c["b"] == "carrot"
+        if c["a"] == "fixed_fuzzy"
+        and c["b"] == "los"
         and c["mission"] == "eval-bend"
         and c["metric"] == "wall_distance_rmse_m"
     )
     key = "wall_distance_rmse_m"
-    assert comparison["p"] == pytest.approx(wilcoxon([m[key] for m in los], [m[key] for m in carrot]).pvalue)
+    assert comparison["p"] == pytest.approx(wilcoxon([m[key] for m in fixed], [m[key] for m in los]).pvalue)
     assert comparison["mean_difference"] == pytest.approx(
-        np.mean([a[key] - b[key] for a, b in zip(los, carrot, strict=True)])
+        np.mean([a[key] - b[key] for a, b in zip(fixed, los, strict=True)])
     )
     assert comparison["p_holm"] >= comparison["p"]
     assert row["mean"] == pytest.approx(np.mean([m[key] for m in los]))
