@@ -10,7 +10,9 @@ Planners are the mission planner kinds, plus ``KIND+fql`` for a fuzzy kind with 
 trains (method ``pso`` and ``aco_pso``, one per optimiser seed and task kind); ``fixed_fuzzy``
 the hand-written rules. Ablations: ``no_repulsion`` (every planner with a repulsive layer, its
 ``k_rep`` 0), ``no_guard`` (the collision guard off), ``random_rules`` (a fuzzy planner on rule sets
-drawn uniformly from the optimiser's box, one per optimiser seed: how much the rules matter).
+drawn uniformly from the optimiser's box, one per optimiser seed: how much the rules matter),
+``no_wall_integral`` (on a wall, the carrot of every planner but LOS without the ILOS integral:
+``planner.los.every_planner_on_wall`` false).
 Sweeps: a mission field's dotted path and the values it takes (``{"sonar.range_m": [50, 100, 300]}``),
 each value applied to every evaluation mission and flown by every planner.
 """
@@ -52,7 +54,7 @@ PLAN_FORMAT = "auv-experiment/1"
 METHOD_OF_PLANNER = {"pso_fuzzy": "pso", "aco_pso_fuzzy": "aco_pso"}
 FUZZY_KINDS = ("fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy")
 PLANNER_NAMES = (*PLANNER_KINDS, *(f"{kind}+fql" for kind in FUZZY_KINDS))
-ABLATIONS = ("no_repulsion", "no_guard", "random_rules")
+ABLATIONS = ("no_repulsion", "no_guard", "random_rules", "no_wall_integral")
 MAX_PLAN_MISSIONS = 32
 MAX_SWEEP_VALUES = 12
 

@@ -77,7 +77,7 @@ def variants(plan: dict[str, Any]) -> list[Variant]:
             continue
         for name in plan["planners"]:
             kind = planner_kind(name)
-            if kind == "los" or (ablation == "no_repulsion" and kind == "carrot"):
+            if kind == "los" or (ablation == "no_repulsion" and kind == "carrot"):  # LOS: its own integral
                 continue
             out.append(_variant(name, ablation))
     return out
@@ -234,4 +234,6 @@ def unit_mission(
         planner["apf"] = {**planner.get("apf", {}), "k_rep": 0.0}
     if variant.ablation == "no_guard":
         planner["guard"] = {**planner.get("guard", {}), "enabled": False}
+    if variant.ablation == "no_wall_integral":
+        planner["los"] = {**planner.get("los", {}), "every_planner_on_wall": False}
     return json.dumps(data)

@@ -23,7 +23,7 @@ from server.experiment.driver import drive_experiment, experiment_progress, new_
 from server.experiment.plan import PlanError, load_plan
 from server.experiment.results import experiment_results
 from server.experiment.statistics import holm, mean_interval, paired_p_value
-from server.experiment.work import planned_episodes
+from server.experiment.work import evaluation_units, planned_episodes, unit_mission, variants
 from tests.server.api_helpers import wait_until_over
 from tests.server.conftest import Clients
 
@@ -98,6 +98,23 @@ def test_a_plan_that_evaluates_on_what_it_trains_on_is_refused(tmp_path: Path) -
     with pytest.raises(PlanError) as bad_sweep:
         load_plan(_write_plan(tmp_path, sweeps={"sonar.range_m": [60, -5]}))
     assert bad_sweep.value.errors[0]["path"] == "sweeps.sonar.range_m[1]"
+
+
+def test_the_wall_integral_ablation_switches_it_off_for_every_planner_but_los(tmp_path: Path) -> None:
+    request = load_plan(_write_plan(tmp_path, ablations=["no_wall_integral"]))
+    plan = request["plan"]
+    labels = [v.label for v in variants(plan)]
+    assert [label for label in labels if label.endswith("/no_wall_integral")] == [
+        "fixed_fuzzy/no_wall_integral", "aco_pso_fuzzy/no_wall_integral", "carrot/no_wall_integral"]
+    unit = next(u for u in evaluation_units(request) if u["variant"] == "carrot/no_wall_integral")
+    variant = next(v for v in variants(plan) if v.label == "carrot/no_wall_integral")
+    ablated = load_mission(json.loads(unit_mission(request, unit, variant, None)))
+    assert ablated.planner.los.every_planner_on_wall is False
+    base = load_mission(json.loads(request["evaluate"][unit["mission_index"]]["text"]))
+    # it changes the flight: the carrot without the integral holds the wall farther off
+    with_integral = fly_seeds(base, "carrot", [0])[0]["wall_distance_rmse_m"]
+    without = fly_seeds(ablated, "carrot", [0])[0]["wall_distance_rmse_m"]
+    assert without != with_integral
 
 
 def test_the_cli_refuses_a_bad_plan_with_a_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
