@@ -279,10 +279,12 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
         raise MissionError.at("planner.kind", f"must be one of {', '.join(PLANNER_KINDS)}")
     task = mission.task
     with _at("planner"):
-        tracker = TrackerParams()
+        form, sigma_m = settings.target_uncertainty, settings.target_uncertainty_sigma_m
+        tracker = TrackerParams(uncertainty_form=form, uncertainty_sigma_m=sigma_m)
         if isinstance(task, TargetFollowingTask) and task.tracker_timeout_s is not None:
             with _at("task.tracker_timeout_s"):
-                tracker = TrackerParams(timeout_s=task.tracker_timeout_s)
+                tracker = TrackerParams(timeout_s=task.tracker_timeout_s, uncertainty_form=form,
+                                        uncertainty_sigma_m=sigma_m)
         with _at("planner.apf"):
             apf = ApfParams(**settings.apf.model_dump())
         return PlannerConfig(

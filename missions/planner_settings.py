@@ -135,6 +135,13 @@ class PlannerSettings(MissionModel):
     speed_input: Literal["water_speed", "current_speed"] = Field(
         "water_speed", description="fuzzy rules, eq 11: the ninth input, the speed through the water "
         "|v_a - v_c| or the speed of the current the vehicle estimates (over the vehicle's max speed)")
+    target_uncertainty: Literal["kalman", "as_printed"] = Field(
+        "kalman", description="target following, eqs 7-8: Theta_Ur = r_ref / (r_ref + radius) with the "
+        "radius two standard deviations of the tracker's Kalman estimate (kalman) or eq 7's Theta_tr as "
+        "printed, a radius grown by Theta_Ur times a rate walking by X ~ N(0, sigma) a step, restarted at "
+        "each fix")
+    target_uncertainty_sigma_m: Annotated[FiniteFloat, Field(
+        ge=0.0, le=10.0, description="eq 7's sigma: the standard deviation of X, m per step")] = 0.02
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
     guard: GuardSettings = GuardSettings()

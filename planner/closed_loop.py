@@ -340,6 +340,9 @@ def _fly_steps(step0, n_steps, cfg, consts, veh, grid, route, env, current, rule
         _sonar_pings(k_step, t, dt, cfg, veh, pveh, grid, env, ping, grid_ok, draws, records)
         if task == L.TASK_TARGET:
             T.predict_track(trk, t_end, cfg[L.C_TRK_Q])
+            if cfg[L.C_UNCERTAINTY_FORM] > 0.5:  # eqs 7-8 as printed give Theta_Ur
+                T.step_printed_uncertainty(trk, draws.uncertainty[k_step, 0], cfg[L.C_UNCERTAINTY_SIGMA],
+                                           cfg[L.C_TRK_REF_RADIUS])
             T.check_timeout(trk, t_end, cfg[L.C_TRK_TIMEOUT])
             if cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED:
                 drop_silent_candidates(trk, t_end, cfg[L.C_TRK_TIMEOUT])
@@ -495,7 +498,8 @@ def _advance_vehicle(b, step0, n_steps, cfg, batch, grid, route, env, current, r
     src = draws.streams[b]  # checked by ``advance``: compiled code checks no index
     own_draws = VehicleDraws(borrowed(draws.noise[src]), borrowed(draws.uniform[src]),
                              borrowed(draws.gust_noise[src]), borrowed(draws.explore[src]),
-                             borrowed(draws.nav_noise[src]), borrowed(draws.echo[src]))
+                             borrowed(draws.nav_noise[src]), borrowed(draws.echo[src]),
+                             borrowed(draws.uncertainty[src]))
     cfg, route, env, current, scales = _shared_inputs(cfg, route, env, current, rules.scales)
     own_rules = RuleArrays(borrowed(rules.centres[b]), borrowed(rules.widths[b]),
                            borrowed(rules.consequents[b]), scales)
@@ -552,7 +556,7 @@ def advance(step0, n_steps, cfg, batch, grid, route, env, current, rules, draws,
     """
     streams = draws.streams
     rows = min(a.shape[0] for a in (draws.noise, draws.uniform, draws.gust_noise, draws.explore,
-                                    draws.nav_noise, draws.echo))
+                                    draws.nav_noise, draws.echo, draws.uncertainty))
     n_vehicles = batch.vehicle.shape[0]
     if streams.shape != (n_vehicles,) or not 0 <= streams.min() <= streams.max() < rows:
         raise ValueError("advance: streams must give each vehicle a row of the drawn blocks")

@@ -57,7 +57,9 @@ C_ECHO_FREE_REACH = 96
 C_CONSEQUENT_FORM, C_SPEED_INPUT = 97, 98
 # wall following: 1 when every planner's carrot takes the ILOS integral (LosParams.every_planner_on_wall)
 C_WALL_INTEGRAL = 99
-N_CONFIG = 100
+# the target's uncertainty: 1 for eqs 7-8 as printed (TrackerParams.uncertainty_form), their X's sigma (m)
+C_UNCERTAINTY_FORM, C_UNCERTAINTY_SIGMA = 100, 101
+N_CONFIG = 102
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

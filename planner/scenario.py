@@ -112,12 +112,17 @@ class TrackerParams:
     timeout_s: float | None = None
     reference_radius_m: float = 5.0
     gate_m: float = 12.0
+    # Theta_Ur from the filter's spread ("kalman") or from eqs 7-8 as printed, whose X ~ N(0, sigma)
+    uncertainty_form: str = "kalman"
+    uncertainty_sigma_m: float = 0.02
 
     def __post_init__(self) -> None:
         timeout_s = self.DEFAULT_TIMEOUT_S if self.timeout_s is None else self.timeout_s
         if min(self.accel_noise_mps2, self.measurement_noise_m, timeout_s,
                self.reference_radius_m, self.gate_m) <= 0.0:
             raise PlannerError("tracker parameters must be > 0")
+        if self.uncertainty_form not in ("kalman", "as_printed") or not self.uncertainty_sigma_m >= 0.0:
+            raise PlannerError("tracker uncertainty_form must be kalman or as_printed, its sigma >= 0")
 
     def timeout_for(self, sonar: SonarParams) -> float:
         """The time without contact after which a track scanned by ``sonar`` counts as lost."""

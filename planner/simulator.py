@@ -209,13 +209,14 @@ def _stream_rows(sources: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray
 
 
 def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64], steps: int, slots: int,
-                n_explore: int, learning: bool, navigating: bool,
-                unlabelled: bool) -> tuple[NDArray[np.float64], ...]:
+                n_explore: int, learning: bool, navigating: bool, unlabelled: bool,
+                printed: bool) -> tuple[NDArray[np.float64], ...]:
     """One block of random numbers per drawing Generator (``_stream_rows``): sonar range noise and
     dropout draws ``(S, steps, slots)``, gust noise ``(S, steps, 2)``, when learning exploration
     draws ``(S, steps, n_explore)``, when dead reckoning the navigation sensors' draws
     ``(S, steps, NAV_DRAWS)`` and, with unlabelled echoes, the echo model's uniform draws
-    ``(S, steps, slots, ECHO_DRAWS)``, each row drawn from its own stream in that order.
+    ``(S, steps, slots, ECHO_DRAWS)`` and, with eqs 7-8 as printed, their ``X`` ``(S, steps, 1)``,
+    each row drawn from its own stream in that order.
     The vehicles whose Generators were in the same state read that row: no copy per vehicle (for an
     optimiser's 60 candidates on common random numbers one row is drawn, not 60 copied)."""
     n = drawing.shape[0]
@@ -225,6 +226,7 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
     explore = np.zeros((n, steps if learning else 1, n_explore))
     nav_noise = np.zeros((n, steps if navigating else 1, NAV_DRAWS))
     echo = np.zeros((n, steps, slots, ECHO_DRAWS) if unlabelled else (n, 1, 1, ECHO_DRAWS))
+    uncertainty = np.zeros((n, steps if printed else 1, 1))
     for row, b in enumerate(drawing):
         rng = rngs[b]
         noise[row] = rng.standard_normal((steps, slots))
@@ -236,7 +238,9 @@ def _draw_block(rngs: Sequence[np.random.Generator], drawing: NDArray[np.int64],
             nav_noise[row] = rng.standard_normal((steps, NAV_DRAWS))
         if unlabelled:  # likewise: labelled echoes draw nothing more
             echo[row] = rng.random((steps, slots, ECHO_DRAWS))
-    return noise, uniform, gust_noise, explore, nav_noise, echo
+        if printed:  # likewise: the filter's uncertainty draws nothing
+            uncertainty[row] = rng.standard_normal((steps, 1))
+    return noise, uniform, gust_noise, explore, nav_noise, echo, uncertainty
 
 
 def rules_for(scenario: Scenario) -> FuzzyRules | None:
@@ -374,6 +378,9 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_TRK_R] = p.tracker.measurement_noise_m
     cfg[L.C_TRK_TIMEOUT] = p.tracker.timeout_for(s)
     cfg[L.C_TRK_REF_RADIUS] = p.tracker.reference_radius_m
+    printed = p.tracker.uncertainty_form == "as_printed" and cfg[L.C_TASK] == L.TASK_TARGET
+    cfg[L.C_UNCERTAINTY_FORM] = 1.0 if printed else 0.0
+    cfg[L.C_UNCERTAINTY_SIGMA] = p.tracker.uncertainty_sigma_m
     cfg[L.C_TRK_GATE] = p.tracker.gate_m
     cfg[L.C_QL_ENABLED] = 1.0 if (p.q_learning.enabled and p.is_fuzzy) else 0.0
     cfg[L.C_QL_GAMMA] = p.q_learning.gamma
@@ -508,7 +515,10 @@ def _initial_state(scenario: Scenario, n_vehicles: int, n_rules: int) -> BatchSt
     nav[:, :N_VEHICLE] = vstate  # it starts knowing where it is
     nav[:, NV_PREV:NV_PREV + N_VEHICLE] = vstate
     nav[:, NV_DVL_X] = vstate[:, V_SPEED]
-    return BatchState(vstate, loop, np.zeros((n_vehicles, T.N_TRACK)), np.zeros((n_vehicles, capacity, 3)),
+    track = np.zeros((n_vehicles, T.N_TRACK))
+    track[:, T.T_UR_PRINTED] = 1.0 if scenario.planner.tracker.uncertainty_form == "as_printed" else 0.0
+    track[:, T.T_UR_FIX] = -math.inf  # the first fix restarts eqs 7-8's state
+    return BatchState(vstate, loop, track, np.zeros((n_vehicles, capacity, 3)),
                       np.zeros((n_vehicles, 2), dtype=np.int64),
                       np.zeros((n_vehicles, q_state_size(n_rules))), nav)
 
@@ -615,22 +625,25 @@ def _fly(flight: _Flight, rngs: Sequence[np.random.Generator], sources: NDArray[
     step, block_start, block_len = 0, 0, 0
     navigating = flight.cfg[L.C_NAV_MODEL] == NAV_DEAD_RECKONING
     unlabelled = flight.cfg[L.C_ECHO_MODEL] == ECHO_UNLABELLED
-    noise = uniform = gust_noise = explore = nav_noise = np.empty((drawing.shape[0], 0, 0))
+    printed = flight.cfg[L.C_UNCERTAINTY_FORM] > 0.5
+    no_uncertainty = np.zeros((drawing.shape[0], 1, 1))
+    noise = uniform = gust_noise = explore = nav_noise = uncertainty = np.empty((drawing.shape[0], 0, 0))
     echo = no_echo = np.zeros((drawing.shape[0], 1, 1, ECHO_DRAWS))
     no_explore = np.zeros((drawing.shape[0], 1, n_explore))
     no_nav = np.zeros((drawing.shape[0], 1, NAV_DRAWS))
     while step < n_steps:
         if step >= block_start + block_len:
             block_start, block_len = step, min(CHUNK_STEPS, n_steps - step)
-            noise, uniform, gust_noise, explore, nav_noise, echo = _draw_block(
-                rngs, drawing, block_len, slots, n_explore, learning, navigating, unlabelled)
+            noise, uniform, gust_noise, explore, nav_noise, echo, uncertainty = _draw_block(
+                rngs, drawing, block_len, slots, n_explore, learning, navigating, unlabelled, printed)
         chunk = min(chunk_steps, block_start + block_len - step)
         lo, hi = step - block_start, step - block_start + chunk
         draws = Draws(streams, np.ascontiguousarray(noise[:, lo:hi]), np.ascontiguousarray(uniform[:, lo:hi]),
                       np.ascontiguousarray(gust_noise[:, lo:hi]),
                       np.ascontiguousarray(explore[:, lo:hi]) if learning else no_explore,
                       np.ascontiguousarray(nav_noise[:, lo:hi]) if navigating else no_nav,
-                      np.ascontiguousarray(echo[:, lo:hi]) if unlabelled else no_echo)
+                      np.ascontiguousarray(echo[:, lo:hi]) if unlabelled else no_echo,
+                      np.ascontiguousarray(uncertainty[:, lo:hi]) if printed else no_uncertainty)
         advance(step, chunk, flight.cfg, flight.batch, flight.grid, flight.route, flight.env, flight.current,
                 flight.rules, draws, flight.records)
         step += chunk

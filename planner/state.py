@@ -119,7 +119,8 @@ CurrentArrays = namedtuple("CurrentArrays", ["times_s", "origin_m", "cell_m", "n
 # per vehicle rule bases (B, R, ...) and the Q-learning candidates' consequent scales
 RuleArrays = namedtuple("RuleArrays", ["centres", "widths", "consequents", "scales"])
 # the drawn random numbers, one row per stream (``planner.simulator``), and each vehicle's stream
-Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore", "nav_noise", "echo"])
+Draws = namedtuple("Draws", ["streams", "noise", "uniform", "gust_noise", "explore", "nav_noise", "echo",
+                             "uncertainty"])
 # the batch's per-vehicle state rows
 BatchState = namedtuple("BatchState", ["vehicle", "loop", "track", "points", "point_meta", "q_learning",
                                        "nav"])
@@ -141,7 +142,8 @@ VehicleRows = namedtuple("VehicleRows", ["vs", "prev", "loop", "track", "points"
                                          "nav"])
 GridRows = namedtuple("GridRows", ["occupied", "empty", "stamp", "dirty"])
 # its draws for the steps of this call, its rule base, its records
-VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore", "nav_noise", "echo"])
+VehicleDraws = namedtuple("VehicleDraws", ["noise", "uniform", "gust_noise", "explore", "nav_noise", "echo",
+                                           "uncertainty"])
 VehicleRecords = namedtuple("VehicleRecords", ["history", "pings", "record_pings"])
 # the step's scratch, in small bundles so that a phase takes only what it uses (numba counts references
 # of every array of a bundle handed on, even of borrowed ones: a null check each)

@@ -35,7 +35,8 @@ __all__ = ["N_TRACK", "T_N", "T_E", "T_VN", "T_VE", "T_LAST", "T_STATUS", "T_LOS
            "BURST_MAX_SWEEP_RAD", "velocity_known", "T_HITS", "T_STRENGTH", "T_STRENGTH_K", "T_SOURCE",
            "T_START_N", "T_START_E", "T_VACATED", "T_FIX_N", "T_FIX_E",
            "TRACK_SLOT", "SOURCE_NONE", "SOURCE_TARGET", "SOURCE_OTHER", "N_BURST", "FOLLOWED_BURST",
-           "CANDIDATE_BURST", "CANDIDATES", "N_CANDIDATES"]
+           "CANDIDATE_BURST", "CANDIDATES", "N_CANDIDATES", "T_UR_PRINTED", "T_UR_RADIUS", "T_UR_RATE",
+           "T_UR_THIRD", "T_UR_FIX", "step_printed_uncertainty"]
 
 T_N, T_E, T_VN, T_VE = 0, 1, 2, 3
 T_PN, T_PNV, T_VVN, T_PE, T_PEV, T_VVE = 4, 5, 6, 7, 8, 9
@@ -62,7 +63,11 @@ FOLLOWED_BURST = TRACK_SLOT
 CANDIDATE_BURST = FOLLOWED_BURST + N_BURST
 CANDIDATES = CANDIDATE_BURST + N_BURST
 N_CANDIDATES = 4
-N_TRACK = CANDIDATES + N_CANDIDATES * TRACK_SLOT
+# after the candidates, eqs 7-8 as printed (``step_printed_uncertainty``): 1 when they give Theta_Ur,
+# the state Theta_tr's three components, and the time of the fix they were last reset at
+T_UR_PRINTED = CANDIDATES + N_CANDIDATES * TRACK_SLOT
+T_UR_RADIUS, T_UR_RATE, T_UR_THIRD, T_UR_FIX = (T_UR_PRINTED + k for k in range(1, 5))
+N_TRACK = T_UR_PRINTED + 5
 STATUS_NONE, STATUS_TRACKING, STATUS_LOST = 0.0, 1.0, 2.0
 INITIAL_SPEED_STD_MPS = 1.0
 # a burst over more pings than the head takes to sweep this angle is fused as it stands (a sector
@@ -169,10 +174,39 @@ def uncertainty_radius(track):
 
 @jit
 def uncertainty_rate(track, reference_radius_m):
-    """``Theta_Ur`` in [0, 1]: 0 without a track, ``r_ref / (r_ref + radius)`` with one."""
+    """``Theta_Ur`` in [0, 1]: 0 without a track, ``r_ref / (r_ref + radius)`` with one; the radius
+    is the filter's (``uncertainty_radius``) or, with eqs 7-8 as printed, their ``Theta_tr``'s first
+    component (``step_printed_uncertainty``)."""
     if track[T_STATUS] == STATUS_NONE:
         return 0.0
+    if track[T_UR_PRINTED] > 0.5:
+        return reference_radius_m / (reference_radius_m + max(track[T_UR_RADIUS], 0.0))
     return reference_radius_m / (reference_radius_m + uncertainty_radius(track))
+
+
+@jit
+def step_printed_uncertainty(track, x_draw, sigma_m, reference_radius_m):
+    """One step of eqs 7-8 as printed: ``Theta_tr(t) = M1 Theta_tr(t-1) + M2 X(t-1) + M3`` with
+    ``M1 = [[1, Theta_Ur(t), 0], [0, 1, 0], [0, 0, 1]]``, ``M2 = [0, 1, 1]^T``, ``M3 = [0, 0,
+    Theta_Ur]^T`` and ``X = sigma_m x_draw``, ``x_draw ~ N(0, 1)``. We read ``Theta_tr = [radius,
+    radius rate, third]``: the radius grows by ``Theta_Ur`` times a rate that walks at random; the
+    third component (the rate's walk plus ``Theta_Ur``) weighs in nowhere in eq 9. ``Theta_Ur(t)`` is
+    ``r_ref / (r_ref + radius(t-1))`` (the radius is floored at 0 where it is read). The paper says
+    nothing of a contact: a fix (a new ``T_LAST``) restarts the state at the filter's radius, with
+    no rate. No-op without a track."""
+    if track[T_STATUS] == STATUS_NONE:
+        return
+    if track[T_LAST] != track[T_UR_FIX]:
+        track[T_UR_RADIUS] = uncertainty_radius(track)
+        track[T_UR_RATE] = 0.0
+        track[T_UR_THIRD] = 0.0
+        track[T_UR_FIX] = track[T_LAST]
+        return
+    rate = uncertainty_rate(track, reference_radius_m)
+    x = sigma_m * x_draw
+    track[T_UR_RADIUS] = track[T_UR_RADIUS] + rate * track[T_UR_RATE]
+    track[T_UR_RATE] = track[T_UR_RATE] + x
+    track[T_UR_THIRD] = track[T_UR_THIRD] + x + rate
 
 
 @jit
