@@ -9,7 +9,10 @@ from planner.jit import jit, jit_phase
 from planner.local_planner import leg_start
 from planner.state import A_DONE, A_DONE_STEP, A_INTEGRAL, A_WAYPOINT, V_E, V_N
 
-__all__ = ["waypoint_reached", "update_progress"]
+__all__ = ["waypoint_reached", "update_progress", "GOAL_ARRIVAL_SHARE"]
+
+# a route ends within this share of the goal's tolerance (or past the goal, square to the last leg)
+GOAL_ARRIVAL_SHARE = 0.5
 
 
 @jit
@@ -49,14 +52,16 @@ def update_progress(cfg, task, loop, vs, route, t_end_s, step):
                 loop[A_INTEGRAL] = 0.0
         else:
             to_goal = math.hypot(waypoints[n_wp - 1, 0] - vs[V_N], waypoints[n_wp - 1, 1] - vs[V_E])
-            if to_goal <= cfg[L.C_GOAL_TOL]:
+            # the vehicle heads for the goal itself, not the edge of its tolerance circle, so that the
+            # navigation's error has the rest of the tolerance to spend: it stops within
+            # GOAL_ARRIVAL_SHARE of the tolerance, or once past the line through the goal square to
+            # the last leg (it cannot always turn inside). Following a wall it passes beside the goal
+            # rather than through it (the goal lies where it believes, the wall where it senses), so
+            # the line counts farther out, within the capture radius
+            reach_m = cfg[L.C_GOAL_CAPTURE] if task == L.TASK_WALL else cfg[L.C_GOAL_TOL]
+            arrive_m = GOAL_ARRIVAL_SHARE * cfg[L.C_GOAL_TOL]
+            if to_goal <= reach_m and waypoint_reached(waypoints, n_wp - 1, route.start[0], route.start[1],
+                                                       vs[V_N], vs[V_E], arrive_m):
                 loop[A_DONE] = 1.0
-            elif task == L.TASK_WALL and to_goal <= cfg[L.C_GOAL_CAPTURE]:
-                # following the wall, the vehicle passes beside the goal rather than through it (the
-                # goal lies where it believes, the wall where it senses): past the line through the
-                # goal square to the route's last leg, the run is over
-                if waypoint_reached(waypoints, n_wp - 1, route.start[0], route.start[1], vs[V_N], vs[V_E],
-                                    cfg[L.C_GOAL_TOL]):
-                    loop[A_DONE] = 1.0
     if loop[A_DONE] > 0.5:
         loop[A_DONE_STEP] = step + 1.0
