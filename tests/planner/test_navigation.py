@@ -127,10 +127,10 @@ def test_noise_free_fixes_put_the_estimate_on_the_truth() -> None:
 
 
 def test_ideal_navigation_is_the_truth() -> None:
-    rows = _histories(_open_water(60.0, (0.2, 0.1)), 1)[0]
+    rows = _histories(_open_water(60.0, (0.2, 0.1), model="ideal"), 1)[0]
     assert np.array_equal(rows[:, H_NAV_N], rows[:, H_N]) and np.array_equal(rows[:, H_NAV_E], rows[:, H_E])
     assert np.array_equal(rows[1:, H_CUR_EST_N], rows[1:, H_CUR_N])
-    result = simulate(_open_water(60.0, (0.2, 0.1)), rngs=[np.random.default_rng(0)])
+    result = simulate(_open_water(60.0, (0.2, 0.1), model="ideal"), rngs=[np.random.default_rng(0)])
     metrics = compute_metrics(result, 0)
     assert metrics["nav_error_max_m"] == 0.0 and metrics["current_error_rmse_mps"] == 0.0
     assert metrics["mean_speed_mps"] == pytest.approx(metrics["path_length_m"] / metrics["duration_s"])
@@ -191,3 +191,36 @@ def test_dvl_dropouts_come_near_walls_only():
 
     assert np.all(error(far) < 1e-9)
     assert np.all(error(near) > 0.05)
+
+
+def test_a_route_ends_at_the_goal_not_at_the_edge_of_its_tolerance() -> None:
+    """A 200 m leg north, goal tolerance 5 m. The vehicle stops once it believes itself within half
+    the tolerance (``GOAL_ARRIVAL_SHARE``): with ideal navigation 2.5 m short, less one step. With
+    a held AHRS bias b alone the truth is the belief turned by b about the start, so it truly ends
+    ``sqrt((200 - 197.5 cos b)^2 + (197.5 sin b)^2)`` from the goal: 4.2 m at b = 1 deg, within
+    the tolerance. (Stopping at the tolerance's edge, as the vehicle did, left the navigation no
+    room: 6.0 m, a miss.)"""
+    from planner.state import H_NAV_YAW, H_YAW
+    from planner.task_progress import GOAL_ARRIVAL_SHARE
+
+    def leg(**navigation: Any) -> Any:
+        scenario = _open_water(300.0, **navigation)
+        route = dataclasses.replace(scenario.route, waypoints_m=np.array([[200.0, 0.0]]),
+                                    goal_tolerance_m=5.0)
+        return dataclasses.replace(scenario, route=route)
+
+    step_m = 1.5 * 0.2
+    arrive_m = GOAL_ARRIVAL_SHARE * 5.0
+    ideal = compute_metrics(simulate(leg(model="ideal"), rngs=[np.random.default_rng(0)]), 0)
+    assert ideal["reached_goal"]
+    assert arrive_m - step_m <= ideal["goal_miss_m"] <= arrive_m
+    for seed in range(4):
+        result = simulate(leg(model="dead_reckoning", ahrs_bias_sigma_rad=math.radians(1.0)),
+                          rngs=[np.random.default_rng(seed)])
+        rows = result.trajectory(0)
+        bias_rad = float(np.median(np.angle(np.exp(1j * (rows[:, H_NAV_YAW] - rows[:, H_YAW])))))
+        believed_m = 200.0 - arrive_m
+        expected = math.hypot(200.0 - believed_m * math.cos(bias_rad), believed_m * math.sin(bias_rad))
+        metrics = compute_metrics(result, 0)
+        assert metrics["goal_miss_m"] == pytest.approx(expected, abs=step_m)
+        assert metrics["reached_goal"] == (metrics["goal_miss_m"] <= 5.0)
