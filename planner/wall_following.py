@@ -60,6 +60,8 @@ WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehi
 # rounding an end, a new line further off than this many standoffs, and leading back the way the
 # vehicle came, does not take over
 ROUNDING_HANDOVER_STANDOFFS = 2.5
+# nor one that turns the vehicle more than this away from the side it rounds to
+ROUNDING_AWAY_RAD = math.radians(30.0)
 
 
 @jit_phase
@@ -81,6 +83,24 @@ def _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e):
     return has_prev
 
 
+@jit
+def _prev_line_distance(ax, pos_n, pos_e):
+    """How far the vehicle at ``(pos_n, pos_e)`` is from the last line kept in ``ax``."""
+    return abs((pos_n - ax[A_WALL_N]) * ax[A_WALL_NN] + (pos_e - ax[A_WALL_E]) * ax[A_WALL_NE])
+
+
+@jit
+def _turns_back_or_away(wall, side, course_n, course_e):
+    """Whether following ``wall`` would turn the vehicle on course ``(course_n, course_e)`` back the
+    way it came, or more than ``ROUNDING_AWAY_RAD`` away from the followed ``side`` (+1 starboard)."""
+    norm = math.hypot(course_n, course_e)
+    if norm < 1e-9:
+        return False
+    along = (wall[W_TN] * course_n + wall[W_TE] * course_e) / norm
+    to_starboard = (course_n * wall[W_TE] - course_e * wall[W_TN]) / norm
+    return along < 0.0 or side * to_starboard < -math.sin(ROUNDING_AWAY_RAD)
+
+
 @jit_phase
 def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course_e):
     """The followed wall at ``t_s`` into ``ws.wall`` (``W_*``) from the usable points ``pts`` (the
@@ -93,12 +113,21 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
     has_prev = _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e)
     if (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5
             and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
-            and wall[W_TN] * course_n + wall[W_TE] * course_e < 0.0):
-        # rounding an end, a wall far across the water that would turn the vehicle back is not the
-        # followed one going on (at an acute corner the inner bank beyond the end hides behind it, and
-        # the far bank of the next reach is the nearest wall on the followed side; the bank behind a
-        # moored boat runs on the way the vehicle goes): round the end on
+            and _turns_back_or_away(wall, side, course_n, course_e)):
+        # rounding an end, a wall far across the water that would turn the vehicle back, or away
+        # from the side it rounds to, is not the followed one going on (at an acute corner the inner
+        # bank beyond the end hides behind it, and the far bank of the next reach is the nearest wall
+        # on the followed side; at a right angle the next reach's far bank lies ahead, across the
+        # bow; the bank behind a moored boat runs on the way the vehicle goes): round the end on
         keep_rounding(ax[A_WALL_N], ax[A_WALL_E], pos_n, pos_e, side, wall)
+    elif (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] < 0.5
+            and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
+            and _prev_line_distance(ax, pos_n, pos_e) < ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
+            and _turns_back_or_away(wall, side, course_n, course_e)):
+        # following a line near by, the reference does not jump to a wall far across the water that
+        # would turn the vehicle back or away from the followed side (just after a rounding, the
+        # next reach's far bank ahead across the bow): the line near by goes on, remembered
+        remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
     if wall[W_FOUND] > 0.5:
         if has_prev:
             # the reference turns towards the wall side no faster than the vehicle can, also when the
