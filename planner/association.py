@@ -66,6 +66,7 @@ from planner.occupancy_grid import believed_occupied, cell_of
 
 __all__ = [
     "ECHO_NONE",
+    "nearest_open_candidate",
     "ECHO_FOLLOWED",
     "ECHO_CANDIDATE",
     "ECHO_STATIC",
@@ -305,17 +306,23 @@ def _vacated(cfg, grid, north_m, east_m):
 
 
 @jit
+def _left_water_at(cfg, grid, was_n, was_e, z_n, z_e):
+    """Whether an object now at ``(z_n, z_e)`` was at ``(was_n, was_e)``, ``VACATE_M`` or more away,
+    and the grid now reads water there."""
+    return math.hypot(z_n - was_n, z_e - was_e) >= VACATE_M and _vacated(cfg, grid, was_n, was_e)
+
+
+@jit
 def _fuse(cfg, grid, track, t_s, z_n, z_e, k, strength_db, source):
     """Fuse a kept burst into ``track`` (predicted to ``t_s``): the Kalman update, the strength's
     running mean, the count, the source, and whether the grid now reads free water where the first
-    burst put the object, the object ``VACATE_M`` or more from there."""
+    burst or the last fix put the object, the object ``VACATE_M`` or more from there."""
     if track[T.T_HITS] == 0.0:
         track[T.T_START_N] = z_n
         track[T.T_START_E] = z_e
-    elif (
-        track[T.T_VACATED] == 0.0
-        and math.hypot(z_n - track[T.T_START_N], z_e - track[T.T_START_E]) >= VACATE_M
-        and _vacated(cfg, grid, track[T.T_START_N], track[T.T_START_E])
+    elif track[T.T_VACATED] == 0.0 and (
+        _left_water_at(cfg, grid, track[T.T_START_N], track[T.T_START_E], z_n, z_e)
+        or _left_water_at(cfg, grid, track[T.T_FIX_N], track[T.T_FIX_E], z_n, z_e)
     ):
         track[T.T_VACATED] = 1.0
     r_m = cfg[L.C_TRK_R] / math.sqrt(k)
@@ -484,6 +491,25 @@ def _promote(cfg, trk, v_n, v_e):
         track[m] = 0.0
     trk[T.T_FIRST] = first
     trk[T.T_LOSSES] = losses
+
+
+@jit
+def nearest_open_candidate(trk, pos_n, pos_e):
+    """The candidate track nearest ``(pos_n, pos_e)`` that is live and not yet judged (neither
+    confirmed moving nor static: one the sonar must see again to decide), or -1."""
+    best = -1
+    best_d = math.inf
+    for c in range(T.N_CANDIDATES):
+        track = candidate(trk, c)
+        if track[T.T_STATUS] != T.STATUS_TRACKING:
+            continue
+        moving, static = _moving(track)
+        if moving or static:
+            continue
+        d = math.hypot(track[T.T_N] - pos_n, track[T.T_E] - pos_e)
+        if d < best_d:
+            best, best_d = c, d
+    return best
 
 
 @jit
