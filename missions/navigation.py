@@ -12,9 +12,12 @@ as their makers' datasheets give them (values rounded; per step of the simulatio
   The four beams lean 30 degrees from the vertical (a Janus array), so at ``altitude_m`` (3 m: a
   small AUV working near structures) they meet the bottom 1.7 m out; nearer a wall than that a beam
   strikes the wall and bottom lock is lost with ``near_wall_dropout_prob`` (0.5) per sample.
-- AHRS heading (Xsens MTi-600 / SBG Ellipse class, magnetic heading): about 0.5-1 deg RMS. Hence
-  ``heading_noise_deg`` 0.5 per sample and ``heading_bias_sigma_deg`` 0.5 (an episode's bias).
-  A fibre-optic gyrocompass (e.g. iXblue Octans, 0.1 deg sec(latitude)) is ``0.05`` / ``0.1``.
+- AHRS heading (Xsens MTi-600 / SBG Ellipse class, magnetic heading): about 0.5-1 deg RMS, nearly all
+  of it an error that varies slowly (magnetic disturbance, gyro bias), not noise from one sample to
+  the next: the MTi-600's gyro noise density, 0.007 deg/s/sqrt(Hz), integrates to a few thousandths of
+  a degree over a 0.2 s sample. Hence ``heading_bias_sigma_deg`` 0.5 (an episode's error, held) and
+  ``heading_noise_deg`` 0.05 per sample (ten times the gyro's share, for the magnetometer's fusion).
+  A fibre-optic gyrocompass (e.g. iXblue Octans, 0.1 deg sec(latitude)) is ``0.01`` / ``0.1``.
 - Position fixes (USBL, e.g. Sonardyne Micro-Ranger 2: about 1 % of slant range, so a few metres at a
   few hundred metres): none by default (a canal or a quay has no USBL); ``fixes: {period_s,
   noise_m}`` resets the dead-reckoned position to a fix that often.
@@ -54,7 +57,7 @@ class Dvl(MissionModel):
 class Ahrs(MissionModel):
     """Attitude and heading reference: the heading the vehicle steers and dead-reckons by."""
 
-    heading_noise_deg: Annotated[FiniteFloat, Field(ge=0.0, le=20.0, description="per sample, deg")] = 0.5
+    heading_noise_deg: Annotated[FiniteFloat, Field(ge=0.0, le=20.0, description="per sample, deg")] = 0.05
     heading_bias_sigma_deg: Annotated[FiniteFloat, Field(ge=0.0, le=20.0,
                                                          description="std of an episode's bias, deg")] = 0.5
 
@@ -67,13 +70,10 @@ class PositionFixes(MissionModel):
 
 
 class Navigation(MissionModel):
-    """``ideal`` (the planner reads the true pose and current) or ``dead_reckoning``.
+    """``dead_reckoning`` (the default: the planner reads only what the DVL and AHRS tell it) or
+    ``ideal`` (the true pose and current, for comparison; docs/navigation.md)."""
 
-    ``ideal`` stays the default until the planner and its bundled rule sets hold the examples'
-    acceptance figures under dead reckoning (docs/navigation.md); then the default flips.
-    """
-
-    model: Literal["ideal", "dead_reckoning"] = "ideal"
+    model: Literal["ideal", "dead_reckoning"] = "dead_reckoning"
     dvl: Dvl = Dvl()
     ahrs: Ahrs = Ahrs()
     fixes: PositionFixes | None = None

@@ -68,16 +68,17 @@ _Z_AHRS, _Z_DVL_X, _Z_DVL_Y, _Z_WT_X, _Z_WT_Y, _Z_FIX_N, _Z_FIX_E, _Z_DROPOUT = 
 
 @dataclass(frozen=True)
 class NavigationParams:
-    """The navigation sensors (SI: m/s, rad, s, m). ``fix_period_s = 0``: no position fixes."""
+    """The navigation sensors (SI: m/s, rad, s, m). ``fix_period_s = 0``: no position fixes. Dead
+    reckoning by default; the values are ``missions.navigation``'s datasheet defaults."""
 
-    model: Literal["ideal", "dead_reckoning"] = "ideal"
+    model: Literal["ideal", "dead_reckoning"] = "dead_reckoning"
     dvl_noise_mps: float = 0.01
     dvl_scale_sigma: float = 0.002
     dvl_dropout_prob: float = 0.01
     dvl_altitude_m: float = 3.0
     dvl_near_wall_dropout_prob: float = 0.5
     water_track_noise_mps: float = 0.02
-    ahrs_noise_rad: float = math.radians(0.5)
+    ahrs_noise_rad: float = math.radians(0.05)
     ahrs_bias_sigma_rad: float = math.radians(0.5)
     fix_period_s: float = 0.0
     fix_noise_m: float = 2.0

@@ -15,6 +15,7 @@ from planner.metrics import METRIC_KEYS
 from planner.run_metrics import compute_metrics
 from planner.scenario import PlannerConfig, QLearningParams
 from planner.simulator import SimWorkspace, simulate
+from planner.state import H_N, H_NAV_N
 from tests.planner.canal_cases import canal_scenario, smooth_centre
 from tests.planner.target_cases import curving_track, target_scenario
 
@@ -133,11 +134,14 @@ def test_pings_are_registered_at_ping_time_with_the_sonar_period(short_canal):
     np.testing.assert_allclose(np.diff(pings[:, 0]), period, rtol=1e-9, atol=1e-9)
     dropouts = np.mean(pings[:, 6] == 2.0)
     assert dropouts == pytest.approx(short_canal.sonar.dropout_prob, abs=0.01)
-    # the sonar position of each ping lies on the vehicle's path between the two steps around it
+    # the sonar position of each ping lies on the path the vehicle believes it flew (dead reckoning,
+    # the default), between the two steps around it
     history = result.trajectory()
     k = np.searchsorted(history[:, 0], pings[:, 0], side="right") - 1
     frac = (pings[:, 0] - history[k, 0]) / short_canal.sim.dt_s
-    expected_n = history[k, 1] + frac * (history[k + 1, 1] - history[k, 1])
+    believed_n = history[:, H_NAV_N]
+    expected_n = believed_n[k] + frac * (believed_n[k + 1] - believed_n[k])
+    assert np.abs(history[:, H_NAV_N] - history[:, H_N]).max() > 0.01  # not the truth
     np.testing.assert_allclose(pings[:, 1], expected_n, atol=1e-9)
 
 

@@ -136,14 +136,23 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     assert provenance.pso_constants == "standard"  # the default (planner.optimise.pso says why)
     assert main(["run", str(mission), "--rules", str(out), "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["planner"] == "pso_fuzzy"
-    # eq 15 as printed on request: another search from the same seed, and said so
-    standard = tmp_path / "paper.json"
-    assert main(["optimize", str(mission), "--method", "pso", "--population", "4", "--iterations", "2",
-                 "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water",
-                 "--pso-constants", "paper", "--out", str(standard), "--quiet"]) == 0
-    other, other_document = load_rules(standard)
-    assert other_document.provenance.pso_constants == "paper"
-    assert not np.array_equal(encoding.encode(other), vector)
+    # eq 15 as printed on request: another search from the same seed, and said so. On a short canal:
+    # on the short target mission neither search beats its first best in a few iterations (the
+    # target is barely acquired in 40 s), and both return it
+    canal = tmp_path / "canal.json"
+    doc = json.loads((EXAMPLES / "canal_wall_following.json").read_text())
+    doc["sim"]["max_time_s"] = 40.0
+    canal.write_text(json.dumps(doc))
+    found = {}
+    for constants in ("standard", "paper"):
+        path = tmp_path / f"{constants}.json"
+        assert main(["optimize", str(canal), "--method", "pso", "--population", "4", "--iterations", "3",
+                     "--episodes", "1", "--seed", "5", "--trust", "0.1", "--tune", "open_water",
+                     "--pso-constants", constants, "--out", str(path), "--quiet"]) == 0
+        other, other_document = load_rules(path)
+        assert other_document.provenance.pso_constants == constants
+        found[constants] = (encoding.encode(other), other_document.provenance.fitness_history)
+    assert not np.array_equal(found["standard"][0], found["paper"][0])
     assert main(["optimize", str(mission), "--method", "aco", "--pso-constants", "paper", "--quiet"]) == 2
     assert "pso, aco_pso" in capsys.readouterr().err
 
