@@ -11,8 +11,9 @@ from planner.state import A_DONE, A_DONE_STEP, A_INTEGRAL, A_WAYPOINT, V_E, V_N
 
 __all__ = ["waypoint_reached", "update_progress", "GOAL_ARRIVAL_SHARE"]
 
-# a route ends within this share of the goal's tolerance (or past the goal, square to the last leg)
-GOAL_ARRIVAL_SHARE = 0.5
+# a route ends within this share of the goal's tolerance (or past the goal, square to the last leg):
+# at the goal, leaving the rest of the tolerance to the navigation's error
+GOAL_ARRIVAL_SHARE = 0.2
 
 
 @jit
@@ -54,10 +55,10 @@ def update_progress(cfg, task, loop, vs, route, t_end_s, step):
             to_goal = math.hypot(waypoints[n_wp - 1, 0] - vs[V_N], waypoints[n_wp - 1, 1] - vs[V_E])
             # the vehicle heads for the goal itself, not the edge of its tolerance circle, so that the
             # navigation's error has the rest of the tolerance to spend: it stops within
-            # GOAL_ARRIVAL_SHARE of the tolerance, or once past the line through the goal square to
-            # the last leg (it cannot always turn inside). Following a wall it passes beside the goal
-            # rather than through it (the goal lies where it believes, the wall where it senses), so
-            # the line counts farther out, within the capture radius
+            # GOAL_ARRIVAL_SHARE of the tolerance (a fifth), or once past the line through the goal
+            # square to the last leg (it cannot always turn inside). Following a wall it passes beside
+            # the goal rather than through it (the goal lies where it believes, the wall where it
+            # senses), so the line counts farther out, within the capture radius
             reach_m = cfg[L.C_GOAL_CAPTURE] if task == L.TASK_WALL else cfg[L.C_GOAL_TOL]
             arrive_m = GOAL_ARRIVAL_SHARE * cfg[L.C_GOAL_TOL]
             if to_goal <= reach_m and waypoint_reached(waypoints, n_wp - 1, route.start[0], route.start[1],

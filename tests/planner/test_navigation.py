@@ -194,10 +194,10 @@ def test_dvl_dropouts_come_near_walls_only():
 
 
 def test_a_route_ends_at_the_goal_not_at_the_edge_of_its_tolerance() -> None:
-    """A 200 m leg north, goal tolerance 5 m. The vehicle stops once it believes itself within half
-    the tolerance (``GOAL_ARRIVAL_SHARE``): with ideal navigation 2.5 m short, less one step. With
-    a held AHRS bias b alone the truth is the belief turned by b about the start, so it truly ends
-    ``sqrt((200 - 197.5 cos b)^2 + (197.5 sin b)^2)`` from the goal: 4.2 m at b = 1 deg, within
+    """A 200 m leg north, goal tolerance 5 m. The vehicle stops once it believes itself within a
+    fifth of the tolerance (``GOAL_ARRIVAL_SHARE``): with ideal navigation 1 m short, less one step.
+    With a held AHRS bias b alone the truth is the belief turned by b about the start, so it truly
+    ends ``sqrt((200 - 199 cos b)^2 + (199 sin b)^2)`` from the goal: 3.6 m at b = 1 deg, within
     the tolerance. (Stopping at the tolerance's edge, as the vehicle did, left the navigation no
     room: 6.0 m, a miss.)"""
     from planner.state import H_NAV_YAW, H_YAW
