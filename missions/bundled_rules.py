@@ -1,9 +1,11 @@
 """The optimised rule sets that ship with the studio (``missions/rules/*.json``, ``auv-rules/1``).
 
 ``aco_pso_fuzzy`` and ``pso_fuzzy`` fly them when a mission names no rules: one set per planner
-for wall following and one for target following, each trained only on the shipped example of its
-task (``missions/examples``) with the command in its provenance; how well they carry over to
-missions they never saw is measured in ``docs/RESULTS.md``. Route tasks (waypoints, coverage) have
+for wall following and one for target following, trained under the default sensing on the shipped
+example of its task (``missions/examples``), the target sets also on the experiment's two training
+tracks (``docs/experiments/paper/missions/train_target_*.json``), with the command in its
+provenance; how well they carry over to missions they never saw is measured in ``docs/RESULTS.md``
+and ``docs/sensing.md``. Route tasks (waypoints, coverage) have
 no bundled set: they need ``planner.rules``.
 """
 

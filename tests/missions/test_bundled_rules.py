@@ -8,7 +8,6 @@ figures, also where they are worse (a 90-degree corner towards the followed star
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,6 @@ from missions import Mission, load_mission
 from missions.bundled_rules import BUNDLED_TASKS, bundled_rule_file, bundled_rules
 from missions.compile import compile_mission
 from missions.rules_file import load_rules, mission_sha256
-from planner.echo_model import EchoParams
 from planner.errors import PlannerError
 from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.run_metrics import compute_metrics
@@ -30,19 +28,29 @@ from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario, unseen_tr
 EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
 EXAMPLE_OF_TASK = {"wall_following": "canal_wall_following.json", "target_following": "target_following.json"}
 KINDS = ("aco_pso_fuzzy", "pso_fuzzy")
+PAPER = Path(__file__).resolve().parents[2] / "docs" / "experiments" / "paper"
+ALSO_TRAINED_ON = {"wall_following": [],
+                   "target_following": ["train_target_weave.json", "train_target_current.json"]}
 EVALUATION_SEEDS = set(range(0, 4)) | set(range(100, 110))
 WIN_SHARE = 0.6  # of the paired episodes on missions never seen
 
 
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("task", BUNDLED_TASKS)
-def test_bundled_set_was_trained_only_on_its_shipped_example(kind: str, task: str) -> None:
+def test_bundled_set_was_trained_only_on_its_example_and_training_missions(kind: str, task: str) -> None:
+    """The shipped example of the task, and for targets the experiment's two training tracks (not
+    among its evaluation missions; the experiment trains rule sets of its own)."""
     path = bundled_rule_file(kind, task)
     assert path is not None and path.is_file()
     _, document = load_rules(str(path))
     provenance = document.provenance
     example = load_mission(EXAMPLES / EXAMPLE_OF_TASK[task])
     assert provenance.mission_sha256 == mission_sha256(example)
+    also = [mission_sha256(load_mission(PAPER / "missions" / name)) for name in ALSO_TRAINED_ON[task]]
+    assert [m.mission_sha256 for m in provenance.also_trained_on] == also
+    plan = json.loads((PAPER / "plan.json").read_text())
+    evaluated = {mission_sha256(load_mission(PAPER / name)) for name in plan["evaluate"]}
+    assert not evaluated & set(also)
     assert provenance.planner_kind == kind
     assert provenance.evaluations == provenance.population * provenance.iterations
     assert len(provenance.fitness_history) == provenance.iterations
@@ -111,18 +119,11 @@ def _paired(scenarios: list[Scenario], rules: FuzzyRules, seeds: tuple[int, ...]
 ERROR_KEY = {"wall_following": "wall_distance_rmse_m", "target_following": "target_distance_rmse_m"}
 
 
-def _labelled(scenario: Scenario) -> Scenario:
-    """The scenario with the idealised labelled echoes the target sets were trained under."""
-    return replace(scenario, sonar=replace(scenario.sonar, echo=EchoParams(model="labelled")))
-
-
-def _better_on_example(kind: str, task: str, labelled: bool = False
-                       ) -> tuple[FuzzyRules, list[dict], list[dict]]:
+def _better_on_example(kind: str, task: str) -> tuple[FuzzyRules, list[dict], list[dict]]:
     """The bundled set beats the hand-written one on its example with seeds never trained on."""
     rules = bundled_rules(kind, task)
     assert rules is not None
     example = compile_mission(load_mission(EXAMPLES / EXAMPLE_OF_TASK[task]))
-    example = _labelled(example) if labelled else example
     fixed, tuned = _paired([example], rules, tuple(range(100, 110)))
     key = ERROR_KEY[task]
     assert np.median([m[key] for m in tuned]) < np.median([m[key] for m in fixed])
@@ -149,14 +150,13 @@ def test_bundled_aco_pso_wall_rules_beat_the_hand_written_ones_on_canals_never_s
 
 
 def test_bundled_aco_pso_target_rules_beat_the_hand_written_ones_on_tracks_never_seen() -> None:
-    """Under the labelled echoes the set was trained with. Under unlabelled echoes (the default) it
-    loses its edge even on its own example (median range error 0.320 against the hand-written
-    0.311 m, seeds 100-109), and a set retrained under them (60 x 100, 3 episodes, 630 s) gains on
-    the error but holds the band less on an unseen track (0.955 against 0.994): docs/sonar_returns.md."""
-    rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "target_following", labelled=True)
+    """Under the default sensing the set was trained with (dead-reckoned, unlabelled echoes), on the
+    target example and two training tracks of the experiment's (trained on the example alone under
+    that sensing, a set won only 48 % of the pairs at the follow distances of the next test)."""
+    rules, fixed, tuned = _better_on_example("aco_pso_fuzzy", "target_following")
     band = "target_band_frac"
     assert np.median([m[band] for m in tuned]) >= np.median([m[band] for m in fixed])
-    tracks = [_labelled(scenario) for scenario in unseen_track_scenarios().values()]
+    tracks = list(unseen_track_scenarios().values())
     unseen = _better_on_unseen(rules, tracks, ERROR_KEY["target_following"])
     assert all(m["collisions"] == 0 and m["track_losses"] == 0 for m in tuned + unseen)
     # and in band about as long on every unseen track (the median of its seeds, within 0.02);
