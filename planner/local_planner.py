@@ -270,16 +270,20 @@ def goal_geometry(cfg, t_s, pos_n, pos_e, wall, waypoints, aux_wp, start_n, star
             # beam has passed every bearing of its sector and found nothing; then look round
             look = cfg[L.C_START_YAW]
             if t_s >= cfg[L.C_TARGET_SEARCH_S] and cfg[L.C_FULL_CIRCLE] < 0.5:
+                look = search_heading(cfg[L.C_START_YAW], t_s - cfg[L.C_TARGET_SEARCH_S],
+                                      SEARCH_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE])
                 open_c = nearest_open_candidate(track, pos_n, pos_e)
                 if open_c >= 0:
                     # searching, something seen that the next passes must confirm or drop
-                    # (unlabelled echoes): face it, so that the swing does not take it out of the
-                    # sector first (it did, on 2 of 3 dead-reckoned runs of a target starting abeam)
+                    # (unlabelled echoes): the swing turns no further than keeps it within
+                    # TARGET_SECTOR_SHARE of the half sector off the bow (it took a target starting
+                    # abeam out of the sector on 2 of 3 dead-reckoned runs). Not towards it: in a
+                    # canal most candidates are banks seen anew, and facing them led into a bank
                     seen = candidate(track, open_c)
-                    look = math.atan2(seen[T.T_E] - pos_e, seen[T.T_N] - pos_n)
-                else:
-                    look = search_heading(cfg[L.C_START_YAW], t_s - cfg[L.C_TARGET_SEARCH_S],
-                                          SEARCH_TURN_RATE_FRACTION * cfg[L.C_MAX_YAW_RATE])
+                    bearing = math.atan2(seen[T.T_E] - pos_e, seen[T.T_N] - pos_n)
+                    limit = TARGET_SECTOR_SHARE * cfg[L.C_HALF_SECTOR]
+                    off = wrap_pi(look - bearing)
+                    look = bearing + min(max(off, -limit), limit)
             return (pos_n + 20.0 * math.cos(look), pos_e + 20.0 * math.sin(look), 0.0, 0.0, 0.0, 0.0,
                     False)
         target_n = track[T.T_N]
