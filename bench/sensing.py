@@ -7,7 +7,8 @@ their datasheet defaults (docs/navigation.md) and unlabelled echoes with clutter
 (docs/sonar_returns.md). Missions: the canal, target and cluttered-transit examples, and, never
 tuned on, two unseen canals (``tests/planner/canal_cases``) and two boats crossing near a target
 (``tests/planner/target_cases.CROSSING_CASES``). The fuzzy planners fly their bundled rule sets
-(``missions/rules``), trained with ideal sensing on the examples. Seeds 1000.. (no rule set was
+(``missions/rules``), trained under the default, realistic sensing on the examples (which these
+tables therefore report as training missions, beside the unseen ones). Seeds 1000.. (no rule set was
 trained on them); the headline's mean and 95 % bootstrap interval over the seeds. Asserts nothing.
 
     .venv/bin/python bench/sensing.py [--seeds 10] [--doc]
@@ -39,7 +40,8 @@ from tests.planner.target_cases import crossing_scenarios  # noqa: E402
 
 DOC = ROOT / "docs" / "sensing.md"
 DOC_BEGIN, DOC_END = "<!-- table: bench/sensing.py --doc -->", "<!-- end of table -->"
-PLANNERS = ("fixed_fuzzy", "aco_pso_fuzzy", "apf", "los")
+PLANNERS = ("fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "apf", "los", "carrot")
+BUNDLED = ("pso_fuzzy", "aco_pso_fuzzy")  # fly the bundled rule set of the task
 HEADLINE = {"wall_following": "wall_distance_rmse_m", "target_following": "target_band_frac",
             "waypoints": "min_clearance_m"}
 SENSING = {"ideal": (NavigationParams(model="ideal"), EchoParams(model="labelled")),
@@ -53,7 +55,7 @@ def _example(name: str, kind: str) -> tuple[Scenario, str]:
 
 def _unseen(scenario: Scenario, kind: str, task: str) -> tuple[Scenario, str]:
     planner = dataclasses.replace(scenario.planner, kind=kind)
-    if kind == "aco_pso_fuzzy":
+    if kind in BUNDLED:
         planner = dataclasses.replace(planner, rules=bundled_rules(kind, task))
     return dataclasses.replace(scenario, planner=planner), task
 
@@ -100,7 +102,7 @@ def main() -> None:
     by_mission: dict[str, list[str]] = {}
     for kind in PLANNERS:
         for name, (scenario, task) in missions(kind).items():
-            if kind == "aco_pso_fuzzy" and task == "waypoints":
+            if kind in BUNDLED and task == "waypoints":
                 continue  # no rule set ships for a transit
             for sensing in SENSING:
                 line = row(name, scenario, task, kind, sensing, seeds)
