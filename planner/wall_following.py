@@ -111,22 +111,19 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
     pos_e = vs[V_E]
     side = cfg[L.C_SIDE]
     has_prev = _fit_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, course_n, course_e)
-    if (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5
-            and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
-            and _turns_back_or_away(wall, side, course_n, course_e)):
+    far_m = ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
+    turns_away = (wall[W_FOUND] > 0.5 and has_prev and wall[W_DIST] > far_m
+                  and _turns_back_or_away(wall, side, course_n, course_e))
+    if turns_away and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5:
         # rounding an end, a wall far across the water that would turn the vehicle back, or away
         # from the side it rounds to, is not the followed one going on (at an acute corner the inner
         # bank beyond the end hides behind it, and the far bank of the next reach is the nearest wall
         # on the followed side; at a right angle the next reach's far bank lies ahead, across the
         # bow; the bank behind a moored boat runs on the way the vehicle goes): round the end on
         keep_rounding(ax[A_WALL_N], ax[A_WALL_E], pos_n, pos_e, side, wall)
-    elif (wall[W_FOUND] > 0.5 and has_prev and ax[A_WALL_ROUNDING] < 0.5
-            and wall[W_DIST] > ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
-            and _prev_line_distance(ax, pos_n, pos_e) < ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
-            and _turns_back_or_away(wall, side, course_n, course_e)):
-        # following a line near by, the reference does not jump to a wall far across the water that
-        # would turn the vehicle back or away from the followed side (just after a rounding, the
-        # next reach's far bank ahead across the bow): the line near by goes on, remembered
+    elif turns_away and ax[A_WALL_ROUNDING] < 0.5 and _prev_line_distance(ax, pos_n, pos_e) < far_m:
+        # following a line near by, the reference does not jump to such a wall either (just after a
+        # rounding, the next reach's far bank ahead across the bow): the line near by goes on
         remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
     if wall[W_FOUND] > 0.5:
         if has_prev:
