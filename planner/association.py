@@ -71,6 +71,8 @@ __all__ = [
     "ECHO_CANDIDATE",
     "ECHO_STATIC",
     "ECHO_CANDIDATE_NEAR",
+    "near_candidate",
+    "may_be_target",
     "B_SUM_N",
     "B_K",
     "B_EXTENT",
@@ -180,7 +182,7 @@ def classify_echo(cfg, trk, grid, t_s, ping_id, c_n, c_e, hit_n, hit_e):
     before = cb[B_PING0] if cb[B_K] > 0.0 else float(ping_id)
     # a track is started only clear of static cells round it; one held goes on in cells of its own
     # trail (a target moves about a cell between two passes of the beam)
-    near = _near_candidate(cfg, trk, t_s, c_n, c_e)
+    near = near_candidate(cfg, trk, t_s, c_n, c_e)
     if static_near(grid, cfg, hit_n, hit_e, before, 0 if near else 1):
         return ECHO_STATIC
     return ECHO_CANDIDATE_NEAR if near else ECHO_CANDIDATE
@@ -214,13 +216,25 @@ def _manoeuvre_allowance_m(track, t_s):
 
 
 @jit
-def _near_candidate(cfg, trk, t_s, c_n, c_e):
+def near_candidate(cfg, trk, t_s, c_n, c_e):
     """Whether a contact lies within the contact gate of a candidate track."""
     for c in range(T.N_CANDIDATES):
         track = candidate(trk, c)
         if track[T.T_STATUS] == T.STATUS_TRACKING and _predicted_within(cfg, track, t_s, c_n, c_e):
             return True
     return False
+
+
+@jit
+def may_be_target(cfg, trk, t_s, echo_class, c_n, c_e):
+    """Whether an echo of class ``echo_class``, a contact centred at ``(c_n, c_e)`` at ``t_s``, may
+    be the target's: a candidate's, or one classed static within a candidate track's gate (a
+    target's own trail, marked occupied by its echoes before a track took them, looks static).
+    Such an echo is no obstacle point: the collision guard and the planner's field would steer the
+    vehicle off the target it is to close on, and its trail lies where the vehicle follows."""
+    if echo_class == ECHO_CANDIDATE or echo_class == ECHO_CANDIDATE_NEAR:
+        return True
+    return echo_class == ECHO_STATIC and near_candidate(cfg, trk, t_s, c_n, c_e)
 
 
 @jit

@@ -47,6 +47,7 @@ from planner.association import (
     behind_static,
     classify_echo,
     drop_silent_candidates,
+    may_be_target,
 )
 from planner.collision_guard import MAX_SAMPLES as GUARD_SAMPLES
 from planner.collision_guard import guard_course
@@ -173,16 +174,19 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, models, tp, s_n, s_e, axis, 
     tracking = int(cfg[L.C_TASK]) == L.TASK_TARGET
     hit_n = s_n + measured * axis_n
     hit_e = s_e + measured * axis_e
+    centre = measured + cfg[L.C_TARGET_RADIUS]  # the contact's centre, a target radius beyond the echo
+    centre_n = s_n + centre * axis_n
+    centre_e = s_e + centre * axis_e
     if has_return and tracking:
-        centre = measured + cfg[L.C_TARGET_RADIUS]
-        echo_class = classify_echo(cfg, veh.track, grid, tp, ping_id, s_n + centre * axis_n,
-                                   s_e + centre * axis_e, hit_n, hit_e)
+        echo_class = classify_echo(cfg, veh.track, grid, tp, ping_id, centre_n, centre_e, hit_n, hit_e)
     if echo_class == ECHO_CANDIDATE and behind_static(grid, cfg, s_n, s_e, axis_n, axis_e, measured):
         echo_class = ECHO_STATIC  # behind a mapped wall or along it: mapped as any echo, tracked not
         flags += PING_BEHIND
-    # an obstacle point needs a second echo from its cell or a neighbour (echoes.push_confirmed_point)
+    # an obstacle point needs a second echo from its cell or a neighbour (echoes.push_confirmed_point);
+    # none from what may be the target (a candidate, or an echo near one): its trail is no obstacle
     confirmed = False
-    if has_return and echo_class != ECHO_FOLLOWED:
+    target_like = tracking and may_be_target(cfg, veh.track, tp, echo_class, centre_n, centre_e)
+    if has_return and echo_class != ECHO_FOLLOWED and not target_like:
         grid_says = occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
                                   cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
         confirmed = confirm_echo(cfg, veh, grid_ok, tp, measured, hit_n, hit_e, grid_says)

@@ -62,22 +62,25 @@ def test_a_boat_crossing_just_ahead_of_the_target_does_not_take_the_track():
     the target's -15 dB) crosses its track at right angles 3.5 m ahead of it, their echoes a metre
     or two apart. The followed track stays on the target through it (by the simulator's truth) on
     all but at most one of 24 seeds, and where it strays to the boat it comes back to the target
-    within 10 s. (One of 24 strays, dead-reckoned as with ideal navigation, seed 101 and 113: the
-    boat's near side, 2.7 m ahead of the prediction, falls within the followed track's widened
-    gate; left open, docs/sonar_returns.md.)"""
+    within 10 s, its band above 0.875 (20 s of the 160 away or closing back in), every other seed's
+    above 0.9. (One of 24 strays, dead-reckoned as with ideal navigation, seed 101, 109 or 113 as
+    the planner changes: the boat's near side, 2.7 m ahead of the prediction, falls within the
+    followed track's widened gate; left open, docs/sonar_returns.md.)"""
     scenario = _crossing(3.5)
     result = simulate(scenario, rngs=[np.random.default_rng(100 + s) for s in range(24)], record_pings=False)
     strayed = 0
     for b in range(24):
         m = compute_metrics(result, b)
-        assert m["target_band_frac"] > 0.9, (b, m)
         rows = result.trajectory(b)
         if m["target_track_switches"]:
             strayed += 1
+            # up to 10 s after the boat and as long again to close back in: at most 20 s of 160
+            assert m["target_band_frac"] > 0.875, (b, m)
             away = rows[:, H_TRACK_SOURCE] == T.SOURCE_OTHER
             assert away.sum() * scenario.sim.dt_s <= 10.0, (b, m)
             assert rows[-1, H_TRACK_SOURCE] == T.SOURCE_TARGET, b
             continue
+        assert m["target_band_frac"] > 0.9, (b, m)
         # the estimate lies in the dead-reckoned frame: compare where it puts the target from the
         # vehicle with where the target truly is from the vehicle
         w = (rows[:, H_T] >= 70.0) & (rows[:, H_T] <= 100.0)
@@ -258,3 +261,46 @@ def test_the_confirming_reach_takes_a_wall_seen_obliquely():
         jump_m = range_m * step / math.tan(math.radians(grazing_deg))
         assert not _confirm(veh, grid_ok, 0.0, range_m, 0.0)
         assert _confirm(veh, grid_ok, 0.1, range_m + jump_m, step) == confirms, (range_m, grazing_deg)
+
+
+def _open_water_weave(kind, duration_s=150.0):
+    """A target weaving in open water (1.1 m/s, 4 deg/s either way, 25 s a turn), 10 m ahead at the
+    start, under the default sensing (dead reckoning, unlabelled echoes)."""
+    times, positions = curving_track(1.1, duration_s, [(0.0, 4.0), (25.0, -4.0), (50.0, 4.0), (75.0, -4.0),
+                                                       (100.0, 4.0), (125.0, -4.0)])
+    return target_scenario(times, positions, kind=kind)
+
+
+def test_the_targets_own_echoes_are_no_obstacle_points():
+    """In open water every echo that becomes an obstacle point is the target's or false. Its echoes
+    before a track takes them (a candidate's, or classed static in its own trail, which they marked
+    occupied) were points once, 20-23 a run (258 in all) within 3 m of where the target had been in the first
+    20 s (the search and the acquisition), and the collision guard and the field turned the vehicle
+    away from the target it was to close on (with the guard, the fuzzy planner's search course lay
+    20-30 deg off the target 10 m ahead). Now at most one such point in 12 runs (a false echo in
+    the trail's cells, which its echoes marked occupied before a track took them)."""
+    scenario = _open_water_weave("fixed_fuzzy", duration_s=20.0)
+    seeds = range(12)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    trail = scenario.task.target.position_at(np.arange(0.0, 20.0, 0.2))
+    points, meta = result.final_state["points"], result.final_state["point_meta"]
+    in_trail = 0
+    for b in range(len(seeds)):
+        held = points[b, : int(meta[b, 1])]
+        in_trail += sum(np.hypot(*(trail - p[:2]).T).min() < 3.0 for p in held)
+    assert in_trail <= 1, in_trail
+
+
+def test_with_the_guard_and_the_field_the_fuzzy_planner_closes_on_a_target_as_fast_as_los():
+    """LOS flies at the target with neither the collision guard nor a repulsive field, so nothing
+    it sees can hold it off: how well a planner can follow the target once the sonar finds it.
+    The hand-written fuzzy rules, guard and field on, keep the target in the band as much (within
+    0.01 of LOS's mean over 6 seeds; before the target's echoes stopped being obstacle points,
+    0.929 against LOS's 0.963 here)."""
+    bands = {}
+    for kind in ("fixed_fuzzy", "los"):
+        result = simulate(_open_water_weave(kind), rngs=[np.random.default_rng(s) for s in SEEDS],
+                          record_pings=False)
+        bands[kind] = np.mean([compute_metrics(result, b)["target_band_frac"] for b in range(len(SEEDS))])
+    assert bands["los"] > 0.9, bands
+    assert bands["fixed_fuzzy"] >= bands["los"] - 0.01, bands
