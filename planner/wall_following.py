@@ -57,8 +57,8 @@ __all__ = ["perceive_wall", "wall_end_ahead", "wall_speed_limit", "wall_mode", "
            "WALL_TURN_RATE_FRACTION", "ROUNDING_HANDOVER_STANDOFFS"]
 
 WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehicle can (share of r_max)
-# rounding an end, a new line further off than this many standoffs, and leading back the way the
-# vehicle came, does not take over
+# rounding an end, a new line leading back the way the vehicle came does not take over, nor one
+# further off than this many standoffs that turns it away from the side it rounds to
 ROUNDING_HANDOVER_STANDOFFS = 2.5
 # nor one that turns the vehicle more than this away from the side it rounds to
 ROUNDING_AWAY_RAD = math.radians(30.0)
@@ -90,15 +90,23 @@ def _prev_line_distance(ax, pos_n, pos_e):
 
 
 @jit
+def _turns_back(wall, course_n, course_e):
+    """Whether following ``wall`` would turn the vehicle on course ``(course_n, course_e)`` back the
+    way it came (never for a vehicle without a course)."""
+    if math.hypot(course_n, course_e) < 1e-9:
+        return False
+    return wall[W_TN] * course_n + wall[W_TE] * course_e < 0.0
+
+
+@jit
 def _turns_back_or_away(wall, side, course_n, course_e):
     """Whether following ``wall`` would turn the vehicle on course ``(course_n, course_e)`` back the
     way it came, or more than ``ROUNDING_AWAY_RAD`` away from the followed ``side`` (+1 starboard)."""
     norm = math.hypot(course_n, course_e)
     if norm < 1e-9:
         return False
-    along = (wall[W_TN] * course_n + wall[W_TE] * course_e) / norm
     to_starboard = (course_n * wall[W_TE] - course_e * wall[W_TN]) / norm
-    return along < 0.0 or side * to_starboard < -math.sin(ROUNDING_AWAY_RAD)
+    return _turns_back(wall, course_n, course_e) or side * to_starboard < -math.sin(ROUNDING_AWAY_RAD)
 
 
 @jit_phase
@@ -114,12 +122,14 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
     far_m = ROUNDING_HANDOVER_STANDOFFS * cfg[L.C_WALL_DISTANCE]
     turns_away = (wall[W_FOUND] > 0.5 and has_prev and wall[W_DIST] > far_m
                   and _turns_back_or_away(wall, side, course_n, course_e))
-    if turns_away and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5:
-        # rounding an end, a wall far across the water that would turn the vehicle back, or away
-        # from the side it rounds to, is not the followed one going on (at an acute corner the inner
-        # bank beyond the end hides behind it, and the far bank of the next reach is the nearest wall
-        # on the followed side; at a right angle the next reach's far bank lies ahead, across the
-        # bow; the bank behind a moored boat runs on the way the vehicle goes): round the end on
+    turns_back = wall[W_FOUND] > 0.5 and has_prev and _turns_back(wall, course_n, course_e)
+    if (turns_away or turns_back) and ax[A_WALL_ROUNDING] > 0.5 and wall[W_ROUNDING] < 0.5:
+        # rounding an end, a wall that would turn the vehicle back, however near, or one far across
+        # the water that would turn it away from the side it rounds to, is not the followed one
+        # going on (at an acute corner the inner bank beyond the end hides behind it, and the far
+        # bank of the next reach is the nearest wall on the followed side; at a right angle the next
+        # reach's far bank lies ahead, across the bow, nearer than 2.5 standoffs where the vehicle
+        # swings wide; the bank behind a moored boat runs on the way the vehicle goes): round on
         keep_rounding(ax[A_WALL_N], ax[A_WALL_E], pos_n, pos_e, side, wall)
     elif turns_away and ax[A_WALL_ROUNDING] < 0.5 and _prev_line_distance(ax, pos_n, pos_e) < far_m:
         # following a line near by, the reference does not jump to such a wall either (just after a

@@ -22,7 +22,12 @@ from planner.fuzzy import FuzzyRules, fixed_rules
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import rules_for, simulate
-from tests.planner.canal_cases import MOORED_BOAT_LAYOUTS, moored_boats_scenario, unseen_canal_scenarios
+from tests.planner.canal_cases import (
+    MOORED_BOAT_LAYOUTS,
+    canal_scenario,
+    moored_boats_scenario,
+    unseen_canal_scenarios,
+)
 from tests.planner.target_cases import UNSEEN_TRACKS, target_scenario, unseen_track_scenarios
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
@@ -203,3 +208,21 @@ def test_bundled_wall_rules_pass_smaller_boats_that_hide_the_bank(kind: str) -> 
 def test_bundled_pso_rules_beat_the_hand_written_ones_on_their_example_with_unseen_seeds(task: str) -> None:
     _, _, tuned = _better_on_example("pso_fuzzy", task)
     assert all(m["collisions"] == 0 for m in tuned)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_bundled_wall_rules_round_right_angle_corners_both_ways(kind: str) -> None:
+    """An 18 m canal turning 90 degrees to starboard, to port and to starboard again, its starboard
+    bank followed at 4 m (dead-reckoned, unlabelled echoes). Rounding the end of the bank at a
+    corner towards it, the vehicle swings wide and the next reach's far bank comes within 2.5
+    standoffs ahead, across the bow; followed from the vehicle's side it leads back the way the
+    vehicle came, and taken up, it led the ACO-PSO set through that bank on 1 of 16 seeds (seed 2).
+    A line that turns the vehicle back does not take over from the end being rounded, however near
+    (``wall_following.perceive_wall``): every seed reaches the goal without touching a bank."""
+    rules = bundled_rules(kind, "wall_following")
+    assert rules is not None
+    centre = np.array([[0.0, 0.0], [90.0, 0.0], [90.0, 70.0], [170.0, 70.0], [170.0, 150.0]])
+    scenario = canal_scenario(centre, 18.0, "starboard", kind=kind)
+    for metrics in _metrics(scenario, rules, tuple(range(16))):
+        assert metrics["collisions"] == 0
+        assert metrics["reached_goal"]
