@@ -63,6 +63,7 @@ from planner import target_tracker as T
 from planner.echo_model import RAYLEIGH_STD_DB
 from planner.jit import jit
 from planner.occupancy_grid import believed_occupied, cell_of
+from planner.tasks import TARGET_BAND_BELOW_M
 
 __all__ = [
     "ECHO_NONE",
@@ -71,7 +72,6 @@ __all__ = [
     "ECHO_CANDIDATE",
     "ECHO_STATIC",
     "ECHO_CANDIDATE_NEAR",
-    "near_candidate",
     "may_be_target",
     "B_SUM_N",
     "B_K",
@@ -182,7 +182,7 @@ def classify_echo(cfg, trk, grid, t_s, ping_id, c_n, c_e, hit_n, hit_e):
     before = cb[B_PING0] if cb[B_K] > 0.0 else float(ping_id)
     # a track is started only clear of static cells round it; one held goes on in cells of its own
     # trail (a target moves about a cell between two passes of the beam)
-    near = near_candidate(cfg, trk, t_s, c_n, c_e)
+    near = _near_candidate(cfg, trk, t_s, c_n, c_e)
     if static_near(grid, cfg, hit_n, hit_e, before, 0 if near else 1):
         return ECHO_STATIC
     return ECHO_CANDIDATE_NEAR if near else ECHO_CANDIDATE
@@ -216,7 +216,7 @@ def _manoeuvre_allowance_m(track, t_s):
 
 
 @jit
-def near_candidate(cfg, trk, t_s, c_n, c_e):
+def _near_candidate(cfg, trk, t_s, c_n, c_e):
     """Whether a contact lies within the contact gate of a candidate track."""
     for c in range(T.N_CANDIDATES):
         track = candidate(trk, c)
@@ -226,15 +226,29 @@ def near_candidate(cfg, trk, t_s, c_n, c_e):
 
 
 @jit
-def may_be_target(cfg, trk, t_s, echo_class, c_n, c_e):
+def may_be_target(cfg, trk, t_s, echo_class, c_n, c_e, range_m):
     """Whether an echo of class ``echo_class``, a contact centred at ``(c_n, c_e)`` at ``t_s``, may
-    be the target's: a candidate's, or one classed static within a candidate track's gate (a
-    target's own trail, marked occupied by its echoes before a track took them, looks static).
+    be the target's: a candidate's, or one classed static within the gate of a candidate track not
+    measured still (a target's own trail, marked occupied by its echoes before a track took them,
+    looks static; a bank seen anew starts a candidate too, still, and its echoes stay points), seen
+    ``range_m`` off, no nearer than the near side of a target at the inner edge of the band round
+    the follow distance (the far side of one there echoes from as near).
     Such an echo is no obstacle point: the collision guard and the planner's field would steer the
     vehicle off the target it is to close on, and its trail lies where the vehicle follows."""
+    if range_m < cfg[L.C_FOLLOW_DISTANCE] - TARGET_BAND_BELOW_M - 2.0 * cfg[L.C_TARGET_RADIUS]:
+        return False  # nearer than a target's near side at the band's inner edge: an obstacle
     if echo_class == ECHO_CANDIDATE or echo_class == ECHO_CANDIDATE_NEAR:
         return True
-    return echo_class == ECHO_STATIC and near_candidate(cfg, trk, t_s, c_n, c_e)
+    if echo_class != ECHO_STATIC:
+        return False
+    for c in range(T.N_CANDIDATES):
+        track = candidate(trk, c)
+        # a candidate measured still is a wall or a moored obstacle seen anew: its echoes are points
+        still = T.velocity_known(track) and math.hypot(track[T.T_VN], track[T.T_VE]) < MIN_TARGET_SPEED_MPS
+        if (track[T.T_STATUS] == T.STATUS_TRACKING and not still
+                and _predicted_within(cfg, track, t_s, c_n, c_e)):
+            return True
+    return False
 
 
 @jit

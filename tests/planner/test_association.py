@@ -304,3 +304,30 @@ def test_with_the_guard_and_the_field_the_fuzzy_planner_closes_on_a_target_as_fa
         bands[kind] = np.mean([compute_metrics(result, b)["target_band_frac"] for b in range(len(SEEDS))])
     assert bands["los"] > 0.9, bands
     assert bands["fixed_fuzzy"] >= bands["los"] - 0.01, bands
+
+
+def test_what_may_be_the_target_is_an_obstacle_when_nearer_than_the_target_may_come():
+    """The same canal with no target in range, at five times the default multipath: ghosts start
+    candidate tracks beside the banks, and an echo within a candidate's gate may be the target's,
+    so it becomes no obstacle point. Nearer than the near side of a target at the inner edge of
+    the band round the follow distance, whatever echoes is an obstacle: without that, the vehicle,
+    searching, drove into a bank whose echoes it took for the target's on 2 of 20 runs (seeds 1002
+    and 1007 of bench/sonar_returns.py). One run still does (1002: a ghost by the bank is followed
+    as the target, and lost 4 s before the bank; before the target's echoes stopped being points,
+    none of 20); no other touches a bank or follows a false track. (At a range a target at the
+    band's edge may echo from, 1.0 m more, that run kept clear, but a target starting on the
+    quarter astern was lost on 2 of 6 runs, its echoes become points as it passed the vehicle.)"""
+    times = np.array([0.0, 200.0])
+    track = TargetTrack(times, np.array([[-300.0, 0.0], [-300.0, 0.0]]), 1.0)  # behind, never in view
+    base = target_scenario(times, track.positions_m)
+    walls = [np.array([[-50.0, -15.0], [600.0, -15.0]]), np.array([[-50.0, 15.0], [600.0, 15.0]])]
+    scenario = dataclasses.replace(base, world=build_world(walls, target=track),
+                                   task=dataclasses.replace(base.task, target=track),
+                                   start=dataclasses.replace(base.start, yaw_rad=0.0))
+    scenario = _unlabelled(scenario, multipath_prob=0.25)
+    seeds = range(1000, 1020)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
+    touched = [seeds[b] for b in range(len(seeds)) if compute_metrics(result, b)["collisions"]]
+    tracked = [seeds[b] for b in range(len(seeds))
+               if np.any(result.trajectory(b)[:, H_TRACK] != T.STATUS_NONE)]
+    assert len(touched) <= 1 and set(tracked) <= set(touched), (touched, tracked)
