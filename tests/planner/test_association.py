@@ -111,11 +111,8 @@ def test_a_boat_alike_the_target_in_strength_is_told_apart_only_by_motion_and_we
             assert on_target < 3.0, (b, on_target)
 
 
-def test_no_target_in_range_means_no_track_on_walls_clutter_or_ghosts():
-    """A canal 30 m wide, multipath and clutter above their defaults, and the target out of range
-    (behind the start): the vehicle holds its course, then turns to search, sweeping both banks;
-    nothing the sonar hears may become the followed track. (At five times the default multipath,
-    bench/sonar_returns.py measures the rate at which a bank seen anew is still taken.)"""
+def _no_target_canal(**echo):
+    """A canal 30 m wide, heading north, the target behind the start and never in view."""
     times = np.array([0.0, 200.0])
     track = TargetTrack(times, np.array([[-300.0, 0.0], [-300.0, 0.0]]), 1.0)  # behind, never in view
     base = target_scenario(times, track.positions_m)
@@ -123,7 +120,15 @@ def test_no_target_in_range_means_no_track_on_walls_clutter_or_ghosts():
     scenario = dataclasses.replace(base, world=build_world(walls, target=track),
                                    task=dataclasses.replace(base.task, target=track),
                                    start=dataclasses.replace(base.start, yaw_rad=0.0))
-    scenario = _unlabelled(scenario, clutter_prob=0.05, multipath_prob=0.1)
+    return _unlabelled(scenario, **echo)
+
+
+def test_no_target_in_range_means_no_track_on_walls_clutter_or_ghosts():
+    """A canal 30 m wide, multipath and clutter above their defaults, and the target out of range
+    (behind the start): the vehicle holds its course, then turns to search, sweeping both banks;
+    nothing the sonar hears may become the followed track. (At five times the default multipath,
+    bench/sonar_returns.py measures the rate at which a bank seen anew is still taken.)"""
+    scenario = _no_target_canal(clutter_prob=0.05, multipath_prob=0.1)
     result, _ = _fly(scenario)
     for b in range(len(SEEDS)):
         rows = result.trajectory(b)
@@ -317,14 +322,7 @@ def test_what_may_be_the_target_is_an_obstacle_when_nearer_than_the_target_may_c
     none of 20); no other touches a bank or follows a false track. (At a range a target at the
     band's edge may echo from, 1.0 m more, that run kept clear, but a target starting on the
     quarter astern was lost on 2 of 6 runs, its echoes become points as it passed the vehicle.)"""
-    times = np.array([0.0, 200.0])
-    track = TargetTrack(times, np.array([[-300.0, 0.0], [-300.0, 0.0]]), 1.0)  # behind, never in view
-    base = target_scenario(times, track.positions_m)
-    walls = [np.array([[-50.0, -15.0], [600.0, -15.0]]), np.array([[-50.0, 15.0], [600.0, 15.0]])]
-    scenario = dataclasses.replace(base, world=build_world(walls, target=track),
-                                   task=dataclasses.replace(base.task, target=track),
-                                   start=dataclasses.replace(base.start, yaw_rad=0.0))
-    scenario = _unlabelled(scenario, multipath_prob=0.25)
+    scenario = _no_target_canal(multipath_prob=0.25)
     seeds = range(1000, 1020)
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in seeds], record_pings=False)
     touched = [seeds[b] for b in range(len(seeds)) if compute_metrics(result, b)["collisions"]]
