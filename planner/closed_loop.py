@@ -185,7 +185,8 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, models, tp, s_n, s_e, axis, 
     # an obstacle point needs a second echo from its cell or a neighbour (echoes.push_confirmed_point);
     # none from what may be the target (a candidate, or an echo near one): its trail is no obstacle
     confirmed = False
-    target_like = tracking and may_be_target(cfg, veh.track, tp, echo_class, centre_n, centre_e, measured)
+    target_like = (has_return and tracking
+                   and may_be_target(cfg, veh.track, tp, echo_class, centre_n, centre_e, measured))
     if has_return and echo_class != ECHO_FOLLOWED and not target_like:
         grid_says = occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
                                   cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
