@@ -43,21 +43,25 @@ def _trajectory(client: TestClient, run_id: str) -> np.ndarray:
     return decode_table(blob)
 
 
-def test_a_live_run_streams_its_steps_and_equals_the_batch_run(client: TestClient) -> None:
+@pytest.mark.parametrize("speed", [10, "max"])
+def test_a_live_run_streams_its_steps_and_equals_the_batch_run(client: TestClient, speed: int | str) -> None:
     mission = short_target()
-    live = client.post("/api/runs", json={"mission": mission, "seed": 3, "live": True, "speed": "max"})
+    live = client.post("/api/runs", json={"mission": mission, "seed": 3, "live": True, "speed": speed})
     assert live.status_code == 202, live.text
     record = live.json()
-    assert record["status"] == "running" and record["live"]["speed"] == "max"
+    assert record["status"] == "running" and record["live"]["speed"] == speed
     events = _events(client, record["id"])
     steps = [data for kind, data in events if kind == "step"]
     assert events[-1][0] == "end" and events[-1][1]["status"] == "succeeded"
     assert not events[-1][1]["stopped"]
     times = [s["t_s"] for s in steps]
-    assert len(steps) >= 5 and times == sorted(times) and times[-1] == mission["sim"]["max_time_s"]
-    last = steps[-1]
-    assert set(last) >= {"t_s", "position_m", "heading_deg", "speed_mps", "metrics"}
-    assert last["metrics"]["path_length_m"] > 10.0
+    # a reader starts from where the run is; at "max" the 40 s run may be over in a few frames, at
+    # 10x it takes 4 s, so a reader who connects at once sees most of its 40 frames
+    assert len(steps) >= (20 if speed == 10 else 0) and times == sorted(times)
+    if steps:
+        assert times[-1] == mission["sim"]["max_time_s"]
+        assert set(steps[-1]) >= {"t_s", "position_m", "heading_deg", "speed_mps", "metrics"}
+        assert steps[-1]["metrics"]["path_length_m"] > 10.0
     batch = client.post("/api/runs", json={"mission": mission, "seed": 3}).json()
     assert wait_until_over(client, f"/api/runs/{batch['id']}")["status"] == "succeeded"
     done = client.get(f"/api/runs/{record['id']}").json()
@@ -71,8 +75,9 @@ def test_a_live_run_streams_its_steps_and_equals_the_batch_run(client: TestClien
         n, e = rows[round(step["t_s"], 3)]
         assert np.allclose(step["position_m"], [n, e], atol=1e-3)
     # the metrics streamed last are the final ones (but those only known at the end)
-    for name in ("path_length_m", "target_band_frac", "collisions"):
-        assert last["metrics"][name] == done["metrics"][name]
+    for last in steps[-1:]:
+        for name in ("path_length_m", "target_band_frac", "collisions"):
+            assert last["metrics"][name] == done["metrics"][name]
 
 
 def test_a_live_run_keeps_to_the_clock_pauses_resumes_and_stops(client: TestClient) -> None:
