@@ -32,7 +32,8 @@ __all__ = ["WallQuery", "PreviousLine", "FitLimit", "push_point", "point_is_vali
            "usable_points", "estimate_wall", "remember_wall",
            "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
-           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding"]
+           "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding",
+           "take_next_line"]
 
 # what estimate_wall is asked: the followed side (+1 starboard, -1 port), the standoff, how far
 # ahead a corner is looked for, the reach of the anchor search, the fit window, and the penalty per
@@ -586,6 +587,24 @@ def remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, o
     out[W_TN] = -normal_e * side_sign
     out[W_TE] = normal_n * side_sign
     out[W_DIST] = dist
+
+
+@jit
+def take_next_line(pos_n, pos_e, side_sign, wall_distance_m, out):
+    """Hand the reference in ``out (N_WALL,)``, a wall with a corner ahead (``W_NEXT``), over to the
+    wall after the corner: the line ``wall_distance_m`` beyond the offset path's corner along
+    ``W_NEXT_T*``, with the normal the followed side gives it. Nothing changes where the vehicle
+    is not on its water side."""
+    t_n = out[W_NEXT_TN]
+    t_e = out[W_NEXT_TE]
+    normal_n = side_sign * t_e
+    normal_e = -side_sign * t_n
+    line_n = out[W_CORNER_N] - wall_distance_m * normal_n
+    line_e = out[W_CORNER_E] - wall_distance_m * normal_e
+    if (pos_n - line_n) * normal_n + (pos_e - line_e) * normal_e <= 0.0:
+        return
+    out[:] = 0.0
+    remember_wall(line_n, line_e, normal_n, normal_e, pos_n, pos_e, side_sign, out)
 
 
 @jit

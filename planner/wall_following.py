@@ -22,6 +22,8 @@ from planner.perception import (
     W_N,
     W_NE,
     W_NEXT,
+    W_NEXT_TE,
+    W_NEXT_TN,
     W_NN,
     W_ROUNDING,
     W_TE,
@@ -33,6 +35,7 @@ from planner.perception import (
     keep_rounding,
     limit_wall_turn,
     remember_wall,
+    take_next_line,
     wall_ends_within,
 )
 from planner.state import (
@@ -62,6 +65,11 @@ WALL_TURN_RATE_FRACTION = 1.0  # turn the wall reference no faster than the vehi
 ROUNDING_HANDOVER_STANDOFFS = 2.5
 # nor one that turns the vehicle more than this away from the side it rounds to
 ROUNDING_AWAY_RAD = math.radians(30.0)
+# at a corner ahead, the wall after it is followed once the course is within this share of the turn
+# from its direction (at half the turn, the carrot on the next offset line turned the vehicle less
+# than the arc: with a 2.5 m standoff it overshot onto the bank, 7 of 8 seeds of
+# test_a_corner_ahead_at_a_small_standoff_keeps_its_arc's canal)
+CORNER_HANDOVER_SHARE = 0.25
 
 
 @jit_phase
@@ -109,6 +117,18 @@ def _turns_back_or_away(wall, side, course_n, course_e):
     return _turns_back(wall, course_n, course_e) or side * to_starboard < -math.sin(ROUNDING_AWAY_RAD)
 
 
+@jit
+def _round_corner(wall, course_n, course_e):
+    """Whether the course over ground ``(course_n, course_e)`` has turned through all but
+    ``CORNER_HANDOVER_SHARE`` of the turn at the corner ahead of ``wall``."""
+    norm = math.hypot(course_n, course_e)
+    if norm < 1e-9:
+        return False
+    turn = math.acos(min(max(wall[W_TN] * wall[W_NEXT_TN] + wall[W_TE] * wall[W_NEXT_TE], -1.0), 1.0))
+    along_next = (course_n * wall[W_NEXT_TN] + course_e * wall[W_NEXT_TE]) / norm
+    return along_next > math.cos(CORNER_HANDOVER_SHARE * turn)
+
+
 @jit_phase
 def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course_e):
     """The followed wall at ``t_s`` into ``ws.wall`` (``W_*``) from the usable points ``pts`` (the
@@ -135,6 +155,13 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
         # following a line near by, the reference does not jump to such a wall either (just after a
         # rounding, the next reach's far bank ahead across the bow): the line near by goes on
         remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
+    if wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5 and _round_corner(wall, course_n, course_e):
+        # nearly round a corner ahead, the wall after it is the one followed. Otherwise the wall
+        # before it stays the nearest beside on the switch penalty's account while the vehicle draws
+        # away from it: a vehicle that turned inside the arc lost the corner once the next wall no
+        # longer lay ahead, and the carrot went back to the wall before it (course 170 deg). Not
+        # sooner: the carrot on the next offset line turns the vehicle less than the arc's
+        take_next_line(pos_n, pos_e, side, cfg[L.C_WALL_DISTANCE], wall)
     if wall[W_FOUND] > 0.5:
         if has_prev:
             # the reference turns towards the wall side no faster than the vehicle can, also when the

@@ -20,7 +20,7 @@ from planner.navigation import NavigationParams
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
 from planner.simulator import SimResult, simulate
-from planner.state import H_E, H_N, H_T, H_TRACK, H_YAW
+from planner.state import H_COURSE_CMD, H_E, H_N, H_T, H_TRACK, H_YAW
 from planner.target_tracker import STATUS_NONE, STATUS_TRACKING
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
 from tests.planner.canal_cases import UNSEEN_CANALS, canal_scenario, moored_boats_scenario, smooth_centre
@@ -176,6 +176,25 @@ def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
     scenario = canal_scenario(centre, width, "starboard", standoff_m=2.5, current_mps=(0.2, -0.2),
                               gust_sigma_mps=0.05)
     _assert_clean_runs(scenario, (0, 1, 2), RMSE_LIMIT_M["corner_left"])
+
+
+@pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf"])
+def test_past_a_corner_ahead_the_command_never_turns_back(kind: str) -> None:
+    """An 18 m canal turning 90 degrees to starboard, to port and to starboard again, its starboard
+    bank followed at 4 m. At the corner to port the field pushes off the wall ahead, and the
+    vehicle turned inside the corner's arc; once that wall no longer lay ahead, the corner was lost
+    and the line before it, 15 m behind and kept on the switch penalty's account, was followed
+    again: every one of 16 seeds commanded a course 165-179 deg off its heading (LOS and the
+    carrot, which turn on the arc, 44-90 deg). Nearly round the corner the wall after it now takes
+    over (``wall_following.perceive_wall``): no command points behind the beam."""
+    centre = np.array([[0.0, 0.0], [90.0, 0.0], [90.0, 70.0], [170.0, 70.0], [170.0, 150.0]])
+    scenario = canal_scenario(centre, 18.0, "starboard", kind=kind)
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in range(8)], record_pings=False)
+    for b in range(8):
+        rows = result.trajectory(b)
+        off_heading = np.abs(np.angle(np.exp(1j * (rows[1:, H_COURSE_CMD] - rows[1:, H_YAW]))))
+        assert np.degrees(off_heading.max()) < 90.0, b
+        assert compute_metrics(result, b)["collisions"] == 0
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])

@@ -274,3 +274,26 @@ def test_a_line_through_too_few_returns_runs_as_the_line_followed_before() -> No
     assert out[P.W_FOUND] == 1.0 and out[P.W_ROUNDING] == 0.0
     assert (out[P.W_NN], out[P.W_NE]) == (0.0, -1.0)
     assert out[P.W_DIST] == pytest.approx(FACE_E_M - pos_e)
+
+
+def test_the_wall_after_a_corner_ahead_takes_over_as_a_line_through_the_offset_corner() -> None:
+    """Following the starboard face (east 12 m, normal west) north towards a wall ahead whose face
+    runs west at north 100 m: with a 4 m standoff the offset path's corner is (96, 8). Handed over,
+    the followed line is that face: through (100, 8), its normal south towards the vehicle at
+    (90, 7), 10 m off, running west (``perception.take_next_line``)."""
+    wall = _line(90.0)
+    wall[P.W_NEXT] = 1.0
+    wall[P.W_CORNER_N], wall[P.W_CORNER_E] = 96.0, 8.0
+    wall[P.W_NEXT_TN], wall[P.W_NEXT_TE] = 0.0, -1.0
+    P.take_next_line(90.0, 7.0, 1.0, 4.0, wall)
+    assert wall[P.W_FOUND] == 1.0 and wall[P.W_NEXT] == 0.0 and wall[P.W_ROUNDING] == 0.0
+    np.testing.assert_allclose(wall[[P.W_N, P.W_E, P.W_NN, P.W_NE, P.W_TN, P.W_TE, P.W_DIST]],
+                               [100.0, 8.0, -1.0, 0.0, 0.0, -1.0, 10.0], atol=1e-12)
+    # a vehicle beyond that face (not on its water side) keeps the wall it had
+    kept = _line(90.0)
+    kept[P.W_NEXT] = 1.0
+    kept[P.W_CORNER_N], kept[P.W_CORNER_E] = 96.0, 8.0
+    kept[P.W_NEXT_TN], kept[P.W_NEXT_TE] = 0.0, -1.0
+    before = kept.copy()
+    P.take_next_line(101.0, 7.0, 1.0, 4.0, kept)
+    np.testing.assert_array_equal(kept, before)
