@@ -216,11 +216,17 @@ def _manoeuvre_allowance_m(track, t_s):
 
 
 @jit
-def _near_candidate(cfg, trk, t_s, c_n, c_e):
-    """Whether a contact lies within the contact gate of a candidate track."""
+def _near_candidate(cfg, trk, t_s, c_n, c_e, moving_only=False):
+    """Whether a contact lies within the contact gate of a candidate track (with ``moving_only``, of
+    one not measured still: a wall or a moored obstacle seen anew)."""
     for c in range(T.N_CANDIDATES):
         track = candidate(trk, c)
-        if track[T.T_STATUS] == T.STATUS_TRACKING and _predicted_within(cfg, track, t_s, c_n, c_e):
+        if track[T.T_STATUS] != T.STATUS_TRACKING:
+            continue
+        if moving_only and T.velocity_known(track) and (
+                math.hypot(track[T.T_VN], track[T.T_VE]) < MIN_TARGET_SPEED_MPS):
+            continue
+        if _predicted_within(cfg, track, t_s, c_n, c_e):
             return True
     return False
 
@@ -239,16 +245,8 @@ def may_be_target(cfg, trk, t_s, echo_class, c_n, c_e, range_m):
         return False  # nearer than a target's near side at the band's inner edge: an obstacle
     if echo_class == ECHO_CANDIDATE or echo_class == ECHO_CANDIDATE_NEAR:
         return True
-    if echo_class != ECHO_STATIC:
-        return False
-    for c in range(T.N_CANDIDATES):
-        track = candidate(trk, c)
-        # a candidate measured still is a wall or a moored obstacle seen anew: its echoes are points
-        still = T.velocity_known(track) and math.hypot(track[T.T_VN], track[T.T_VE]) < MIN_TARGET_SPEED_MPS
-        if (track[T.T_STATUS] == T.STATUS_TRACKING and not still
-                and _predicted_within(cfg, track, t_s, c_n, c_e)):
-            return True
-    return False
+    # a candidate measured still is a wall or a moored obstacle seen anew: its echoes are points
+    return echo_class == ECHO_STATIC and _near_candidate(cfg, trk, t_s, c_n, c_e, True)
 
 
 @jit
