@@ -160,7 +160,7 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
         # before it stays the nearest beside on the switch penalty's account while the vehicle draws
         # away from it: a vehicle that turned inside the arc lost the corner once the next wall no
         # longer lay ahead, and the carrot went back to the wall before it (course 170 deg). Not
-        # sooner: the carrot on the next offset line turns the vehicle less than the arc's
+        # sooner: the carrot on the next offset line turns the vehicle less than the arc does
         take_next_line(pos_n, pos_e, side, cfg[L.C_WALL_DISTANCE], wall)
     if wall[W_FOUND] > 0.5:
         if has_prev:

@@ -55,9 +55,11 @@ def test_a_live_run_streams_its_steps_and_equals_the_batch_run(client: TestClien
     assert events[-1][0] == "end" and events[-1][1]["status"] == "succeeded"
     assert not events[-1][1]["stopped"]
     times = [s["t_s"] for s in steps]
-    # a reader starts from where the run is; at "max" the 40 s run may be over in a few frames, at
-    # 10x it takes 4 s, so a reader who connects at once sees most of its 40 frames
-    assert len(steps) >= (20 if speed == 10 else 0) and times == sorted(times)
+    # a reader starts from where the run is: at "max" the 40 s run may be over before it connects;
+    # at 10x it takes 4 s, so a reader who connects at once sees most of its 40 frames
+    if speed == 10:
+        assert len(steps) >= 20
+    assert times == sorted(times)
     if steps:
         assert times[-1] == mission["sim"]["max_time_s"]
         assert set(steps[-1]) >= {"t_s", "position_m", "heading_deg", "speed_mps", "metrics"}
