@@ -30,7 +30,8 @@ from planner.occupancy_grid import cell_of, occupied_near, seen_empty
 
 __all__ = ["WallQuery", "PreviousLine", "FitLimit", "push_point", "point_is_valid", "recheck_points",
            "usable_points", "estimate_wall", "remember_wall",
-           "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "N_SECTORS", "SECTOR_WIDTH_RAD",
+           "wall_ends_within", "limit_wall_turn", "hold_unseen_turn", "hold_out_for_protrusion",
+           "s_turn_length_m", "N_SECTORS", "SECTOR_WIDTH_RAD",
            "W_FOUND", "W_N", "W_E", "W_NN", "W_NE", "W_TN", "W_TE", "W_DIST", "W_NEXT", "W_CORNER_N",
            "W_CORNER_E", "W_NEXT_TN", "W_NEXT_TE", "W_ROUNDING", "W_ROOM", "N_WALL", "keep_rounding",
            "take_next_line"]
@@ -74,6 +75,8 @@ OPENING_GAP_M = 2.0
 ON_LINE_M = 1.5
 END_SEEN_BEFORE_M = 1.0
 END_SEEN_AFTER_M = 5.0
+# hold_out_for_protrusion: how far beyond its horizon a wall standing out further is a bend
+BUMP_MARGIN_M = 10.0
 
 
 @jit
@@ -709,3 +712,71 @@ def hold_unseen_turn(wall, prev_nn, prev_ne, side_sign, pos_n, pos_e, wall_dista
     wall[W_TE] = te_prev
     wall[W_DIST] = abs((pos_n - wall[W_N]) * prev_nn + (pos_e - wall[W_E]) * prev_ne)
     return True
+
+
+@jit
+def s_turn_length_m(shift_m, turn_radius_m):
+    """How far along its course a vehicle moves while it shifts sideways by ``shift_m`` on two arcs
+    of radius ``turn_radius_m`` (one each way); shifts beyond two radii add a straight run at 90 deg."""
+    if shift_m <= 0.0:
+        return 0.0
+    if shift_m >= 2.0 * turn_radius_m:
+        return 2.0 * turn_radius_m
+    cos_turn = 1.0 - shift_m / (2.0 * turn_radius_m)
+    return 2.0 * turn_radius_m * math.sqrt(1.0 - cos_turn * cos_turn)
+
+
+@jit
+def hold_out_for_protrusion(wall, pts_n, pts_e, count, pos_n, pos_e, wall_distance_m, turn_radius_m,
+                            lookahead_m):
+    """Keep the vehicle out from the wall, in place, while something stands out of the wall close
+    ahead: returns the shift applied (m).
+
+    A vehicle further from the wall (``wall``, ``W_*``) than the standoff by ``excess`` is led back
+    in by the reference (past a boat moored along a bank, the bank behind it). If an obstacle point
+    stands out of the wall line towards the vehicle's track (more than ``ON_LINE_M`` from the line,
+    and not past the track by more) within the distance the vehicle needs to turn in and out again
+    (two S-turns of ``excess`` on ``turn_radius_m`` arcs, plus the ``lookahead_m``), the way in
+    leads into a gap it cannot leave in time (the next boat). The wall line is moved out towards the
+    vehicle, parallel, by as much as the point stands out but no more than ``excess``: the vehicle
+    holds its offset, bridges the gap, and follows the next boat as the wall once it is beside.
+
+    Nothing is held where the wall itself bends towards the track (it stands out further still
+    beyond that distance, within ``BUMP_MARGIN_M``: a bend, not something in front of the wall),
+    nor where a point lies past the track by more than ``ON_LINE_M`` but less than a standoff (a
+    wall across the track, a corner ahead, is the corner logic's; something in the way, the
+    planner's)."""
+    excess = wall[W_DIST] - wall_distance_m
+    if excess <= ON_LINE_M:
+        return 0.0
+    horizon = lookahead_m + 2.0 * s_turn_length_m(excess, turn_radius_m)
+    line_n = wall[W_N]
+    line_e = wall[W_E]
+    nn = wall[W_NN]
+    ne = wall[W_NE]
+    tn = wall[W_TN]
+    te = wall[W_TE]
+    stand_out = 0.0
+    beyond = 0.0
+    for k in range(count):
+        along = (pts_n[k] - pos_n) * tn + (pts_e[k] - pos_e) * te
+        out_of_line = (pts_n[k] - line_n) * nn + (pts_e[k] - line_e) * ne
+        if along <= 0.0 or along > horizon + BUMP_MARGIN_M or out_of_line <= ON_LINE_M:
+            continue
+        if out_of_line >= wall[W_DIST] + ON_LINE_M:
+            if out_of_line < wall[W_DIST] + wall_distance_m:
+                return 0.0  # a wall across the track (a corner ahead) or something in the way
+            continue  # the far bank
+        if along <= horizon:
+            stand_out = max(stand_out, out_of_line)
+        else:
+            beyond = max(beyond, out_of_line)
+    if beyond > stand_out:
+        return 0.0  # the wall bends towards the track
+    shift = min(stand_out, excess)
+    if shift <= 0.0:
+        return 0.0
+    wall[W_N] = line_n + shift * nn
+    wall[W_E] = line_e + shift * ne
+    wall[W_DIST] -= shift
+    return shift

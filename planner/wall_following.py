@@ -3,8 +3,9 @@
 ``perceive_wall`` fits the wall from the usable points (``planner.perception.estimate_wall``),
 keeps rounding an end when a wall far across the water would turn the vehicle back, turns the
 reference towards the wall no faster than the vehicle can and only into water the grid has seen,
-and remembers the last line (dead reckoning on it for a while) when the sonar has lost it. The loop
-state keeps the last line (``A_WALL_*``).
+holds the vehicle out across a gap it could not leave before the next thing standing out of the
+wall (boats moored close together), and remembers the last line (dead reckoning on it for a while)
+when the sonar has lost it. The loop state keeps the last line (``A_WALL_*``).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from planner.perception import (
     PreviousLine,
     WallQuery,
     estimate_wall,
+    hold_out_for_protrusion,
     hold_unseen_turn,
     keep_rounding,
     limit_wall_turn,
@@ -183,6 +185,12 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
         ax[A_WALL_NE] = wall[W_NE]
         ax[A_WALL_T] = t_s
         ax[A_WALL_ROUNDING] = wall[W_ROUNDING]
+        if wall[W_NEXT] < 0.5 and wall[W_ROUNDING] < 0.5:
+            # out from the wall, the vehicle is not led into a gap it cannot leave in time (between
+            # boats moored along a bank); the line kept above is the wall's own
+            turn_radius = max(vs[V_SPEED], 0.5) / cfg[L.C_MAX_YAW_RATE]
+            hold_out_for_protrusion(wall, pts.north_m, pts.east_m, n_use, pos_n, pos_e,
+                                    cfg[L.C_WALL_DISTANCE], turn_radius, cfg[L.C_LOOKAHEAD])
     elif has_prev:
         # dead reckoning on the last line for a while
         remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
