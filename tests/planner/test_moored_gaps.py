@@ -88,7 +88,7 @@ def test_boats_moored_close_together_are_passed_without_a_contact(kind: str) -> 
     the vehicle in; the next boat stood 5.5 m out of the bank 22 m on, and on arcs of 10 m the vehicle
     could not turn out again in time. The carrot and LOS, whose course follows the reference alone,
     touched a boat on all 8 of these seeds, the APF on 2, the hand-written rules on 1 (the bundled
-    ACO-PSO set on 5); now every one holds its offset across the gaps (closest 1.8-3.0 m)."""
+    ACO-PSO set on 5); now every one holds its offset across the gaps (closest 1.8-2.9 m)."""
     centre = np.array([[0.0, 0.0], [200.0, 0.0]])
     scenario = canal_scenario(centre, 20.0, "starboard", current_mps=(0.0, 0.18), gust_sigma_mps=0.05,
                               kind=kind, obstacles=CLOSE_BOATS)
