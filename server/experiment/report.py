@@ -14,7 +14,7 @@ from typing import Any
 
 from server.experiment.results import COMPARED_METRICS
 
-__all__ = ["report_markdown", "write_figures", "ALPHA"]
+__all__ = ["report_markdown", "write_figures", "mission_verdict", "ALPHA"]
 
 ALPHA = 0.05
 
@@ -101,40 +101,43 @@ def _mission_tables(results: dict[str, Any]) -> list[str]:
 
 
 def _findings(results: dict[str, Any]) -> list[str]:
+    """One paragraph per evaluation mission and compared metric: the pairs that differ after Holm's
+    correction, or that none does."""
     lines = ["## Findings", ""]
     for mission in results["evaluate"]:
-        metric = COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"])[0]
-        rows = [
-            c for c in results["comparisons"] if c["mission"] == mission["name"] and c["metric"] == metric
-        ]
-        significant = [c for c in rows if c["p_holm"] is not None and c["p_holm"] < ALPHA]
-        if not rows:
-            continue
-        if not significant:
-            lines += [
-                f"On {mission['name']}, no pair of planners differs in {metric} after Holm's correction "
-                f"({len(rows)} comparisons).",
-                "",
-            ]
-            continue
-        parts = []
-        for c in significant:
-            direction = "higher" if c["mean_difference"] > 0 else "lower"
-            speed = (
-                f"; mean speeds differ {abs(c['speed_ratio'] - 1.0):.0%}, compare with care"
-                if c["speed_mismatch"]
-                else ""
-            )
-            parts.append(
-                f"{c['a']} is {direction} than {c['b']} by {_fmt(abs(c['mean_difference']))} "
-                f"(Holm p {c['p_holm']:.2g}{speed})"
-            )
-        lines += [
-            f"On {mission['name']}, {metric}: " + "; ".join(parts) + ". Other pairs do not differ "
-            f"after correction ({len(rows) - len(significant)} of {len(rows)}).",
+        for metric in COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"]):
+            lines += _finding(results, mission, metric)
+    return lines
+
+
+def _finding(results: dict[str, Any], mission: dict[str, Any], metric: str) -> list[str]:
+    rows = [c for c in results["comparisons"] if c["mission"] == mission["name"] and c["metric"] == metric]
+    significant = [c for c in rows if c["p_holm"] is not None and c["p_holm"] < ALPHA]
+    if not rows:
+        return []
+    if not significant:
+        return [
+            f"On {mission['name']}, no pair of planners differs in {metric} after Holm's correction "
+            f"({len(rows)} comparisons).",
             "",
         ]
-    return lines
+    parts = []
+    for c in significant:
+        direction = "higher" if c["mean_difference"] > 0 else "lower"
+        speed = (
+            f"; mean speeds differ {abs(c['speed_ratio'] - 1.0):.0%}, compare with care"
+            if c["speed_mismatch"]
+            else ""
+        )
+        parts.append(
+            f"{c['a']} is {direction} than {c['b']} by {_fmt(abs(c['mean_difference']))} "
+            f"(Holm p {c['p_holm']:.2g}{speed})"
+        )
+    return [
+        f"On {mission['name']}, {metric}: " + "; ".join(parts) + ". Other pairs do not differ "
+        f"after correction ({len(rows) - len(significant)} of {len(rows)}).",
+        "",
+    ]
 
 
 PAPER_PLANNERS = ("aco_pso_fuzzy", "aco_pso_fuzzy+fql")
@@ -151,16 +154,38 @@ def _verdict(comparison: dict[str, Any], paper: str) -> str:
     return "better" if higher == (comparison["metric"] in HIGHER_IS_BETTER) else "worse"
 
 
+def mission_verdict(verdicts: list[str]) -> str:
+    """A mission's verdict from its compared metrics' verdicts: ``better`` (better on one at least,
+    worse on none), ``worse`` (the other way round), ``mixed`` (both) or ``no difference``."""
+    better, worse = "better" in verdicts, "worse" in verdicts
+    if better and worse:
+        return "mixed"
+    return "better" if better else "worse" if worse else "no difference"
+
+
+def _paper_rows(results: dict[str, Any], paper: str, mission: dict[str, Any]) -> list[tuple[str, str, dict]]:
+    """``(baseline, verdict, comparison)`` for ``paper`` on ``mission``, every compared metric."""
+    rows = []
+    for metric in COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"]):
+        for c in results["comparisons"]:
+            if c["mission"] != mission["name"] or c["metric"] != metric or paper not in (c["a"], c["b"]):
+                continue
+            other = c["b"] if c["a"] == paper else c["a"]
+            if other in BASELINES:
+                rows.append((other, _verdict(c, paper), c))
+    return rows
+
+
 def _paper_against_baselines(results: dict[str, Any]) -> list[str]:
-    """One table: the paper's planner against each baseline on each mission's first compared
-    metric, and a plain count."""
+    """Two tables: the paper's planner against each baseline on each mission's compared metrics,
+    and per mission and baseline the verdict over those metrics; plain counts of both."""
     papers = [p for p in PAPER_PLANNERS if p in results["plan"]["planners"]]
     if not papers:
         return []
     lines = [
         "## The paper's planner against the baselines",
         "",
-        "Each row: the paper's planner against one baseline on the mission's first compared metric "
+        "Each row: the paper's planner against one baseline on one of the mission's compared metrics "
         "(paired over evaluation seeds, Holm-adjusted over the report).",
         "",
         "| planner | mission | metric | baseline | difference (planner - baseline) | Holm p | verdict "
@@ -168,18 +193,12 @@ def _paper_against_baselines(results: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|---|---|",
     ]
     tally: dict[str, dict[str, int]] = {p: {"better": 0, "worse": 0, "no difference": 0} for p in papers}
+    by_mission: dict[str, dict[str, dict[str, list[str]]]] = {p: {} for p in papers}
     for mission in results["evaluate"]:
-        metric = COMPARED_METRICS.get(mission["task_kind"], COMPARED_METRICS["waypoints"])[0]
         for paper in papers:
-            for c in results["comparisons"]:
-                pair = {c["a"], c["b"]}
-                if c["mission"] != mission["name"] or c["metric"] != metric or paper not in pair:
-                    continue
-                other = c["b"] if c["a"] == paper else c["a"]
-                if other not in BASELINES:
-                    continue
-                verdict = _verdict(c, paper)
+            for other, verdict, c in _paper_rows(results, paper, mission):
                 tally[paper][verdict] += 1
+                by_mission[paper].setdefault(other, {}).setdefault(mission["name"], []).append(verdict)
                 sign = 1.0 if c["a"] == paper else -1.0
                 difference = None if c["mean_difference"] is None else sign * c["mean_difference"]
                 speed = (
@@ -188,7 +207,7 @@ def _paper_against_baselines(results: dict[str, Any]) -> list[str]:
                     else "matched"
                 )
                 lines.append(
-                    f"| {paper} | {mission['name']} | {metric} | {other} | {_fmt(difference)} | "
+                    f"| {paper} | {mission['name']} | {c['metric']} | {other} | {_fmt(difference)} | "
                     f"{_fmt(c['p_holm'])} | {verdict} | {speed} |"
                 )
     lines.append("")
@@ -198,6 +217,29 @@ def _paper_against_baselines(results: dict[str, Any]) -> list[str]:
             f"{paper} is better than a baseline in {counts['better']} of {total} comparisons, worse in "
             f"{counts['worse']}, and not distinguishable in {counts['no difference']}."
         )
+    return [*lines, "", *_mission_verdicts(by_mission)]
+
+
+def _mission_verdicts(by_mission: dict[str, dict[str, dict[str, list[str]]]]) -> list[str]:
+    """Per paper planner and baseline: how many missions it is better, worse, mixed or level on."""
+    lines = [
+        "Per mission, over its compared metrics: better (better on one at least, worse on none), "
+        "worse, mixed (better on one, worse on another) or no difference.",
+        "",
+        "| planner | baseline | better | worse | mixed | no difference |",
+        "|---|---|---|---|---|---|",
+    ]
+    for paper, baselines in by_mission.items():
+        for other, missions in baselines.items():
+            counts: dict[str, list[str]] = {"better": [], "worse": [], "mixed": [], "no difference": []}
+            for name, verdicts in missions.items():
+                counts[mission_verdict(verdicts)].append(name)
+            named = ("better", "worse", "mixed")
+            cells = [
+                f"{len(counts[k])}" + (f" ({', '.join(counts[k])})" if k in named and counts[k] else "")
+                for k in (*named, "no difference")
+            ]
+            lines.append(f"| {paper} | {other} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
 

@@ -246,3 +246,41 @@ def test_the_report_calls_a_difference_only_where_holm_does(metric: str, a: str,
     b = "carrot" if a == "aco_pso_fuzzy" else "aco_pso_fuzzy"
     comparison = {"a": a, "b": b, "metric": metric, "mean_difference": difference, "p_holm": p_holm}
     assert _verdict(comparison, "aco_pso_fuzzy") == verdict
+
+
+@pytest.mark.parametrize(("verdicts", "expected"), [
+    (["better", "no difference"], "better"),
+    (["worse", "no difference"], "worse"),
+    (["better", "worse"], "mixed"),
+    (["no difference", "no difference"], "no difference"),
+])
+def test_a_missions_verdict_weighs_every_compared_metric(verdicts: list[str], expected: str) -> None:
+    from server.experiment.report import mission_verdict
+
+    assert mission_verdict(verdicts) == expected
+
+
+def test_the_report_compares_on_every_metric_of_a_task_not_the_first_alone() -> None:
+    """A target mission on which the paper's planner holds the band less (the first metric) but
+    the range closer (the second): both rows, a paragraph for each, and the mission called mixed."""
+    from server.experiment.report import report_markdown
+
+    def comparison(metric: str, difference: float) -> dict[str, Any]:
+        return {"a": "aco_pso_fuzzy", "b": "los", "mission": "track", "metric": metric, "p": 0.001,
+                "p_holm": 0.004, "n": 20, "mean_difference": difference, "speed_ratio": 1.0,
+                "speed_mismatch": False}
+
+    results = {
+        "plan": {"planners": ["aco_pso_fuzzy", "los"], "ablations": [], "eval_seeds": 20,
+                 "optimiser": {"methods": ["aco_pso"], "seeds": 2, "population": 4, "iterations": 2,
+                               "episodes": 1}},
+        "train": [{"name": "train"}], "evaluate": [{"name": "track", "task_kind": "target_following"}],
+        "settings": ["base"], "results": [], "optimiser_runs": [],
+        "comparisons": [comparison("target_band_frac", -0.01), comparison("target_distance_rmse_m", -0.2)],
+    }
+    report = report_markdown(results)
+    assert "| aco_pso_fuzzy | track | target_band_frac | los | -0.01 | 0.004 | worse | matched |" in report
+    assert "| aco_pso_fuzzy | track | target_distance_rmse_m | los | -0.2 | 0.004 | better | matched |" in report
+    assert "better than a baseline in 1 of 2 comparisons, worse in 1" in report
+    assert "| aco_pso_fuzzy | los | 0 | 0 | 1 (track) | 0 |" in report
+    assert "On track, target_distance_rmse_m: aco_pso_fuzzy is lower than los by 0.2" in report
