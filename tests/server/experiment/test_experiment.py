@@ -279,8 +279,9 @@ def test_the_report_compares_on_every_metric_of_a_task_not_the_first_alone() -> 
         "comparisons": [comparison("target_band_frac", -0.01), comparison("target_distance_rmse_m", -0.2)],
     }
     report = report_markdown(results)
-    assert "| aco_pso_fuzzy | track | target_band_frac | los | -0.01 | 0.004 | worse | matched |" in report
-    assert "| aco_pso_fuzzy | track | target_distance_rmse_m | los | -0.2 | 0.004 | better | matched |" in report
+    row = "| aco_pso_fuzzy | track | {} | los | {} | 0.004 | {} | matched |"
+    assert row.format("target_band_frac", "-0.01", "worse") in report
+    assert row.format("target_distance_rmse_m", "-0.2", "better") in report
     assert "better than a baseline in 1 of 2 comparisons, worse in 1" in report
     assert "| aco_pso_fuzzy | los | 0 | 0 | 1 (track) | 0 |" in report
     assert "On track, target_distance_rmse_m: aco_pso_fuzzy is lower than los by 0.2" in report
