@@ -142,6 +142,10 @@ class PlannerSettings(MissionModel):
         "each fix")
     target_uncertainty_sigma_m: Annotated[FiniteFloat, Field(
         ge=0.0, le=10.0, description="eq 7's sigma: the standard deviation of X, m per step")] = 0.02
+    echo_bearing: Literal["axis", "range_slope"] = Field(
+        "axis", description="where an obstacle's sonar echo is placed: on the beam's axis (axis), or on "
+        "the edge of the beam towards which the range falls from the ping before (range_slope: the "
+        "nearest echo of a surface seen obliquely comes from there; on the axis it lies in front of it)")
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
     guard: GuardSettings = GuardSettings()

@@ -58,6 +58,8 @@ from planner.echo_model import ECHO_UNLABELLED, HIT_TARGET
 from planner.echoes import (
     ECHO_NONE_LAST,
     confirm_echo,
+    echo_point,
+    forget_echo,
     perceive_echo,
     perceive_unlabelled,
     push_confirmed_point,
@@ -187,22 +189,27 @@ def _unlabelled_ping(cfg, veh, grid, grid_ok, ping, models, tp, s_n, s_e, axis, 
     confirmed = False
     target_like = (has_return and tracking
                    and may_be_target(cfg, veh.track, tp, echo_class, centre_n, centre_e, measured))
+    point_n = hit_n
+    point_e = hit_e
     if has_return and echo_class != ECHO_FOLLOWED and not target_like:
+        # where on the beam an obstacle's echo came from (on the axis, or at an edge: echo_point)
+        point_n, point_e = echo_point(cfg, veh.loop, tp, s_n, s_e, axis_n, axis_e, measured)
         grid_says = occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0],
-                                  cfg[L.C_CELL], hit_n, hit_e, cfg[L.C_OCC_BELIEF])
-        confirmed = confirm_echo(cfg, veh, grid_ok, tp, measured, hit_n, hit_e, grid_says)
+                                  cfg[L.C_CELL], point_n, point_e, cfg[L.C_OCC_BELIEF])
+        confirmed = confirm_echo(cfg, veh, grid_ok, tp, measured, point_n, point_e, grid_says)
     else:
         veh.loop[A_ECHO_PENDING] = ECHO_NONE_LAST  # no echo of this ping waits for the next
+        forget_echo(veh.loop)
     model, free_model = models  # with an echo; without one (free only as far as a wall is seen)
     fuse_ping(grid, model if has_return else free_model, int(ping_id), s_n, s_e, axis, axis_n, axis_e,
               measured if has_return else cfg[L.C_ECHO_FREE_REACH], has_return, echo_class != ECHO_FOLLOWED,
               ping.ray_starts, ping.cells, ping.masses)
     if tracking:
         beam = (s_n, s_e, axis_n, axis_e)
-        perceive_unlabelled(cfg, veh, grid, grid_ok, tp, ping_id, beam, measured, excess, has_return,
-                            echo_class if has_return else ECHO_NONE, kind == HIT_TARGET, confirmed)
-    elif confirmed:  # nothing to track: every echo is an obstacle's or a wall's, or false
-        push_confirmed_point(veh, grid_ok, tp, hit_n, hit_e)
+        perceive_unlabelled(cfg, veh, grid, tp, ping_id, beam, measured, excess, has_return,
+                            echo_class if has_return else ECHO_NONE, kind == HIT_TARGET)
+    if confirmed:  # an obstacle's or a wall's echo, or a false one, from where one echoed before
+        push_confirmed_point(veh, grid_ok, tp, point_n, point_e)
     if echo_class == ECHO_FOLLOWED:
         flags += PING_TRACKED
     return measured, flags, excess

@@ -59,7 +59,10 @@ C_CONSEQUENT_FORM, C_SPEED_INPUT = 97, 98
 C_WALL_INTEGRAL = 99
 # the target's uncertainty: 1 for eqs 7-8 as printed (TrackerParams.uncertainty_form), their X's sigma (m)
 C_UNCERTAINTY_FORM, C_UNCERTAINTY_SIGMA = 100, 101
-N_CONFIG = 102
+# 1 when an obstacle's echo is put on the edge of the beam towards which the range falls, 0 on the
+# beam's axis (PlannerConfig.echo_bearing; planner.echoes.echo_point)
+C_ECHO_BEARING = 102
+N_CONFIG = 103
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -20,13 +20,21 @@ from planner import association as A
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.echo_model import target_strength_from_echo
-from planner.jit import jit_phase
+from planner.jit import jit, jit_phase
 from planner.occupancy_grid import occupied_near
 from planner.perception import push_point
-from planner.state import A_ECHO_E, A_ECHO_N, A_ECHO_PENDING
+from planner.state import (
+    A_ECHO_E,
+    A_ECHO_N,
+    A_ECHO_PENDING,
+    A_LAST_ECHO_E,
+    A_LAST_ECHO_N,
+    A_LAST_ECHO_T,
+)
 
 __all__ = [
-    "perceive_echo", "perceive_unlabelled", "push_confirmed_point", "confirm_echo", "CONFIRM_REACH_CELLS",
+    "perceive_echo", "perceive_unlabelled", "push_confirmed_point", "confirm_echo", "echo_point",
+    "forget_echo", "CONFIRM_REACH_CELLS",
     "CONFIRM_GRAZING_RAD",
     "ECHO_NONE_LAST", "ECHO_WAITING", "ECHO_TAKEN",
 ]
@@ -37,8 +45,68 @@ __all__ = [
 # wall ahead of a slow full-circle sonar went unconfirmed and seemed to end)
 CONFIRM_REACH_CELLS = 2.0
 CONFIRM_GRAZING_RAD = math.radians(5.0)
+# echo_point: the last echo counts if it is at most this many ping periods old, on a bearing at
+# most this many head steps off; two ranges differ by at most the slope of a surface seen at 85
+# degrees (r tan(85 deg) per radian of bearing) to be taken for one surface
+LAST_ECHO_PINGS = 1.5
+NEIGHBOUR_STEPS = 1.5
+MAX_SLOPE = math.tan(math.radians(85.0))
 # loop[A_ECHO_PENDING]: no echo on the last ping; its echo waits for confirmation; it was taken
 ECHO_NONE_LAST, ECHO_WAITING, ECHO_TAKEN = 0.0, 1.0, 2.0
+
+
+@jit
+def echo_point(cfg, ax, t_s, s_n, s_e, axis_n, axis_e, range_m):
+    """Where an echo ``range_m`` off along the axis ``(axis_n, axis_e)`` of a ping from ``(s_n, s_e)``
+    at ``t_s`` came from: on the axis, or (``cfg[C_ECHO_BEARING]`` on) on the edge of the beam
+    towards which the range falls; then remembers the echo in the loop state ``ax``
+    (``A_LAST_ECHO_*``) for the next ping (``forget_echo`` for a ping without one).
+
+    A sonar reports the nearest echo over its beam's width ``2 beta``. From a surface seen at an
+    incidence ``theta > beta`` that is the edge of the beam nearer the surface's normal, where the
+    range is shortest (a surface is tangent to the arc of its return: Leonard & Durrant-Whyte 1992,
+    regions of constant depth); put on the axis, it lies ``r (cos(theta - beta) - cos(theta))``
+    in front of the surface, 0.08-0.5 m for a wall 4 m off seen 40-80 degrees off its normal, so
+    a wall line through such points runs in front of the wall and a vehicle holds off it by as
+    much. Which edge: the one towards the last ping's echo if that lies nearer the sensor than this
+    one (the head stepped towards the normal), else the other, when the last ping was the one
+    before on a neighbouring bearing and the two ranges differ by more than the range noise and by
+    no more than one surface at 85 degrees gives (else the echo stays on the axis). Near the normal
+    the two edges lie as near the surface as the axis does."""
+    hit_n = s_n + range_m * axis_n
+    hit_e = s_e + range_m * axis_e
+    last_n = ax[A_LAST_ECHO_N]
+    last_e = ax[A_LAST_ECHO_E]
+    last_t = ax[A_LAST_ECHO_T]
+    ax[A_LAST_ECHO_N] = hit_n
+    ax[A_LAST_ECHO_E] = hit_e
+    ax[A_LAST_ECHO_T] = t_s
+    if cfg[L.C_ECHO_BEARING] < 0.5 or not t_s - last_t <= LAST_ECHO_PINGS * cfg[L.C_PING_PERIOD]:
+        return hit_n, hit_e
+    # the last echo seen from here: its range, and its bearing off this axis (the turn from the
+    # axis towards it, positive from north towards east)
+    rel_n = last_n - s_n
+    rel_e = last_e - s_e
+    last_range = math.sqrt(rel_n * rel_n + rel_e * rel_e)
+    along = rel_n * axis_n + rel_e * axis_e
+    across = axis_n * rel_e - axis_e * rel_n
+    bearing_off = math.atan2(across, along)
+    step = cfg[L.C_HEAD_STEP]
+    drop = range_m - last_range  # > 0: the range fell towards the last echo's side
+    if (abs(bearing_off) > NEIGHBOUR_STEPS * step or abs(bearing_off) < 0.25 * step
+            or abs(drop) <= cfg[L.C_RANGE_NOISE]
+            or abs(drop) > min(range_m, last_range) * abs(bearing_off) * MAX_SLOPE):
+        return hit_n, hit_e
+    turn = math.copysign(cfg[L.C_HALF_BEAM], bearing_off if drop > 0.0 else -bearing_off)
+    c = math.cos(turn)
+    s = math.sin(turn)
+    return s_n + range_m * (axis_n * c - axis_e * s), s_e + range_m * (axis_n * s + axis_e * c)
+
+
+@jit
+def forget_echo(ax):
+    """A ping without an echo: the next one has none to compare with (``echo_point``)."""
+    ax[A_LAST_ECHO_T] = -math.inf
 
 
 @jit_phase
@@ -50,6 +118,8 @@ def perceive_echo(cfg, veh, grid, grid_ok, t_s, s_n, s_e, axis_n, axis_e, measur
     if not is_target and trk[T.T_BURST_K] > 0.0:
         # the beam has left the target (or something nearer hides it): the pass is one contact
         T.end_contact_burst(trk, t_s, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
+    if not has_return or is_target:
+        forget_echo(veh.loop)  # nothing here to tell the side of the next echo's beam by
     if not has_return:
         return
     if is_target:
@@ -59,8 +129,7 @@ def perceive_echo(cfg, veh, grid, grid_ok, t_s, s_n, s_e, axis_n, axis_e, measur
         if trk[T.T_BURST_K] * cfg[L.C_HEAD_STEP] >= T.BURST_MAX_SWEEP_RAD:
             T.end_contact_burst(trk, t_s, cfg[L.C_TRK_R], cfg[L.C_TRK_Q], cfg[L.C_TRK_GATE])
         return
-    hit_n = s_n + measured_m * axis_n
-    hit_e = s_e + measured_m * axis_e
+    hit_n, hit_e = echo_point(cfg, veh.loop, t_s, s_n, s_e, axis_n, axis_e, measured_m)
     if occupied_near(grid.occupied, grid.empty, cfg[L.C_GRID_N0], cfg[L.C_GRID_E0], cfg[L.C_CELL], hit_n,
                      hit_e, cfg[L.C_OCC_BELIEF]):
         pm = veh.point_meta
@@ -69,13 +138,13 @@ def perceive_echo(cfg, veh, grid, grid_ok, t_s, s_n, s_e, axis_n, axis_e, measur
 
 
 @jit_phase
-def perceive_unlabelled(cfg, veh, grid, grid_ok, t_s, ping_id, beam, measured_m, excess_db, has_return,
-                        echo_class, from_target, confirmed):
+def perceive_unlabelled(cfg, veh, grid, t_s, ping_id, beam, measured_m, excess_db, has_return, echo_class,
+                        from_target):
     """Feed an unlabelled echo of class ``echo_class`` (``planner.association.ECHO_*``) of a ping
     ``ping_id`` at ``t_s`` along ``beam = (s_n, s_e, axis_n, axis_e)`` (from where the vehicle
-    believes it is) at ``measured_m`` with ``excess_db`` to the bursts, the tracks and, if
-    ``confirmed`` (``push_confirmed_point``), the point buffer; ``from_target``, the truth, rides
-    along for the metrics only."""
+    believes it is) at ``measured_m`` with ``excess_db`` to the bursts and the tracks (an echo the
+    caller confirmed goes to the point buffer: ``push_confirmed_point``); ``from_target``, the
+    truth, rides along for the metrics only."""
     s_n, s_e, axis_n, axis_e = beam
     trk = veh.track
     followed = trk[T.FOLLOWED_BURST:T.FOLLOWED_BURST + T.N_BURST]
@@ -102,8 +171,6 @@ def perceive_unlabelled(cfg, veh, grid, grid_ok, t_s, ping_id, beam, measured_m,
         A.add_to_burst(candidates, t_s, c_n, c_e, strength, from_target, ping_id, measured_m)
         if candidates[A.B_K] * cfg[L.C_HEAD_STEP] >= T.BURST_MAX_SWEEP_RAD:
             A.end_candidate_burst(cfg, trk, grid, s_n, s_e)
-    if confirmed:
-        push_confirmed_point(veh, grid_ok, t_s, s_n + measured_m * axis_n, s_e + measured_m * axis_e)
 
 
 @jit_phase

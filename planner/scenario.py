@@ -24,7 +24,7 @@ from planner.vehicle import StartState, VehicleParams
 from planner.world import World
 
 __all__ = ["GridParams", "Route", "LosParams", "TrackerParams", "QLearningParams", "PlannerConfig",
-           "SimParams", "Scenario", "PLANNER_KINDS", "MAX_STEPS", "MAX_GRID_CELLS"]
+           "SimParams", "Scenario", "PLANNER_KINDS", "MAX_STEPS", "MAX_GRID_CELLS", "ECHO_BEARINGS"]
 
 MAX_STEPS = 200_000
 MAX_GRID_CELLS = 4_000_000
@@ -142,6 +142,9 @@ class QLearningParams:
     learning_rate: float = 0.05
 
 
+ECHO_BEARINGS = ("axis", "range_slope")
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Which planner flies and with what parameters."""
@@ -154,10 +157,15 @@ class PlannerConfig:
     tracker: TrackerParams = field(default_factory=TrackerParams)
     q_learning: QLearningParams = field(default_factory=QLearningParams)
     guard: GuardParams = field(default_factory=GuardParams)
+    # where an obstacle's echo is put: on the beam's axis, or on the edge of the beam towards which
+    # the range falls from one ping to the next (planner.echoes.echo_point)
+    echo_bearing: Literal["axis", "range_slope"] = "axis"
 
     def __post_init__(self) -> None:
         if self.kind not in PLANNER_KINDS:
             raise PlannerError(f"planner.kind must be one of {', '.join(PLANNER_KINDS)}")
+        if self.echo_bearing not in ECHO_BEARINGS:
+            raise PlannerError(f"planner.echo_bearing must be one of {', '.join(ECHO_BEARINGS)}")
 
     @property
     def is_fuzzy(self) -> bool:

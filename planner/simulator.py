@@ -49,6 +49,7 @@ from planner.state import (
     A_GUST_E,
     A_GUST_N,
     A_HEAD_DIR,
+    A_LAST_ECHO_T,
     A_N_PINGS,
     A_NEXT_PING,
     A_VG_E,
@@ -373,6 +374,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_LOS_SIGMA] = p.los.integral_gain
     cfg[L.C_LOS_LIMIT] = p.los.integral_limit_m
     cfg[L.C_WALL_INTEGRAL] = 1.0 if p.los.every_planner_on_wall else 0.0
+    cfg[L.C_ECHO_BEARING] = 1.0 if p.echo_bearing == "range_slope" else 0.0
     cfg[L.C_RANGE_GAIN] = 0.25
     cfg[L.C_TRK_Q] = p.tracker.accel_noise_mps2
     cfg[L.C_TRK_R] = p.tracker.measurement_noise_m
@@ -507,6 +509,7 @@ def _initial_state(scenario: Scenario, n_vehicles: int, n_rules: int) -> BatchSt
     loop = np.zeros((n_vehicles, N_LOOP))
     loop[:, A_HEAD_DIR] = 1.0
     loop[:, A_WALL_T] = -math.inf
+    loop[:, A_LAST_ECHO_T] = -math.inf
     loop[:, A_NEXT_PING] = 0.0
     loop[:, A_VG_N] = vstate[:, V_SPEED] * math.cos(start.yaw_rad)
     loop[:, A_VG_E] = vstate[:, V_SPEED] * math.sin(start.yaw_rad)

@@ -41,7 +41,7 @@ __all__ = [
     "A_GUST_N", "A_GUST_E", "A_HEAD", "A_HEAD_DIR", "A_NEXT_PING", "A_INTEGRAL", "A_WAYPOINT", "A_DONE",
     "A_DONE_STEP", "A_PING_ID", "A_VG_N", "A_VG_E", "A_N_PINGS", "A_WALL_N", "A_WALL_E", "A_WALL_NN",
     "A_WALL_NE", "A_WALL_T", "A_WALL_ROUNDING", "A_DETOUR_N", "A_DETOUR_E", "A_DETOUR_ON", "A_DETOUR_SIDE",
-    "A_ECHO_N", "A_ECHO_E", "A_ECHO_PENDING",
+    "A_ECHO_N", "A_LAST_ECHO_N", "A_LAST_ECHO_E", "A_LAST_ECHO_T", "A_ECHO_E", "A_ECHO_PENDING",
 ]
 
 # --- vehicle state: north, east (m), yaw (rad), surge speed (m/s), yaw rate (rad/s) ----------------
@@ -99,7 +99,10 @@ A_DETOUR_N, A_DETOUR_E, A_DETOUR_ON, A_DETOUR_SIDE = range(19, 23)
 # the last unlabelled echo not yet taken for an obstacle point (planner.echoes.confirm_echo): north,
 # east (m), 1 if it waits for the next ping to confirm it
 A_ECHO_N, A_ECHO_E, A_ECHO_PENDING = range(23, 26)
-N_LOOP = 26
+# the last ping's echo on its beam's axis, north, east (m), and its time (-inf: no echo), against
+# which the next one finds the side of its beam the echo came from (planner.echoes.echo_point)
+A_LAST_ECHO_N, A_LAST_ECHO_E, A_LAST_ECHO_T = range(26, 29)
+N_LOOP = 29
 
 # --- navigation: the estimated vehicle row (V_* layout), the row before the step, the current
 # estimate (m/s), the episode's AHRS bias (rad) and DVL scale error, the time of the next position

@@ -164,6 +164,13 @@ def test_planner_settings(minimal: dict[str, Any]) -> None:
     assert _compile(minimal).planner.apf.gamma_target_m == 12.5
     minimal["planner"]["apf"]["gamma_target_m"] = None
     assert _compile(minimal).planner.apf.gamma_target_m is None
+    assert _compile(minimal).planner.echo_bearing == "axis"  # the default
+    minimal["planner"]["echo_bearing"] = "range_slope"
+    assert _compile(minimal).planner.echo_bearing == "range_slope"
+    minimal["planner"]["echo_bearing"] = "sideways"
+    with pytest.raises(MissionError) as refused:
+        _compile(minimal)
+    assert [e["path"] for e in refused.value.errors] == ["planner.echo_bearing"]
 
 
 def test_overrides(minimal: dict[str, Any]) -> None:
