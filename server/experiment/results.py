@@ -14,6 +14,7 @@ family. A comparison flags mean speeds more than 5 % apart: accuracy may have be
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from collections import defaultdict
 from typing import Any
@@ -24,7 +25,7 @@ from server.analysis.comparison import SPEED_MISMATCH, headline_metrics
 from server.experiment.statistics import holm, mean_interval, paired_p_value
 from server.experiment.work import BASE, optimisation_units, settings, variants
 
-__all__ = ["experiment_results", "COMPARED_METRICS", "RESULTS_FORMAT"]
+__all__ = ["experiment_results", "row_rng", "COMPARED_METRICS", "RESULTS_FORMAT"]
 
 RESULTS_FORMAT = "auv-experiment-results/1"
 COMPARED_METRICS = {
@@ -76,7 +77,16 @@ def _in_plan_order(request: dict[str, Any], episodes: dict) -> list[tuple[tuple[
     )
 
 
-def _metric_rows(request: dict[str, Any], episodes: dict, rng: np.random.Generator) -> list[dict[str, Any]]:
+def row_rng(seed: int, *key: str) -> np.random.Generator:
+    """The bootstrap's generator for one results row: seeded by the experiment's ``seed`` and the
+    row's ``key`` (planner, mission, setting, metric) alone, so that a row's interval does not
+    depend on which other rows the plan has (a sweep added leaves the others where they were)."""
+    digest = hashlib.sha256("\x1f".join(key).encode()).digest()
+    return np.random.default_rng([seed, 1, int.from_bytes(digest[:8], "little")])
+
+
+def _metric_rows(request: dict[str, Any], episodes: dict) -> list[dict[str, Any]]:
+    seed = request["plan"]["seed"]
     rows = []
     for (index, variant, setting), by_rule_set in _in_plan_order(request, episodes):
         mission = request["evaluate"][index]
@@ -84,7 +94,7 @@ def _metric_rows(request: dict[str, Any], episodes: dict, rng: np.random.Generat
             units, _ = _values(by_rule_set, metric)
             if not units:
                 continue
-            mean, (low, high) = mean_interval(units, rng)
+            mean, (low, high) = mean_interval(units, row_rng(seed, variant, mission["name"], setting, metric))
             rows.append(
                 {
                     "planner": variant,
@@ -205,7 +215,6 @@ def _rounded(values: np.ndarray) -> list[float | None]:
 
 def experiment_results(request: dict[str, Any], state: dict[str, Any]) -> dict[str, Any]:
     """The whole ``results.json`` of a finished experiment."""
-    rng = np.random.default_rng([request["plan"]["seed"], 1])
     episodes = _episodes(state)
     return {
         "format": RESULTS_FORMAT,
@@ -218,7 +227,7 @@ def experiment_results(request: dict[str, Any], state: dict[str, Any]) -> dict[s
             for m in request["evaluate"]
         ],
         "settings": [label for label, _, _ in settings(request["plan"])],
-        "results": _metric_rows(request, episodes, rng),
+        "results": _metric_rows(request, episodes),
         "comparisons": _comparisons(request, episodes),
         "optimiser_runs": _optimiser_runs(request, state),
         "bands": _bands(request, episodes),

@@ -1,8 +1,9 @@
 """The statistics of an experiment: means with bootstrap intervals, paired tests, Holm's correction.
 
 - A mean's 95 % interval is scipy's bias-corrected and accelerated (BCa) bootstrap (Efron 1987) of
-  the mean, 9999 resamples drawn from the experiment's own ``numpy.random.Generator``; where every
-  value is the same (a count that is always 0) the interval is that value.
+  the mean, 9999 resamples drawn from a ``numpy.random.Generator`` of the row's own, seeded by the
+  experiment's seed and the row's key (``results.row_rng``: extending a plan moves no other row);
+  where every value is the same (a count that is always 0) the interval is that value.
 - Two planners on one mission are compared on paired episodes (the same evaluation seeds) by the
   two-sided Wilcoxon signed-rank test (``scipy.stats.wilcoxon``); None where it cannot be computed
   (fewer than 5 pairs, or no pair that differs).

@@ -285,3 +285,18 @@ def test_the_report_compares_on_every_metric_of_a_task_not_the_first_alone() -> 
     assert "better than a baseline in 1 of 2 comparisons, worse in 1" in report
     assert "| aco_pso_fuzzy | los | 0 | 0 | 1 (track) | 0 |" in report
     assert "On track, target_distance_rmse_m: aco_pso_fuzzy is lower than los by 0.2" in report
+
+
+def test_a_rows_interval_depends_on_its_values_its_key_and_the_seed_only() -> None:
+    """A plan extended by a sweep (more rows drawn before a row) leaves the row's interval as it was."""
+    from server.experiment.results import row_rng
+    from server.experiment.statistics import mean_interval
+
+    values = [0.31, 0.52, 0.40, 0.47, 0.35, 0.61, 0.44, 0.38]
+    key = ("los", "canal", "base", "wall_distance_rmse_m")
+    alone = mean_interval(values, row_rng(0, *key))
+    for other in (("carrot", "canal", "base", "wall_distance_rmse_m"), ("los", "canal", "sweep", "x")):
+        mean_interval(values, row_rng(0, *other))
+    assert mean_interval(values, row_rng(0, *key)) == alone
+    assert mean_interval(values, row_rng(1, *key))[1] != alone[1]  # another seed, other resamples
+    assert alone[0] == pytest.approx(np.mean(values)) and alone[1][0] < alone[0] < alone[1][1]
