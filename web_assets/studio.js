@@ -30,6 +30,7 @@ const FIELDS = [
   ["environment.current.velocity_mps.1", "current east m/s", "number", 0.05, null, "uniform"],
   ["planner.kind", "planner", "select:fixed_fuzzy,pso_fuzzy,aco_pso_fuzzy,apf,los,carrot"],
   ["navigation.model", "navigation", "select:ideal,dead_reckoning"],
+  ["planner.echo_bearing", "echo bearing", "select:axis,range_slope"],  // where on its beam an echo is put
   ["planner.guard.enabled", "collision guard", "checkbox:true"],  // checkbox:<default when unset>
   ["sim.max_time_s", "max time s", "number", 10],
   ["sim.dt_s", "time step s", "number", 0.05],
