@@ -90,17 +90,18 @@ def echo_point(cfg, ax, t_s, s_n, s_e, axis_n, axis_e, range_m):
     last_range = math.sqrt(rel_n * rel_n + rel_e * rel_e)
     along = rel_n * axis_n + rel_e * axis_e
     across = axis_n * rel_e - axis_e * rel_n
-    bearing_off = math.atan2(across, along)
+    bearing_off = math.atan2(across, along)  # rad
     step = cfg[L.C_HEAD_STEP]
-    drop = range_m - last_range  # > 0: the range fell towards the last echo's side
+    longer_m = range_m - last_range  # > 0: the range falls towards the last echo's side
     if (abs(bearing_off) > NEIGHBOUR_STEPS * step or abs(bearing_off) < 0.25 * step
-            or abs(drop) <= cfg[L.C_RANGE_NOISE]
-            or abs(drop) > min(range_m, last_range) * abs(bearing_off) * MAX_SLOPE):
+            or abs(longer_m) <= cfg[L.C_RANGE_NOISE]
+            or abs(longer_m) > min(range_m, last_range) * abs(bearing_off) * MAX_SLOPE):
         return hit_n, hit_e
-    turn = math.copysign(cfg[L.C_HALF_BEAM], bearing_off if drop > 0.0 else -bearing_off)
-    c = math.cos(turn)
-    s = math.sin(turn)
-    return s_n + range_m * (axis_n * c - axis_e * s), s_e + range_m * (axis_n * s + axis_e * c)
+    turn_rad = math.copysign(cfg[L.C_HALF_BEAM], bearing_off if longer_m > 0.0 else -bearing_off)
+    cos_turn = math.cos(turn_rad)
+    sin_turn = math.sin(turn_rad)
+    return (s_n + range_m * (axis_n * cos_turn - axis_e * sin_turn),
+            s_e + range_m * (axis_n * sin_turn + axis_e * cos_turn))
 
 
 @jit

@@ -41,7 +41,7 @@ __all__ = [
     "A_GUST_N", "A_GUST_E", "A_HEAD", "A_HEAD_DIR", "A_NEXT_PING", "A_INTEGRAL", "A_WAYPOINT", "A_DONE",
     "A_DONE_STEP", "A_PING_ID", "A_VG_N", "A_VG_E", "A_N_PINGS", "A_WALL_N", "A_WALL_E", "A_WALL_NN",
     "A_WALL_NE", "A_WALL_T", "A_WALL_ROUNDING", "A_DETOUR_N", "A_DETOUR_E", "A_DETOUR_ON", "A_DETOUR_SIDE",
-    "A_ECHO_N", "A_LAST_ECHO_N", "A_LAST_ECHO_E", "A_LAST_ECHO_T", "A_ECHO_E", "A_ECHO_PENDING",
+    "A_ECHO_N", "A_ECHO_E", "A_ECHO_PENDING", "A_LAST_ECHO_N", "A_LAST_ECHO_E", "A_LAST_ECHO_T",
 ]
 
 # --- vehicle state: north, east (m), yaw (rad), surge speed (m/s), yaw rate (rad/s) ----------------
