@@ -300,3 +300,24 @@ def test_a_rows_interval_depends_on_its_values_its_key_and_the_seed_only() -> No
     assert mean_interval(values, row_rng(0, *key)) == alone
     assert mean_interval(values, row_rng(1, *key))[1] != alone[1]  # another seed, other resamples
     assert alone[0] == pytest.approx(np.mean(values)) and alone[1][0] < alone[0] < alone[1][1]
+
+
+def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions() -> None:
+    """docs/experiments/paper: results.json was made by plan.json on the missions as they are now (a
+    mission edited, or the plan changed, without the experiment run again fails here)."""
+    from server.experiment.work import settings
+
+    paper = Path(__file__).resolve().parents[3] / "docs" / "experiments" / "paper"
+    request = load_plan(paper / "plan.json")
+    results = json.loads((paper / "results.json").read_text())
+    assert results["plan"] == request["plan"]
+    for part in ("train", "evaluate"):
+        assert [m["sha256"] for m in results[part]] == [m["sha256"] for m in request[part]], part
+    assert results["settings"] == [label for label, _, _ in settings(request["plan"])]
+    figures = sorted(p.name for p in (paper / "figures").iterdir())
+    assert figures == sorted(f"mission_{k}.png" for k in range(len(request["evaluate"])))
+    # the report is the one these results write (nothing edited by hand, nothing left stale)
+    from server.experiment.report import report_markdown
+
+    names = [f"figures/mission_{k}.png" for k in range(len(request["evaluate"]))]
+    assert (paper / "report.md").read_text() == report_markdown(results, names)
