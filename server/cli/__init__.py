@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="run the work on this dask.distributed scheduler (e.g. tcp://10.0.0.5:8786)")
     expt.add_argument("--chunk-s", type=float, default=30.0,
                       help="seconds of an optimisation between checkpoints")
+    expt.add_argument("--reuse", type=Path, default=None, metavar="DIR",
+                      help="take the pieces another experiment's folder finished the same way (a plan "
+                           "extended by a sweep, a planner or a mission flies only what is new)")
     expt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     bench = sub.add_parser("bench", help="closed-loop vehicle-steps/s of the full pipeline on a mission")
     bench.add_argument("mission", nargs="?", help="mission JSON file (default: the canal example)")

@@ -3,7 +3,8 @@ cores (or a Dask cluster) and write ``results.json``, ``report.md`` and the figu
 
 The work is checkpointed in ``DIR/checkpoint.json`` after every piece: run the same command again
 after an interruption and it goes on where it stopped (a different plan in the same folder is
-refused).
+refused). ``--reuse DIR`` takes the pieces another experiment's folder finished the same way, flown
+by the same code (``server.experiment.reuse``): a plan extended flies only what is new.
 """
 
 from __future__ import annotations
@@ -19,10 +20,11 @@ from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
-from server.experiment.driver import drive_experiment
+from server.experiment.driver import drive_experiment, new_state
 from server.experiment.plan import load_plan
 from server.experiment.report import report_markdown, write_figures
 from server.experiment.results import experiment_results
+from server.experiment.reuse import code_fingerprint, reuse_finished
 from server.jobs.executors import ExecutorError, close_executor, make_executor
 from server.settings import Settings
 
@@ -50,6 +52,25 @@ def _checkpoint(out: Path, digest: str) -> bytes | None:
     return json.dumps(saved["state"]).encode()
 
 
+def _reused(request: dict[str, Any], checkpoint: bytes | None, folder: Path) -> tuple[bytes, int]:
+    """``checkpoint`` with the pieces the experiment in ``folder`` finished the same way (see
+    ``server.experiment.reuse``), and how many were taken; ValueError if they cannot be."""
+    path = folder / CHECKPOINT
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--reuse: cannot read {path}: {exc}") from None
+    if not isinstance(saved, dict) or "request" not in saved or "code" not in saved:
+        raise ValueError(f"--reuse: {path} does not say which plan and code made it (written by an "
+                         "older version): its pieces cannot be checked, fly them again")
+    if saved["code"] != code_fingerprint():
+        raise ValueError(f"--reuse: {path} was flown by other code than this: its pieces may differ, "
+                         "fly them again")
+    state = new_state(checkpoint)
+    taken = reuse_finished(request, state, saved["request"], saved["state"])
+    return json.dumps(state, allow_nan=False).encode(), taken
+
+
 def run_experiment_command(args: argparse.Namespace) -> int:
     """The command (exit 0, or 2 with a message for a bad plan or folder)."""
     request = load_plan(Path(args.plan))
@@ -58,6 +79,10 @@ def run_experiment_command(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     try:
         checkpoint = _checkpoint(out, digest)
+        if args.reuse is not None:
+            checkpoint, taken = _reused(request, checkpoint, args.reuse)
+            if not args.quiet:
+                sys.stderr.write(f"auv-studio: {taken} finished piece(s) taken from {args.reuse}\n")
     except ValueError as exc:
         sys.stderr.write(f"auv-studio: {exc}\n")
         return 2
@@ -111,8 +136,12 @@ async def _drive(
 
     shown = [-1]
 
+    code = code_fingerprint()
+
     def save(progress: dict[str, Any], blob: bytes) -> bool:
-        text = json.dumps({"plan_sha256": digest, "state": json.loads(blob)})
+        # the plan and the code with the state: another plan can take its pieces (--reuse)
+        saved = {"plan_sha256": digest, "code": code, "request": request, "state": json.loads(blob)}
+        text = json.dumps(saved)
         _write_atomic(out / CHECKPOINT, text)
         done, total = progress["evaluations_done"], max(progress["evaluations_total"], 1)
         tenth = 10 * done // total

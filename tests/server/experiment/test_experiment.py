@@ -321,3 +321,34 @@ def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions() -> Non
 
     names = [f"figures/mission_{k}.png" for k in range(len(request["evaluate"]))]
     assert (paper / "report.md").read_text() == report_markdown(results, names)
+
+
+def test_an_extended_plan_takes_the_pieces_it_shares_and_gets_a_fresh_runs_results(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A plan grown by a sweep (its evaluation missions listed the other way round) takes every
+    piece of the plan before it from that one's folder (``--reuse``), flies the rest, and ends with
+    the results a fresh run of it gives; a folder flown by other code is refused with a line."""
+    from server.experiment.reuse import piece_signatures
+
+    first = _write_plan(tmp_path / "first")
+    grown = _write_plan(tmp_path / "grown", evaluate=["narrow.json", "bend.json"],
+                        sweeps={"sonar.range_noise_m": [0.3]})
+    flags = ["--workers", "2", "--quiet"]
+    assert main(["experiment", str(first), "--out", str(tmp_path / "a"), *flags]) == 0
+    before, after = piece_signatures(load_plan(first)), piece_signatures(load_plan(grown))
+    shared = set(before.values()) & set(after.values())
+    assert main(["experiment", str(grown), "--out", str(tmp_path / "b"), "--reuse", str(tmp_path / "a"),
+                 "--workers", "2"]) == 0
+    assert f"{len(shared)} finished piece(s) taken" in capsys.readouterr().err
+    assert len(shared) == len(before) < len(after)  # every piece of the first plan, and more
+    assert main(["experiment", str(grown), "--out", str(tmp_path / "fresh"), *flags]) == 0
+    reused = json.loads((tmp_path / "b" / "results.json").read_text())
+    fresh = json.loads((tmp_path / "fresh" / "results.json").read_text())
+    assert _without_clock(reused) == _without_clock(fresh)
+    assert any(r["setting"] == 'sonar.range_noise_m=0.3' for r in reused["results"])
+    # flown by other code: its pieces may differ
+    saved = json.loads((tmp_path / "a" / "checkpoint.json").read_text())
+    (tmp_path / "a" / "checkpoint.json").write_text(json.dumps({**saved, "code": "0" * 64}))
+    capsys.readouterr()
+    assert main(["experiment", str(grown), "--out", str(tmp_path / "c"), "--reuse", str(tmp_path / "a")]) == 2
+    assert "other code" in capsys.readouterr().err
