@@ -32,7 +32,9 @@ def experiment_progress(request: dict[str, Any], state: dict[str, Any]) -> dict[
     opts = optimisation_units(request)
     evals = evaluation_units(request)
     total = sum(u["evaluations_total"] for u in opts) + sum(len(u["seeds"]) for u in evals)
-    done = sum(state["opt_flown"].get(u["key"], 0) for u in opts)
+    # a finished optimisation counts whole (one taken from another experiment has flown nothing here)
+    done = sum(u["evaluations_total"] if u["key"] in state["done"] else state["opt_flown"].get(u["key"], 0)
+               for u in opts)
     done += sum(len(u["seeds"]) for u in evals if u["key"] in state["done"])
     return {
         "evaluations_done": done,

@@ -340,6 +340,10 @@ def test_an_extended_plan_takes_the_pieces_it_shares_and_gets_a_fresh_runs_resul
     assert main(["experiment", str(grown), "--out", str(tmp_path / "b"), "--reuse", str(tmp_path / "a"),
                  "--workers", "2"]) == 0
     assert f"{len(shared)} finished piece(s) taken" in capsys.readouterr().err
+    # the progress counts the pieces taken as done
+    saved_b = json.loads((tmp_path / "b" / "checkpoint.json").read_text())
+    progress = experiment_progress(load_plan(grown), saved_b["state"])
+    assert progress["evaluations_done"] == progress["evaluations_total"]
     assert len(shared) == len(before) < len(after)  # every piece of the first plan, and more
     assert main(["experiment", str(grown), "--out", str(tmp_path / "fresh"), *flags]) == 0
     reused = json.loads((tmp_path / "b" / "results.json").read_text())
