@@ -448,8 +448,10 @@ class Store:
         request_sha256: str,
         idempotency_key: str | None,
         title: str = "",
+        checkpoint: bytes | None = None,
     ) -> tuple[dict[str, Any], bool]:
-        """A new queued job, or (with an idempotency key seen before) the job made then and False."""
+        """A new queued job, or (with an idempotency key seen before) the job made then and False;
+        ``checkpoint``: where it starts from (an experiment with pieces taken from another)."""
         now = utc_now()
         row = {
             "id": new_id("j"),
@@ -460,6 +462,7 @@ class Store:
             "progress": _dumps(progress),
             "request_sha256": request_sha256,
             "idempotency_key": idempotency_key,
+            "checkpoint": checkpoint,
             "created_at": now,
             "updated_at": now,
         }
@@ -474,8 +477,9 @@ class Store:
                     return existing, False
             db.execute(
                 "INSERT INTO jobs (id, kind, title, request, status, progress, request_sha256, "
-                "idempotency_key, created_at, updated_at) VALUES (:id, :kind, :title, :request, :status, "
-                ":progress, :request_sha256, :idempotency_key, :created_at, :updated_at)",
+                "idempotency_key, checkpoint, created_at, updated_at) VALUES (:id, :kind, :title, "
+                ":request, :status, :progress, :request_sha256, :idempotency_key, :checkpoint, :created_at, "
+                ":updated_at)",
                 row,
             )
         job = self.job(str(row["id"]))

@@ -323,6 +323,10 @@ class ExperimentJobRequest(StrictBody):
 
     kind: Literal["experiment"]
     plan: ExperimentPlanBody
+    reuse: Id | None = Field(None, description="an earlier experiment job's id: the pieces it finished that "
+                                               "this plan flies the same way (same missions, planner, "
+                                               "setting, seeds, budget, and the same code) are taken, not "
+                                               "flown again (the CLI's --reuse)")
 
 
 JobRequest = Annotated[OptimizeJobRequest | SweepJobRequest | ExperimentJobRequest,

@@ -24,7 +24,7 @@ from server.experiment.driver import drive_experiment, new_state
 from server.experiment.plan import load_plan
 from server.experiment.report import report_markdown, write_figures
 from server.experiment.results import experiment_results
-from server.experiment.reuse import code_fingerprint, reuse_finished
+from server.experiment.reuse import code_fingerprint, take_pieces
 from server.jobs.executors import ExecutorError, close_executor, make_executor
 from server.settings import Settings
 
@@ -60,14 +60,13 @@ def _reused(request: dict[str, Any], checkpoint: bytes | None, folder: Path) -> 
         saved = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise ValueError(f"--reuse: cannot read {path}: {exc}") from None
-    if not isinstance(saved, dict) or "request" not in saved or "code" not in saved:
-        raise ValueError(f"--reuse: {path} does not say which plan and code made it (written by an "
-                         "older version): its pieces cannot be checked, fly them again")
-    if saved["code"] != code_fingerprint():
-        raise ValueError(f"--reuse: {path} was flown by other code than this: its pieces may differ, "
-                         "fly them again")
+    if not isinstance(saved, dict):
+        raise ValueError(f"--reuse: {path} is not an experiment's checkpoint")
     state = new_state(checkpoint)
-    taken = reuse_finished(request, state, saved["request"], saved["state"])
+    try:
+        taken = take_pieces(request, state, saved.get("request"), saved.get("state"), saved.get("code"))
+    except ValueError as exc:
+        raise ValueError(f"--reuse: {path} {exc}") from None
     return json.dumps(state, allow_nan=False).encode(), taken
 
 

@@ -111,11 +111,16 @@ async def drive_experiment(
     checkpoint: bytes | None = None,
     chunk_s: float = 30.0,
     save_every_s: float = SAVE_EVERY_S,
+    code: str | None = None,
 ) -> dict[str, Any] | None:
     """Fly what ``checkpoint`` has not; the finished state (``state["done"]``: every piece's outcome)
     or None when ``save`` says the experiment was cancelled. The checkpoint is saved at most every
-    ``save_every_s`` (it grows with the episodes: tens of MB at paper scale) and at the end."""
+    ``save_every_s`` (it grows with the episodes: tens of MB at paper scale) and at the end. ``code``,
+    the fingerprint of the code flying it (``server.experiment.reuse.code_fingerprint``), goes into
+    the state as ``state["code"]``: another experiment can then take its pieces."""
     state = new_state(checkpoint)
+    if code is not None:
+        state["code"] = code
     last_save = time.monotonic()
     opts = [u for u in optimisation_units(request) if u["key"] not in state["done"]]
     evals = [u for u in evaluation_units(request) if u["key"] not in state["done"]]

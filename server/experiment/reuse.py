@@ -18,7 +18,7 @@ from typing import Any
 
 from server.experiment.work import evaluation_units, optimisation_units
 
-__all__ = ["code_fingerprint", "piece_signatures", "reuse_finished"]
+__all__ = ["code_fingerprint", "piece_signatures", "reuse_finished", "take_pieces"]
 
 ROOT = Path(__file__).resolve().parents[2]
 # the sources an outcome depends on: the planner, the missions' compile step, the metrics and the
@@ -75,3 +75,16 @@ def reuse_finished(request: dict[str, Any], state: dict[str, Any], old_request: 
         state["done"][key] = outcome
         copied += 1
     return copied
+
+
+def take_pieces(request: dict[str, Any], state: dict[str, Any], old_request: Any, old_state: Any,
+                old_code: Any) -> int:
+    """``reuse_finished`` after checking that the other experiment says which plan made it and was
+    flown by this code (``old_code``, its ``code_fingerprint``); ValueError (a sentence about the other
+    experiment's pieces) if it does not or was not."""
+    if not isinstance(old_request, dict) or not isinstance(old_state, dict) or not isinstance(old_code, str):
+        raise ValueError("does not say which plan and code made it (written by an older version): its pieces "
+                         "cannot be checked, fly them again")
+    if old_code != code_fingerprint():
+        raise ValueError("was flown by other code than this: its pieces may differ, fly them again")
+    return reuse_finished(request, state, old_request, old_state)

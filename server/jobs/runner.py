@@ -42,6 +42,7 @@ from server.analysis.comparison import headline_metrics, summarise_planners
 from server.experiment.driver import drive_experiment, experiment_progress
 from server.experiment.report import report_markdown
 from server.experiment.results import experiment_results
+from server.experiment.reuse import code_fingerprint
 from server.jobs.executors import close_executor
 from server.jobs.tasks import fly_run, fly_sweep_batch, optimise_chunk
 from server.settings import Settings
@@ -387,8 +388,10 @@ class JobRunner:
         def save(progress: dict[str, Any], blob: bytes) -> bool:
             return self.store.save_checkpoint(job_id, progress, blob)
 
+        # the code's fingerprint in the checkpoint: a later job can take this one's pieces ("reuse")
+        code = await asyncio.to_thread(code_fingerprint)
         state = await drive_experiment(request, self._submit, save, workers=self.settings.workers,
-                                       checkpoint=checkpoint, chunk_s=self.settings.chunk_s)
+                                       checkpoint=checkpoint, chunk_s=self.settings.chunk_s, code=code)
         if state is None:
             return  # cancelled meanwhile
         results = experiment_results(request, state)

@@ -45,6 +45,7 @@ from server.api.routes.runs import run_record
 from server.compile_state import waiting_note
 from server.experiment.driver import experiment_progress, new_state
 from server.experiment.plan import PlanError, PlanMission, experiment_request, mission_entry
+from server.experiment.reuse import take_pieces
 from server.experiment.work import planned_episodes
 from server.jobs.runner import sweep_progress
 from server.store import ACTIVE_STATUSES, Status
@@ -76,9 +77,11 @@ def job_title(request: dict[str, Any]) -> str:
     """A job in a line: what it flies, on which missions, how much."""
     if request["kind"] == "experiment":
         plan = request["plan"]
+        reused = request.get("reused")
         return (f"experiment: {', '.join(plan['planners'])} on {len(request['evaluate'])} missions, "
                 f"trained on {len(request['train'])}; {plan['optimiser']['seeds']} optimiser seeds, "
-                f"{plan['eval_seeds']} evaluation seeds")
+                f"{plan['eval_seeds']} evaluation seeds"
+                + (f"; {reused['pieces']} finished pieces taken from job {reused['job']}" if reused else ""))
     if request["kind"] == "optimize":
         names = ", ".join([request["mission_name"], *(f"+{len(request['also_missions'])} more"
                                                      for _ in request["also_missions"][:1])])
@@ -186,7 +189,8 @@ def _sweep(studio: Studio, body: SweepJobRequest) -> tuple[dict[str, Any], dict[
     return request, sweep_progress(request, {})
 
 
-def _experiment(studio: Studio, body: ExperimentJobRequest) -> tuple[dict[str, Any], dict[str, Any]]:
+def _experiment(studio: Studio,
+                body: ExperimentJobRequest) -> tuple[dict[str, Any], dict[str, Any], bytes | None]:
     sides: dict[str, list[PlanMission]] = {"train": [], "evaluate": []}
     for side in sides:
         for index, item in enumerate(getattr(body.plan, side)):
@@ -203,7 +207,26 @@ def _experiment(studio: Studio, body: ExperimentJobRequest) -> tuple[dict[str, A
     if episodes > MAX_EXPERIMENT_EPISODES:
         raise problem("body", "plan", f"the plan flies {episodes} episodes; at most "
                                       f"{MAX_EXPERIMENT_EPISODES} in one job")
-    return request, experiment_progress(request, new_state(None))
+    state = new_state(None)
+    if body.reuse is None:
+        return request, experiment_progress(request, state), None
+    request["reused"] = {"job": body.reuse, "pieces": _take_pieces(studio, body.reuse, request, state)}
+    return request, experiment_progress(request, state), json.dumps(state, allow_nan=False).encode()
+
+
+def _take_pieces(studio: Studio, job_id: str, request: dict[str, Any], state: dict[str, Any]) -> int:
+    """Copy into ``state`` the pieces experiment job ``job_id`` finished that ``request`` flies the
+    same way (``server.experiment.reuse``); how many. 422 at ``reuse`` when they cannot be taken."""
+    work = studio.store.job_work(job_id)
+    if work is None or work["kind"] != "experiment":
+        raise problem("body", "reuse", f"no experiment job {job_id}")
+    if work["checkpoint"] is None:
+        raise problem("body", "reuse", f"job {job_id} has finished no piece yet")
+    old_state = json.loads(work["checkpoint"])
+    try:
+        return take_pieces(request, state, work["request"], old_state, old_state.get("code"))
+    except ValueError as exc:
+        raise problem("body", "reuse", f"job {job_id} {exc}") from None
 
 
 IdempotencyKey = Annotated[
@@ -233,14 +256,15 @@ async def submit_job(
     refuse_if_busy(studio)
     refuse_if_full(studio, "jobs")
     # the missions' checks (A*, compile) run off the event loop
+    checkpoint = None  # an experiment's pieces taken from another job ("reuse")
     if isinstance(body, OptimizeJobRequest):
         request, progress = await asyncio.to_thread(_optimisation, studio, body)
     elif isinstance(body, ExperimentJobRequest):
-        request, progress = await asyncio.to_thread(_experiment, studio, body)
+        request, progress, checkpoint = await asyncio.to_thread(_experiment, studio, body)
     else:
         request, progress = await asyncio.to_thread(_sweep, studio, body)
     row, created = studio.store.insert_job(
-        body.kind, request, progress, digest, idempotency_key, job_title(request)
+        body.kind, request, progress, digest, idempotency_key, job_title(request), checkpoint
     )
     if not created:
         return _replayed(row, digest, response)

@@ -231,6 +231,50 @@ def test_an_experiment_job_over_the_api(clients: Clients, tmp_path: Path) -> Non
     assert {r["planner"] for r in result["results"]} == {"fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"}
 
 
+def test_an_experiment_job_takes_the_pieces_an_earlier_job_finished(clients: Clients, tmp_path: Path) -> None:
+    """``reuse``: a job of a plan grown by a sweep starts with every piece of the earlier job's plan
+    done (its progress and title say so), flies only the sweep, and reports the earlier job's rows
+    as they were; an unknown job, or one flown by other code, is refused at ``reuse``."""
+    from server.experiment.reuse import piece_signatures
+
+    client = clients.open()
+    _write_plan(tmp_path, ablations=[])
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    plan["train"] = [json.loads((tmp_path / "train.json").read_text())]
+    plan["evaluate"] = [json.loads((tmp_path / "bend.json").read_text())]
+    first = client.post("/api/jobs", json={"kind": "experiment", "plan": plan})
+    assert first.status_code == 202, first.text
+    first_job = wait_until_over(client, f"/api/jobs/{first.json()['id']}", timeout_s=300.0)
+    assert first_job["status"] == "succeeded", first_job["error"]
+    grown = {**plan, "sweeps": {"sonar.range_noise_m": [0.3]}}
+    unknown = client.post("/api/jobs", json={"kind": "experiment", "plan": grown, "reuse": "j_nothing"})
+    assert unknown.status_code == 422 and unknown.json()["detail"][0]["path"] == "reuse", unknown.text
+
+    second = client.post("/api/jobs", json={"kind": "experiment", "plan": grown, "reuse": first_job["id"]})
+    assert second.status_code == 202, second.text
+    shared = first_job["progress"]["evaluations_total"]
+    assert second.json()["progress"]["evaluations_done"] == shared  # taken, not flown
+    assert second.json()["progress"]["evaluations_total"] > shared
+    store = client.app.state.studio.store  # type: ignore[attr-defined]
+    pieces = len(piece_signatures(store.job_work(first_job["id"])["request"]))
+    assert f"{pieces} finished pieces taken from job {first_job['id']}" in second.json()["title"]
+    second_job = wait_until_over(client, f"/api/jobs/{second.json()['id']}", timeout_s=300.0)
+    assert second_job["status"] == "succeeded", second_job["error"]
+    rows = second_job["result"]["results"]
+    for row in first_job["result"]["results"]:  # a row's interval depends on its own values alone
+        assert row in rows
+    assert any(r["setting"] == "sonar.range_noise_m=0.3" for r in rows)
+
+    # flown by other code: its pieces may differ
+    state = json.loads(store.job_work(first_job["id"])["checkpoint"])
+    with store.transaction() as db:
+        db.execute("UPDATE jobs SET checkpoint = ? WHERE id = ?",
+                   (json.dumps({**state, "code": "0" * 64}).encode(), first_job["id"]))
+    other = client.post("/api/jobs", json={"kind": "experiment", "plan": grown, "reuse": first_job["id"]})
+    assert other.status_code == 422, other.text
+    assert other.json()["detail"][0]["path"] == "reuse" and "other code" in other.json()["detail"][0]["message"]
+
+
 @pytest.mark.parametrize(("metric", "a", "difference", "p_holm", "verdict"), [
     ("wall_distance_rmse_m", "aco_pso_fuzzy", -0.1, 0.01, "better"),  # a - b < 0: a smaller error
     ("wall_distance_rmse_m", "carrot", -0.1, 0.01, "worse"),  # the baseline's error is smaller
