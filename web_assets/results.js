@@ -216,6 +216,12 @@ function jobActions(job) {
       td.append(save);
     }
   }
+  if (job.kind === "experiment") {
+    const extend = labelled("button", "Extend");
+    extend.title = "a new experiment from this one's plan, taking the pieces it finished";
+    extend.onclick = () => { $("jobs").close(); openExperiment(job); };
+    td.append(extend);
+  }
   if (job.status === "succeeded" && job.kind === "optimize" && job.result && job.result.rules_id) {
     const use = labelled("button", "Use rules");
     use.onclick = () => { $("rules").value = job.result.rules_id; $("jobs").close(); say(`rules ${job.result.rules_id} chosen`); };

@@ -706,6 +706,7 @@ window.studioChart = chart;  // the browser tests read chart.project()
 
 function wire() {
   wireResults();
+  wireExperiment();
   $("import-file").onchange = importFile;
   $("mission-filter").oninput = showSaved;
   $("import-current").onchange = importCurrent;

@@ -48,3 +48,61 @@ def test_a_finished_experiment_gives_its_report_and_results(service: Service, br
     assert json.loads(files["results.json"]) == {k: v for k, v in job["result"].items() if k != "report_md"}
     assert "## The paper's planner against the baselines" in files["report.md"]
     assert errors == []
+
+
+def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: Service,
+                                                                      browser: Browser) -> None:
+    """The experiment form sends a plan over saved missions; a refused one shows the problem's path;
+    "Extend" on the finished job opens its plan again, and the job sent from there (one sweep more)
+    takes the first one's finished pieces and flies only the sweep."""
+    ids = {}
+    for name, centreline in (("form-train", [(0.0, 0.0), (50.0, 0.0)]),
+                             ("form-eval", [(0.0, 0.0), (35.0, 0.0), (35.0, 30.0)])):
+        stored = service.http.post("/api/missions", json=_canal(name, centreline))
+        assert stored.status_code == 201, stored.text
+        ids[name] = stored.json()["id"]
+    page = browser.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"http://127.0.0.1:{service.port}/")
+    page.wait_for_selector(f"#missions li[data-mission-id={json.dumps(ids['form-eval'])}]")
+    page.click("#experiment-open")
+    page.select_option("#exp-train", [ids["form-train"]])
+    page.select_option("#exp-evaluate", [ids["form-train"]])  # the same mission on both sides
+    for box in page.query_selector_all("#exp-planners input"):
+        box.set_checked(box.get_attribute("value") in ("fixed_fuzzy", "aco_pso_fuzzy", "carrot"))
+    for field, value in (("#exp-opt-seeds", "2"), ("#exp-population", "4"), ("#exp-iterations", "1"),
+                         ("#exp-episodes", "1"), ("#exp-eval-seeds", "4")):
+        page.fill(field, value)
+    page.click("#exp-submit")
+    page.wait_for_function("document.querySelector('#exp-status').textContent.includes('evaluate[0]')")
+    page.select_option("#exp-evaluate", [ids["form-eval"]])
+    page.click("#exp-submit")
+    page.wait_for_selector("#jobs[open]")
+    jobs = service.http.get("/api/jobs").json()["items"]
+    assert len(jobs) == 1 and jobs[0]["kind"] == "experiment"
+    first = service.wait_until_over(f"/api/jobs/{jobs[0]['id']}")
+    assert first["status"] == "succeeded", first["error"]
+    assert first["result"]["plan"]["planners"] == ["fixed_fuzzy", "aco_pso_fuzzy", "carrot"]
+    assert first["result"]["plan"]["optimiser"]["population"] == 4
+    assert [m["name"] for m in first["result"]["evaluate"]] == ["form-eval"]
+
+    row = f"#jobs-table tr[data-job-id={json.dumps(first['id'])}][data-status=succeeded]"
+    page.wait_for_selector(row)
+    page.click(f"{row} button:text-is('Extend')")
+    page.wait_for_selector("#experiment[open]")
+    assert page.input_value("#exp-reuse") == first["id"]
+    assert page.input_value("#exp-population") == "4"
+    chosen = page.eval_on_selector_all("#exp-evaluate option:checked", "os => os.map(o => o.value)")
+    assert chosen == [ids["form-eval"]]
+    page.fill("#exp-sweeps", "sonar.range_noise_m = 0.3")
+    page.click("#exp-submit")
+    page.wait_for_selector("#jobs[open]")
+    second_id = next(j["id"] for j in service.http.get("/api/jobs").json()["items"] if j["id"] != first["id"])
+    second = service.wait_until_over(f"/api/jobs/{second_id}")
+    assert second["status"] == "succeeded", second["error"]
+    assert f"taken from job {first['id']}" in second["title"]
+    assert second["result"]["plan"]["sweeps"] == {"sonar.range_noise_m": [0.3]}
+    for result_row in first["result"]["results"]:  # the pieces taken: the same rows
+        assert result_row in second["result"]["results"]
+    assert errors == []

@@ -272,7 +272,8 @@ def test_an_experiment_job_takes_the_pieces_an_earlier_job_finished(clients: Cli
                    (json.dumps({**state, "code": "0" * 64}).encode(), first_job["id"]))
     other = client.post("/api/jobs", json={"kind": "experiment", "plan": grown, "reuse": first_job["id"]})
     assert other.status_code == 422, other.text
-    assert other.json()["detail"][0]["path"] == "reuse" and "other code" in other.json()["detail"][0]["message"]
+    problem = other.json()["detail"][0]
+    assert problem["path"] == "reuse" and "other code" in problem["message"]
 
 
 @pytest.mark.parametrize(("metric", "a", "difference", "p_holm", "verdict"), [
