@@ -25,7 +25,7 @@ from server.experiment.plan import load_plan
 from server.experiment.report import report_markdown, write_figures
 from server.experiment.results import experiment_results
 from server.experiment.reuse import code_fingerprint, take_pieces
-from server.jobs.executors import ExecutorError, close_executor, make_executor
+from server.jobs.executors import CoreShare, ExecutorError, close_executor, make_executor
 from server.settings import Settings
 
 __all__ = ["run_experiment_command"]
@@ -98,7 +98,7 @@ def run_experiment_command(args: argparse.Namespace) -> int:
     if checkpoint is not None and not args.quiet:
         sys.stderr.write(f"auv-studio: going on from {out / CHECKPOINT}\n")
     try:
-        state = asyncio.run(_drive(request, executor, out, digest, args, checkpoint))
+        state = asyncio.run(_drive(request, executor, CoreShare(settings), out, digest, args, checkpoint))
     finally:
         close_executor(executor)
     assert state is not None
@@ -123,6 +123,7 @@ def run_experiment_command(args: argparse.Namespace) -> int:
 async def _drive(
     request: dict[str, Any],
     executor: Executor,
+    cores: CoreShare,
     out: Path,
     digest: str,
     args: argparse.Namespace,
@@ -131,7 +132,7 @@ async def _drive(
     loop = asyncio.get_running_loop()
 
     async def submit(fn: Any, *fn_args: Any) -> Any:
-        return await asyncio.wrap_future(executor.submit(fn, *fn_args), loop=loop)
+        return await asyncio.wrap_future(cores.submit(executor, fn, *fn_args), loop=loop)
 
     shown = [-1]
 

@@ -12,13 +12,47 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import Executor, ProcessPoolExecutor
+import threading
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
 
-from server.jobs.tasks import prepare_worker
+from server.jobs.tasks import prepare_worker, with_threads
 from server.settings import Settings
 
-__all__ = ["make_executor", "ExecutorError", "close_executor"]
+__all__ = ["make_executor", "ExecutorError", "close_executor", "CoreShare"]
+
+
+class CoreShare:
+    """Submits work to a local pool with this machine's cores shared between the tasks it runs at
+    once: each task's kernels get ``cores // tasks`` threads (at least one), so that two workers do
+    not each run a thread per core (see ``server.jobs.tasks.with_threads``). Work for a Dask cluster
+    goes as it is: its workers' cores are their own."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.local = settings.executor == "local"
+        self.workers = settings.workers
+        self.cores = len(os.sched_getaffinity(0))
+        self.running = 0
+        self._lock = threading.Lock()
+
+    def submit(self, executor: Executor, fn: Callable[..., Any], *args: Any) -> Future[Any]:
+        if not self.local:
+            return executor.submit(fn, *args)
+        with self._lock:
+            self.running += 1
+            threads = max(1, self.cores // min(self.running, self.workers))
+        try:
+            future = executor.submit(with_threads, threads, fn, *args)
+        except BaseException:
+            self._done()
+            raise
+        future.add_done_callback(self._done)
+        return future
+
+    def _done(self, _: object = None) -> None:
+        with self._lock:
+            self.running -= 1
 
 
 class ExecutorError(RuntimeError):

@@ -43,7 +43,7 @@ from server.experiment.driver import drive_experiment, experiment_progress
 from server.experiment.report import report_markdown
 from server.experiment.results import experiment_results
 from server.experiment.reuse import code_fingerprint
-from server.jobs.executors import close_executor
+from server.jobs.executors import CoreShare, close_executor
 from server.jobs.tasks import fly_run, fly_sweep_batch, optimise_chunk
 from server.settings import Settings
 from server.store import Store
@@ -131,6 +131,7 @@ class JobRunner:
         self._factory = executor_factory
         self._owns_executor = executor is None
         self.executor: Executor | None = executor
+        self._cores = CoreShare(settings)  # the tasks running at once share the machine's cores
         self._drivers: dict[str, asyncio.Task[None]] = {}
         self._wake = asyncio.Event()
         self._loop_task: asyncio.Task[None] | None = None
@@ -254,12 +255,12 @@ class JobRunner:
         executor = self.executor
         assert executor is not None
         try:
-            future = executor.submit(fn, *args)
+            future = self._cores.submit(executor, fn, *args)
         except BrokenProcessPool:
             self._replace_executor(executor)
             assert self.executor is not None
             executor = self.executor
-            future = executor.submit(fn, *args)
+            future = self._cores.submit(executor, fn, *args)
         if when_done is not None:
             future.add_done_callback(lambda _: when_done())
         try:

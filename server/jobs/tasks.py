@@ -46,6 +46,7 @@ from server.live.replay import GRID_EVERY_STEPS, GridRecorder, encode_replay
 
 __all__ = [
     "prepare_worker",
+    "with_threads",
     "fly_run",
     "fly_scenario",
     "run_scenario",
@@ -79,6 +80,17 @@ def prepare_worker(nice_increment: int, service_pid: int) -> None:
         os._exit(0)
 
     threading.Thread(target=watch, name="auv-studio-service-watch", daemon=True).start()
+
+
+def with_threads(threads: int, fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` with numba's parallel kernels on at most ``threads`` threads of this worker
+    (``server.jobs.executors.CoreShare``: two workers each flying a batch on both cores of a 2-core
+    machine flew 192k vehicle-steps/s between them, on one core each 201-218k). The vehicles of a
+    batch are independent: the outcome is the same on any number of threads."""
+    import numba
+
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+    return fn(*args)
 
 
 def _alive(pid: int) -> bool:
