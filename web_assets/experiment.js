@@ -1,8 +1,10 @@
 "use strict";
 // The experiment form: an auv-experiment/1 plan over saved missions (train on some, evaluate on
 // others), sent as a job (POST /api/jobs {"kind": "experiment"}); "Extend" on an experiment job opens
-// the form with that job's plan and takes its finished pieces ("reuse"). Uses studio.js's api, $, S,
-// say and labelled, and results.js's showJobs and problemText.
+// the form with that job's plan and takes its finished pieces ("reuse"); "Figures" draws a finished
+// job's figures (auv-studio experiment's figures/, from the result's bands), each to export as PNG or
+// SVG. Uses studio.js's api, $, S, say and labelled, results.js's showJobs and problemText, plot.js's
+// drawPlot and svg_canvas.js's exportFigure.
 
 const EXPERIMENT_PLANNERS = ["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "aco_pso_fuzzy+fql", "apf", "los",
                              "carrot", "fixed_fuzzy+fql", "pso_fuzzy+fql"];
@@ -99,7 +101,49 @@ async function submitExperiment() {
   $("jobs").showModal();
 }
 
+function figureCanvas(bands, key, yTitle, stem) {  // one panel: each planner's median and 10-90 % band
+  const canvas = document.createElement("canvas");
+  canvas.width = 720; canvas.height = 230; canvas.dataset.series = key;
+  const series = bands.filter((b) => b[key]).map((b) => ({ x: b.t_s, y: b[key].p50, lo: b[key].p10, hi: b[key].p90,
+                                                           label: b.planner }));
+  drawPlot(canvas, series, { xTitle: "time (s)", yTitle });
+  const exports = document.createElement("span");
+  exports.className = "fig-export";
+  for (const format of ["png", "svg"]) {
+    const button = labelled("button", format.toUpperCase());
+    button.type = "button"; button.dataset.format = format;
+    button.title = `save this figure as ${format.toUpperCase()}`;
+    button.onclick = () => exportFigure(canvas, stem, format, (ctx) => drawPlot(
+      { getContext: () => ctx, width: canvas.width, height: canvas.height, dataset: {} }, ...canvas.lastPlot),
+      canvas.width, canvas.height);
+    exports.append(button);
+  }
+  const box = document.createElement("div");
+  box.append(exports, canvas);
+  return box;
+}
+
+function showExperimentFigures(job) {  // per evaluation mission: distance and heading against time
+  const result = job.result;
+  const sections = [];
+  result.evaluate.forEach((mission, k) => {
+    const bands = result.bands.filter((b) => b.mission === mission.name);
+    if (!bands.length) { return; }
+    const section = document.createElement("section");
+    section.dataset.mission = String(k);
+    const target = mission.task_kind === "wall_following" ? "wall" : "target";
+    section.append(labelled("h3", `${mission.name}: median and 10-90 % over episodes`),
+                   figureCanvas(bands, "distance_m", `distance to the ${target} (m)`, `${mission.name}-distance`),
+                   figureCanvas(bands, "heading_deg", "heading (deg, unwrapped)", `${mission.name}-heading`));
+    sections.push(section);
+  });
+  $("exp-figures-body").replaceChildren(...sections);
+  $("exp-figures-title").textContent = `Figures of ${job.id}`;
+  $("experiment-figures").showModal();
+}
+
 function wireExperiment() {
+  $("exp-figures-close").onclick = () => $("experiment-figures").close();
   $("experiment-open").onclick = () => openExperiment(null);
   $("exp-submit").onclick = submitExperiment;
   $("exp-close").onclick = () => $("experiment").close();

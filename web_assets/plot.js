@@ -1,6 +1,6 @@
 "use strict";
-// Line plots on a <canvas>: drawPlot(canvas, series, options). series: [{x: [...], y: [...], colour, label}].
-// Nulls break a line. options: {cursor: x, band: [lo, hi], xTitle, yTitle}. Labels make a legend right of the
+// Line plots on a <canvas>: drawPlot(canvas, series, options). series: [{x: [...], y: [...], colour, label,
+// lo, hi}]: lo and hi (optional) shade the series' band in its colour. Nulls break a line. options: {cursor: x, band: [lo, hi], xTitle, yTitle}. Labels make a legend right of the
 // plot. canvas.dataset.points says how many points were drawn (tests read it).
 
 const PLOT_COLOURS = ["#e8590c", "#1c7ed6", "#2f9e44", "#ae3ec9", "#f08c00", "#5c7cfa"];
@@ -30,6 +30,9 @@ function drawPlot(canvas, series, options = {}) {
   let xs = [], ys = [];
   for (const s of series) {
     s.x.forEach((x, i) => { if (s.y[i] !== null && Number.isFinite(s.y[i])) { xs.push(x); ys.push(s.y[i]); } });
+    for (const edge of [s.lo, s.hi]) {
+      if (edge) { edge.forEach((v) => { if (v !== null && Number.isFinite(v)) { ys.push(v); } }); }
+    }
   }
   if (options.band) { ys.push(options.band[0], options.band[1]); }
   canvas.dataset.points = String(xs.length);
@@ -56,6 +59,9 @@ function drawPlot(canvas, series, options = {}) {
     ctx.fillRect(left, py(options.band[1]), w - left - right, py(options.band[0]) - py(options.band[1]));
   }
   series.forEach((s, k) => {
+    if (s.lo && s.hi) { shadeBand(ctx, s, s.colour || PLOT_COLOURS[k % PLOT_COLOURS.length], px, py); }
+  });
+  series.forEach((s, k) => {
     ctx.strokeStyle = s.colour || PLOT_COLOURS[k % PLOT_COLOURS.length]; ctx.lineWidth = 1.4;
     ctx.beginPath();
     let pen = false;
@@ -74,4 +80,22 @@ function drawPlot(canvas, series, options = {}) {
     ctx.strokeStyle = "#143c64"; ctx.beginPath(); ctx.moveTo(px(options.cursor), top);
     ctx.lineTo(px(options.cursor), h - bottom); ctx.stroke();
   }
+}
+
+function shadeBand(ctx, s, colour, px, py) {  // between s.lo and s.hi, a polygon per run of known values
+  let run = [];
+  const flush = () => {
+    if (run.length > 1) {
+      ctx.beginPath();
+      run.forEach((i, j) => { if (j === 0) { ctx.moveTo(px(s.x[i]), py(s.hi[i])); } else { ctx.lineTo(px(s.x[i]), py(s.hi[i])); } });
+      for (let j = run.length - 1; j >= 0; j--) { ctx.lineTo(px(s.x[run[j]]), py(s.lo[run[j]])); }
+      ctx.closePath(); ctx.fillStyle = colour; ctx.globalAlpha = 0.18; ctx.fill(); ctx.globalAlpha = 1;
+    }
+    run = [];
+  };
+  s.x.forEach((_, i) => {
+    const known = [s.lo[i], s.hi[i]].every((v) => v !== null && Number.isFinite(v));
+    if (known) { run.push(i); } else { flush(); }
+  });
+  flush();
 }

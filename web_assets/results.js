@@ -206,6 +206,10 @@ function jobActions(job) {
   if (job.status === "succeeded" && job.kind === "experiment" && job.result) {
     // an experiment's report and results, as auv-studio experiment writes them
     const { report_md: report, ...results } = job.result;
+    const figures = labelled("button", "Figures");
+    figures.title = "distance and heading against time per mission: median and 10-90 % band over episodes";
+    figures.onclick = () => { $("jobs").close(); showExperimentFigures(job); };
+    td.append(figures);
     for (const [name, text, type] of [["report.md", report, "text/markdown"],
                                       ["results.json", JSON.stringify(results, null, 1), "application/json"]]) {
       const save = labelled("button", name);

@@ -47,6 +47,27 @@ def test_a_finished_experiment_gives_its_report_and_results(service: Service, br
     assert files["report.md"] == job["result"]["report_md"]
     assert json.loads(files["results.json"]) == {k: v for k, v in job["result"].items() if k != "report_md"}
     assert "## The paper's planner against the baselines" in files["report.md"]
+
+    # the figures: per evaluation mission, every planner's median of the result's bands drawn
+    page.click(f"{row} button:text-is('Figures')")
+    page.wait_for_selector("#experiment-figures[open]")
+    result = job["result"]
+    for k, mission in enumerate(result["evaluate"]):
+        bands = [b for b in result["bands"] if b["mission"] == mission["name"]]
+        assert {b["planner"] for b in bands} == {"fixed_fuzzy", "aco_pso_fuzzy", "carrot"}
+        for key in ("distance_m", "heading_deg"):
+            known = sum(v is not None for b in bands for v in b[key]["p50"])
+            canvas = f"#exp-figures-body section[data-mission='{k}'] canvas[data-series={key}]"
+            assert page.get_attribute(canvas, "data-points") == str(known) and known > 0
+    with page.expect_download() as info:
+        page.click("#exp-figures-body section[data-mission='0'] button[data-format=png] >> nth=0")
+    assert info.value.suggested_filename == "eval-bend-distance.png"
+    assert Path(info.value.path()).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with page.expect_download() as info:
+        page.click("#exp-figures-body section[data-mission='0'] button[data-format=svg] >> nth=1")
+    assert info.value.suggested_filename == "eval-bend-heading.svg"
+    svg = Path(info.value.path()).read_text()
+    assert svg.startswith("<svg") and svg.count("fill-opacity") >= 3  # a shaded band per planner
     assert errors == []
 
 
