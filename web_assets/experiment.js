@@ -51,6 +51,8 @@ function showPlan(plan) {  // the form set to a plan (a job's result), or to the
     $(id).value = String(plan ? plan.optimiser[key] : fallback);
   }
   $("exp-eval-seeds").value = String(plan ? plan.eval_seeds : 20);
+  $("exp-seed").value = String(plan ? plan.seed : 0);  // a piece's outcome depends on it: kept to extend
+  $("exp-pso-constants").value = plan && plan.optimiser.pso_constants ? plan.optimiser.pso_constants : "";
   const sweeps = plan ? Object.entries(plan.sweeps) : [];
   $("exp-sweeps").value = sweeps.map(([path, values]) => `${path} = ${values.join(", ")}`).join("\n");
 }
@@ -81,11 +83,13 @@ function parseSweeps(text) {  // "sonar.range_m = 50, 100" a line -> {"sonar.ran
 function planOfForm() {
   const optimiser = { methods: checkedIn("exp-methods") };
   for (const [id, [key]] of Object.entries(EXPERIMENT_NUMBERS)) { optimiser[key] = Number($(id).value); }
+  if ($("exp-pso-constants").value) { optimiser.pso_constants = $("exp-pso-constants").value; }
   return { format: "auv-experiment/1",
            train: [...$("exp-train").selectedOptions].map((o) => o.value),
            evaluate: [...$("exp-evaluate").selectedOptions].map((o) => o.value),
            planners: checkedIn("exp-planners"), optimiser, eval_seeds: Number($("exp-eval-seeds").value),
-           ablations: checkedIn("exp-ablations"), sweeps: parseSweeps($("exp-sweeps").value) };
+           ablations: checkedIn("exp-ablations"), sweeps: parseSweeps($("exp-sweeps").value),
+           seed: Number($("exp-seed").value) };
 }
 
 async function submitExperiment() {

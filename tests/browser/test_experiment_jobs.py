@@ -93,7 +93,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     for box in page.query_selector_all("#exp-planners input"):
         box.set_checked(box.get_attribute("value") in ("fixed_fuzzy", "aco_pso_fuzzy", "carrot"))
     for field, value in (("#exp-opt-seeds", "2"), ("#exp-population", "4"), ("#exp-iterations", "1"),
-                         ("#exp-episodes", "1"), ("#exp-eval-seeds", "4")):
+                         ("#exp-episodes", "1"), ("#exp-eval-seeds", "4"), ("#exp-seed", "7")):
         page.fill(field, value)
     page.click("#exp-submit")
     page.wait_for_function("document.querySelector('#exp-status').textContent.includes('evaluate[0]')")
@@ -105,7 +105,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     first = service.wait_until_over(f"/api/jobs/{jobs[0]['id']}")
     assert first["status"] == "succeeded", first["error"]
     assert first["result"]["plan"]["planners"] == ["fixed_fuzzy", "aco_pso_fuzzy", "carrot"]
-    assert first["result"]["plan"]["optimiser"]["population"] == 4
+    assert first["result"]["plan"]["optimiser"]["population"] == 4 and first["result"]["plan"]["seed"] == 7
     assert [m["name"] for m in first["result"]["evaluate"]] == ["form-eval"]
 
     row = f"#jobs-table tr[data-job-id={json.dumps(first['id'])}][data-status=succeeded]"
@@ -114,6 +114,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     page.wait_for_selector("#experiment[open]")
     assert page.input_value("#exp-reuse") == first["id"]
     assert page.input_value("#exp-population") == "4"
+    assert page.input_value("#exp-seed") == "7"  # a piece's outcome depends on it
     chosen = page.eval_on_selector_all("#exp-evaluate option:checked", "os => os.map(o => o.value)")
     assert chosen == [ids["form-eval"]]
     page.fill("#exp-sweeps", "sonar.range_noise_m = 0.3")
