@@ -25,11 +25,22 @@ function checkboxes(holder, names, checked) {  // a labelled checkbox per name (
 
 function checkedIn(holder) { return [...$(holder).querySelectorAll("input:checked")].map((b) => b.value); }
 
-function fillMissionLists(train, evaluate) {  // every saved mission, the named ones chosen
-  for (const [id, chosen] of [["exp-train", train], ["exp-evaluate", evaluate]]) {
+function savedIds(entries) {  // the saved missions a result's missions were: by id, else by name
+  const saved = S.saved || [];
+  return entries.flatMap((entry) => {
+    const same = saved.find((m) => entry.mission_id && m.id === entry.mission_id);
+    if (same) { return [same.id]; }
+    const named = saved.find((m) => m.name === entry.name && m.task_kind === entry.task_kind);
+    return named ? [named.id] : [];
+  });
+}
+
+function fillMissionLists(train, evaluate) {  // every saved mission, those of a result chosen
+  for (const [id, entries] of [["exp-train", train], ["exp-evaluate", evaluate]]) {
+    const chosen = savedIds(entries);
     $(id).replaceChildren(...(S.saved || []).map((m) => {
       const option = new Option(`${m.name} (${m.task_kind})`, m.id);
-      option.selected = chosen.includes(m.name);
+      option.selected = chosen.includes(m.id);
       return option;
     }));
   }
@@ -59,7 +70,7 @@ function showPlan(plan) {  // the form set to a plan (a job's result), or to the
 
 async function openExperiment(job) {  // job: an experiment job to extend (its plan, its pieces), or none
   const result = job && job.result;
-  fillMissionLists(result ? result.train.map((m) => m.name) : [], result ? result.evaluate.map((m) => m.name) : []);
+  fillMissionLists(result ? result.train : [], result ? result.evaluate : []);
   showPlan(result ? result.plan : null);
   await fillReuse(job ? job.id : "");
   $("exp-status").textContent = "";

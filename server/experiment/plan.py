@@ -127,6 +127,7 @@ class PlanMission(BaseModel):
     task_kind: str
     text: str
     source: str  # where it came from (a path, a stored id, "inline")
+    mission_id: str | None = None  # the stored mission's id (a plan sent to the API naming one)
 
 
 def planner_kind(name: str) -> str:
@@ -134,8 +135,9 @@ def planner_kind(name: str) -> str:
     return name.removesuffix("+fql")
 
 
-def mission_entry(mission: Mission, source: str) -> PlanMission:
+def mission_entry(mission: Mission, source: str, mission_id: str | None = None) -> PlanMission:
     return PlanMission(
+        mission_id=mission_id,
         name=mission.name,
         sha256=mission_sha256(mission),
         task_kind=mission.task.kind,

@@ -213,19 +213,23 @@ def _rounded(values: np.ndarray) -> list[float | None]:
     return [None if not np.isfinite(v) else round(float(v), 3) for v in values]
 
 
+def _mission_row(m: dict[str, Any]) -> dict[str, Any]:
+    """A plan mission as the results name it; with the stored mission's id where the plan named one
+    (the studio's "Extend" picks the same saved missions by it: names need not be unique)."""
+    row = {"name": m["name"], "sha256": m["sha256"], "task_kind": m["task_kind"]}
+    if m.get("mission_id"):
+        row["mission_id"] = m["mission_id"]
+    return row
+
+
 def experiment_results(request: dict[str, Any], state: dict[str, Any]) -> dict[str, Any]:
     """The whole ``results.json`` of a finished experiment."""
     episodes = _episodes(state)
     return {
         "format": RESULTS_FORMAT,
         "plan": request["plan"],
-        "train": [
-            {"name": m["name"], "sha256": m["sha256"], "task_kind": m["task_kind"]} for m in request["train"]
-        ],
-        "evaluate": [
-            {"name": m["name"], "sha256": m["sha256"], "task_kind": m["task_kind"]}
-            for m in request["evaluate"]
-        ],
+        "train": [_mission_row(m) for m in request["train"]],
+        "evaluate": [_mission_row(m) for m in request["evaluate"]],
         "settings": [label for label, _, _ in settings(request["plan"])],
         "results": _metric_rows(request, episodes),
         "comparisons": _comparisons(request, episodes),

@@ -75,13 +75,17 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
                                                                       browser: Browser) -> None:
     """The experiment form sends a plan over saved missions; a refused one shows the problem's path;
     "Extend" on the finished job opens its plan again, and the job sent from there (one sweep more)
-    takes the first one's finished pieces and flies only the sweep."""
+    takes the first one's finished pieces and flies only the sweep, over the saved missions the first
+    one flew (not another of the same name)."""
     ids = {}
     for name, centreline in (("form-train", [(0.0, 0.0), (50.0, 0.0)]),
                              ("form-eval", [(0.0, 0.0), (35.0, 0.0), (35.0, 30.0)])):
         stored = service.http.post("/api/missions", json=_canal(name, centreline))
         assert stored.status_code == 201, stored.text
         ids[name] = stored.json()["id"]
+    # another saved mission of the same name: "Extend" must pick the one the job flew, by its id
+    other = service.http.post("/api/missions", json=_canal("form-eval", [(0.0, 0.0), (40.0, 0.0)]))
+    assert other.status_code == 201, other.text
     page = browser.new_page(viewport={"width": 1600, "height": 1000}, bypass_csp=True)
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -106,7 +110,8 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert first["status"] == "succeeded", first["error"]
     assert first["result"]["plan"]["planners"] == ["fixed_fuzzy", "aco_pso_fuzzy", "carrot"]
     assert first["result"]["plan"]["optimiser"]["population"] == 4 and first["result"]["plan"]["seed"] == 7
-    assert [m["name"] for m in first["result"]["evaluate"]] == ["form-eval"]
+    flown = [(m["name"], m["mission_id"]) for m in first["result"]["evaluate"]]
+    assert flown == [("form-eval", ids["form-eval"])]
 
     row = f"#jobs-table tr[data-job-id={json.dumps(first['id'])}][data-status=succeeded]"
     page.wait_for_selector(row)

@@ -197,7 +197,7 @@ def _experiment(studio: Studio,
             ref = resolve_mission(studio.store, item if isinstance(item, str) else None,
                                   item if isinstance(item, Mission) else None, f"plan.{side}[{index}]")
             check_compiles(ref, "fixed_fuzzy")
-            sides[side].append(mission_entry(ref.mission, ref.mission_id or "inline"))
+            sides[side].append(mission_entry(ref.mission, ref.mission_id or "inline", ref.mission_id))
     try:
         request = experiment_request(body.plan, sides["train"], sides["evaluate"])
     except PlanError as exc:

@@ -229,6 +229,8 @@ def test_an_experiment_job_over_the_api(clients: Clients, tmp_path: Path) -> Non
     result = job["result"]
     assert result["report_md"].startswith("# Experiment report")
     assert {r["planner"] for r in result["results"]} == {"fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"}
+    # a stored mission is named by its id too (names need not be unique); an inline one has none
+    assert result["train"][0]["mission_id"] == stored and "mission_id" not in result["evaluate"][0]
 
 
 def test_an_experiment_job_takes_the_pieces_an_earlier_job_finished(clients: Clients, tmp_path: Path) -> None:
