@@ -184,8 +184,9 @@ def _add_new(new: argparse.ArgumentParser) -> None:
     builders = new.add_subparsers(dest="builder", required=True)
     canal = builders.add_parser("canal", formatter_class=_Help,
                                 help="follow one bank of a canal given by its centreline and width")
-    canal.add_argument("--centreline", required=True, type=_points, metavar="N,E N,E ...",
-                       help="the canal's centreline in metres (north,east pairs), in the order of travel")
+    canal.add_argument("--centreline", required=True, type=_points, nargs="+", metavar="N,E",
+                       help="the canal's centreline in metres (north,east pairs, as separate words or "
+                            "one quoted string), in the order of travel")
     canal.add_argument("--width", type=float, default=D.CANAL_WIDTH_M, help="bank to bank, m")
     canal.add_argument("--side", choices=("port", "starboard"), default=D.CANAL_WALL_SIDE,
                        help="the bank to follow")

@@ -131,7 +131,8 @@ def _new(args: argparse.Namespace) -> int:
         given["current_mps"] = args.current[0] if len(args.current) == 1 else args.current
     try:
         if args.builder == "canal":
-            mission = build_canal(CanalSpec(centreline_m=args.centreline, width_m=args.width,
+            centreline = [point for words in args.centreline for point in words]  # "0,0 9,0" or 0,0 9,0
+            mission = build_canal(CanalSpec(centreline_m=centreline, width_m=args.width,
                                             wall_side=args.side, wall_distance_m=args.distance,
                                             cruise_speed_mps=args.speed, **given))  # type: ignore[arg-type]
         else:

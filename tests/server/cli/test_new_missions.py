@@ -29,6 +29,17 @@ def test_new_canal_writes_a_mission_that_validates_and_runs(tmp_path: Path,
     assert json.loads(capsys.readouterr().out)["metrics"]["collisions"] == 0
 
 
+def test_new_canal_takes_the_centreline_as_words_or_one_string(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--centreline 0,0 150,0 250,60`` (as the help's ``N,E [N,E ...]`` reads) is the same canal as
+    the quoted ``--centreline "0,0 150,0 250,60"``."""
+    made = []
+    for centreline in (["0,0", "150,0", "250,60"], ["0,0 150,0", "250,60"], ["0,0 150,0 250,60"]):
+        assert main(["new", "canal", "--centreline", *centreline, "--width", "18"]) == 0
+        made.append(load_mission(capsys.readouterr().out))
+    assert made[0] == made[1] == made[2] == build_canal(
+        CanalSpec(centreline_m=[(0, 0), (150, 0), (250, 60)], width_m=18.0))
+
+
 def test_new_target_prints_its_mission(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["new", "target", "--speed", "0.8", "--turn-rate", "-1.5", "--duration", "60"]) == 0
     made = load_mission(capsys.readouterr().out)
