@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import Field, ValidationError
 
 from missions.errors import MissionError, validation_errors
-from missions.limits import MAX_TRAINING_MISSIONS
+from missions.limits import MAX_CLEARANCE_MARGIN_M, MAX_TRAINING_MISSIONS
 from missions.loading import parse_mission_source
 from missions.planner_settings import InlineRules
 from missions.schema import Mission
@@ -62,6 +62,10 @@ class Provenance(MissionModel):
     pso_constants: Literal["standard", "paper"] | None = Field(
         None, description="the particles' eq 15 constants (pso, aco_pso; absent in rule sets made before "
                           "the choice: standard)")
+    clearance_margin_m: Annotated[float, Field(
+        ge=0.0, le=MAX_CLEARANCE_MARGIN_M, allow_inf_nan=False,
+        description="the fitness's clearance term: its margin beyond the safety radius, m (None: the paper's "
+                    "fitness)")] | None = None
     tune: Literal["all", "open_water", "cautious"] = Field("all",
                                                            description="which rule parameters were optimised")
     also_trained_on: Annotated[list[TrainingMission], Field(max_length=MAX_TRAINING_MISSIONS - 1,

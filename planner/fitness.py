@@ -23,6 +23,14 @@ one-sided penalty, beside the slowness term's pull towards cruise, the rules tra
 15-18 % faster than every baseline on the canals they were evaluated on, and less accurately).
 Reports flag pairs whose mean speeds differ by the same 5 %.
 
+Clearance (an option, off by default, so the paper's fitness above stands as frozen): with a
+margin ``m``, an episode whose hull came nearer than ``m`` beyond the safety radius to a wall or an
+obstacle pays ``CLEARANCE_WEIGHT`` (10) per metre short: ``10 max(0, r_safety + m - min_clearance)``.
+A contact is all or nothing, and a candidate flown on one seed that happens to pass a boat by a
+hand's breadth pays nothing for it; the margin makes the near miss cost too (docs/experiments.md,
+"Obstacles": rules tuned without it passed the training canal's boats closer than the hand-written
+rules and touched boats elsewhere).
+
 A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
 candidate of a run meets the same seeds).
 """
@@ -33,7 +41,8 @@ from typing import Any
 
 from planner.tasks import TargetFollowingTask, Task, WallFollowingTask
 
-__all__ = ["episode_fitness", "speed_mismatch", "SPEED_TOLERANCE", "SPEED_MATCH_WEIGHT"]
+__all__ = ["episode_fitness", "speed_mismatch", "clearance_shortfall", "SPEED_TOLERANCE",
+           "SPEED_MATCH_WEIGHT", "CLEARANCE_WEIGHT"]
 
 COLLISION_PENALTY = 50.0
 MISSED_GOAL_PENALTY = 20.0
@@ -41,6 +50,7 @@ NO_SIGNAL_ERROR_M = 20.0
 SLOWNESS_WEIGHT = 5.0
 SPEED_TOLERANCE = 0.05  # as the comparisons' speed flag (server.analysis.comparison.SPEED_MISMATCH)
 SPEED_MATCH_WEIGHT = 50.0
+CLEARANCE_WEIGHT = 10.0  # per metre the hull came nearer than the margin (the clearance option)
 
 
 def _value(metrics: dict[str, Any], key: str, missing: float) -> float:
@@ -58,17 +68,31 @@ def speed_mismatch(mean_speed_mps: float | None, asked_speed_mps: float | None) 
     return max(0.0, abs(float(mean_speed_mps) / asked_speed_mps - 1.0) - SPEED_TOLERANCE)
 
 
+def clearance_shortfall(min_clearance_m: float | None, safety_radius_m: float, margin_m: float) -> float:
+    """How much nearer than ``margin_m`` beyond the safety radius the hull came to a wall or an
+    obstacle, m (0 with no clearance measured: nothing in the world)."""
+    if min_clearance_m is None:
+        return 0.0
+    return max(0.0, safety_radius_m + margin_m - float(min_clearance_m))
+
+
 def episode_fitness(task: Task, metrics: dict[str, Any], cruise_speed_mps: float,
-                    asked_speed_mps: float | None = None) -> float:
+                    asked_speed_mps: float | None = None, *,
+                    clearance: tuple[float, float] | None = None) -> float:
     """Fitness of one episode (lower is better); see the module docstring for the formulas.
     ``asked_speed_mps``: the speed the mission asks for on this episode (None: the slowness term
-    against cruise instead of the speed match)."""
+    against cruise instead of the speed match); ``clearance``: ``(safety radius, margin)`` in m for
+    the clearance term (None: none, the paper's fitness)."""
     if asked_speed_mps is None:
         # the slowness term; none on a target (the range law sets a follower's speed)
         slow = SLOWNESS_WEIGHT * _slowness(metrics, cruise_speed_mps)
-        return _task_fitness(task, metrics, 0.0 if isinstance(task, TargetFollowingTask) else slow)
-    return _task_fitness(task, metrics, SPEED_MATCH_WEIGHT * speed_mismatch(metrics.get("mean_speed_mps"),
-                                                                            asked_speed_mps))
+        value = _task_fitness(task, metrics, 0.0 if isinstance(task, TargetFollowingTask) else slow)
+    else:
+        mismatch = speed_mismatch(metrics.get("mean_speed_mps"), asked_speed_mps)
+        value = _task_fitness(task, metrics, SPEED_MATCH_WEIGHT * mismatch)
+    if clearance is not None:
+        value += CLEARANCE_WEIGHT * clearance_shortfall(metrics.get("min_clearance_m"), *clearance)
+    return value
 
 
 def _slowness(metrics: dict[str, Any], cruise_speed_mps: float) -> float:

@@ -31,19 +31,23 @@ __all__ = ["rule_cost", "optimise_rules", "optimiser_params", "training_seeds", 
 PLANNER_OF_METHOD = {"aco_pso": "aco_pso_fuzzy", "pso": "pso_fuzzy", "aco": "aco_pso_fuzzy"}
 
 
-def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding,
-              seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+Cost = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding, seeds: Sequence[int],
+              clearance_margin_m: float | None = None) -> Cost:
     """The vectorised fitness of rule vectors on one scenario, or, over several of one task kind
     (rules that must serve them all; each is flown as its own batch, on every seed), the mean of
     each mission's fitness relative to the hand-written rules' (``encoding.template``) on it, on the
     same seeds: 1 is as good as the hand-written rules everywhere. Missions differ in how hard they
-    are; a plain mean lets the hardest one's larger errors decide the training."""
+    are; a plain mean lets the hardest one's larger errors decide the training. ``clearance_margin_m``
+    adds ``planner.fitness``'s clearance term with that margin (None: the paper's fitness)."""
     group = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
     if not group:
         raise PlannerError("rule optimisation needs at least one mission")
     if len({type(s.task) for s in group}) > 1:
         raise PlannerError("rules are optimised over missions of one task kind")
-    costs = [_scenario_cost(s, encoding, seeds) for s in group]
+    costs = [_scenario_cost(s, encoding, seeds, clearance_margin_m) for s in group]
     if len(costs) == 1:
         return costs[0]
     hand_written = encoding.encode(encoding.template)[None, :]
@@ -59,8 +63,8 @@ def rule_cost(scenarios: Scenario | Sequence[Scenario], encoding: RuleEncoding,
     return cost
 
 
-def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
-                   seeds: Sequence[int]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+def _scenario_cost(scenario: Scenario, encoding: RuleEncoding, seeds: Sequence[int],
+                   clearance_margin_m: float | None) -> Cost:
     """``rule_cost`` of one scenario (flown with a fuzzy planner)."""
     if not seeds:
         raise PlannerError("rule optimisation needs at least one seed per candidate")
@@ -69,6 +73,7 @@ def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
     n_seeds = len(seeds)
     asked = _asked_speeds(fuzzy, seeds)
     workspace = SimWorkspace()  # every iteration flies the same batch shape: reuse its memory
+    clearance = None if clearance_margin_m is None else (fuzzy.vehicle.safety_radius_m, clearance_margin_m)
 
     def cost(population: NDArray[np.float64]) -> NDArray[np.float64]:
         rules = encoding.decode_population(population)
@@ -76,8 +81,9 @@ def _scenario_cost(scenario: Scenario, encoding: RuleEncoding,
         rngs = [np.random.default_rng(seed) for _ in rules for seed in seeds]
         result = simulate(fuzzy, rngs=rngs, rules=batch_rules, record_pings=False, workspace=workspace)
         cruise = fuzzy.vehicle.cruise_speed_mps
-        scores = np.array([episode_fitness(fuzzy.task, metrics, cruise, asked[k % n_seeds])
-                           for k, metrics in enumerate(compute_batch_metrics(result, with_grid=False))])
+        batch = compute_batch_metrics(result, with_grid=False)
+        scores = np.array([episode_fitness(fuzzy.task, m, cruise, asked[k % n_seeds], clearance=clearance)
+                           for k, m in enumerate(batch)])
         return scores.reshape(len(rules), n_seeds).mean(axis=1)
 
     return cost
@@ -127,20 +133,23 @@ def optimise_rules(scenario: Scenario | Sequence[Scenario], *, method: str = "ac
                    state: OptimiseState | None = None,
                    trust: float | None = None,
                    evaporation: float | None = None,
-                   pso_constants: str | None = None) -> tuple[FuzzyRules, OptimiseResult]:
+                   pso_constants: str | None = None,
+                   clearance_margin_m: float | None = None) -> tuple[FuzzyRules, OptimiseResult]:
     """Optimise the rule base of ``scenario`` (or of several: their mean fitness, ``rule_cost``);
     returns the best rules and the optimiser's result.
 
     ``state`` (from a result or a progress of an earlier call with the same arguments) resumes a
     stopped run exactly; ``rng`` may then be None. ``trust`` limits the search to a region around
     the hand-written rules (``RuleEncoding.bounds``); None searches the whole box. ``evaporation`` is
-    ACO-PSO's pheromone persistence rho (eq 17); ``pso_constants`` the particles' eq 15 constants.
+    ACO-PSO's pheromone persistence rho (eq 17); ``pso_constants`` the particles' eq 15 constants;
+    ``clearance_margin_m`` the fitness's clearance term (``planner.fitness``; None: none).
     """
     encoding = encoding or RuleEncoding.default()
     params = optimiser_params(method, population, evaporation, pso_constants)
     # the hand-written rules seed the first population: the paper optimises its preliminary rules
     start = encoding.encode(encoding.template)[None, :]
-    result = minimise(rule_cost(scenario, encoding, seeds), encoding.bounds(trust), method=method,  # type: ignore[arg-type]
+    cost = rule_cost(scenario, encoding, seeds, clearance_margin_m)
+    result = minimise(cost, encoding.bounds(trust), method=method,  # type: ignore[arg-type]
                       params=params, iterations=iterations, rng=rng, callback=callback, initial=start,
                       state=state)
     rules = encoding.decode(result.x, name=f"{method}-optimised")

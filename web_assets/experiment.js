@@ -64,6 +64,9 @@ function showPlan(plan) {  // the form set to a plan (a job's result), or to the
   $("exp-eval-seeds").value = String(plan ? plan.eval_seeds : 20);
   $("exp-seed").value = String(plan ? plan.seed : 0);  // a piece's outcome depends on it: kept to extend
   $("exp-pso-constants").value = plan && plan.optimiser.pso_constants ? plan.optimiser.pso_constants : "";
+  const margin = plan ? plan.optimiser.clearance_margin_m : null;  // absent in plans made before the option
+  $("exp-clearance").value = margin === null || margin === undefined ? "" : String(margin);
+  $("exp-tune").value = plan && plan.optimiser.tune ? plan.optimiser.tune : "all";
   const sweeps = plan ? Object.entries(plan.sweeps) : [];
   $("exp-sweeps").value = sweeps.map(([path, values]) => `${path} = ${values.join(", ")}`).join("\n");
 }
@@ -95,6 +98,8 @@ function planOfForm() {
   const optimiser = { methods: checkedIn("exp-methods") };
   for (const [id, [key]] of Object.entries(EXPERIMENT_NUMBERS)) { optimiser[key] = Number($(id).value); }
   if ($("exp-pso-constants").value) { optimiser.pso_constants = $("exp-pso-constants").value; }
+  if ($("exp-clearance").value !== "") { optimiser.clearance_margin_m = Number($("exp-clearance").value); }
+  if ($("exp-tune").value !== "all") { optimiser.tune = $("exp-tune").value; }
   return { format: "auv-experiment/1",
            train: [...$("exp-train").selectedOptions].map((o) => o.value),
            evaluate: [...$("exp-evaluate").selectedOptions].map((o) => o.value),

@@ -683,6 +683,7 @@ async function exportTrack() {
 async function optimise() {
   const body = { kind: "optimize", method: $("opt-method").value, population: Number($("opt-population").value),
                  iterations: Number($("opt-iterations").value), episodes: 1 };
+  if ($("opt-clearance").value !== "") { body.clearance_margin_m = Number($("opt-clearance").value); }
   if (S.missionId && !S.dirty) { body.mission_id = S.missionId; } else { body.mission = S.doc; }
   const also = [...$("opt-also").selectedOptions].map((o) => o.value);
   if (also.length) { body.also_mission_ids = also; }

@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from missions.environment import CircleObstacle
+from missions.limits import MAX_CLEARANCE_MARGIN_M
 from missions.planner_settings import PlannerKind
 from missions.rules_file import MAX_TRAINING_MISSIONS
 from missions.schema import Mission
@@ -54,6 +55,7 @@ MAX_PAGE = 200
 SEED_MAX = 2**32 - 1
 Id = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")]
 Seed = Annotated[int, Field(ge=0, le=SEED_MAX)]
+Margin = Annotated[float, Field(ge=0.0, le=MAX_CLEARANCE_MARGIN_M, allow_inf_nan=False)]
 Metrics = dict[str, float | int | bool | None]
 
 
@@ -259,6 +261,10 @@ class OptimizeJobRequest(MissionChoice):
         None, description="pso, aco_pso: the particles' eq 15 constants: standard (Clerc-Kennedy, the "
                           "default) or paper (constriction 0.7 as printed)"
     )
+    clearance_margin_m: Margin | None = Field(
+        None, description="add the fitness's clearance term: an episode pays 10 per metre its hull came "
+                          "nearer than this beyond the safety radius to a wall or an obstacle, m (default: "
+                          "none, the paper's fitness)")
     also_mission_ids: Annotated[list[Id], Field(max_length=MAX_TRAINING_MISSIONS - 1)] = Field(
         default_factory=list,
         description="stored missions of the same task kind to train the same rules on as well (the "

@@ -85,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pso, aco_pso: the particles' eq 15 constants: standard (the default: "
                           "Clerc-Kennedy, chi 0.7298) or paper (constriction 0.7 on the velocity and "
                           "cognitive term, k1 = k2 = 1)")
+    opt.add_argument("--clearance-margin", type=float, default=None, metavar="M",
+                     help="add the fitness's clearance term: an episode pays 10 per metre its hull came "
+                          "nearer than M beyond the safety radius to a wall or an obstacle (default: none, "
+                          "the paper's fitness)")
     opt.add_argument("--out", type=Path, help="write the rule set here (default: stdout)")
     opt.add_argument("--quiet", action="store_true", help="no progress on stderr")
     cmp_ = sub.add_parser("compare", help="fly several planners on the same seeds: median and IQR")

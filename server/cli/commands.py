@@ -17,7 +17,7 @@ import numpy as np
 
 from missions import MissionError, load_mission
 from missions.bundled_rules import bundled_rules
-from missions.limits import MAX_TRAINING_MISSIONS
+from missions.limits import MAX_CLEARANCE_MARGIN_M, MAX_TRAINING_MISSIONS
 from missions.rules_file import load_rules, rules_document
 from missions.trajectory_export import trajectory_file
 from planner.errors import PlannerError
@@ -174,6 +174,8 @@ def _optimize(args: argparse.Namespace) -> int:
         return _error("--trust must be in (0, 1]")
     if args.evaporation is not None and (args.method != "aco_pso" or not 0.0 <= args.evaporation < 1.0):
         return _error("--evaporation is eq 17's rho of --method aco_pso, in [0, 1)")
+    if args.clearance_margin is not None and not 0.0 <= args.clearance_margin <= MAX_CLEARANCE_MARGIN_M:
+        return _error(f"--clearance-margin must be in 0 .. {MAX_CLEARANCE_MARGIN_M:g} m")
     if args.pso_constants is not None and args.method == "aco":
         return _error("--pso-constants is for the methods with particles: pso, aco_pso")
     scenarios = [optimisation_scenario(m, args.train_time) for m in missions]
@@ -194,14 +196,15 @@ def _optimize(args: argparse.Namespace) -> int:
                                    iterations=args.iterations, seeds=seeds,
                                    rng=np.random.default_rng(args.seed), callback=progress, trust=args.trust,
                                    encoding=RuleEncoding.for_scope(args.tune), evaporation=args.evaporation,
-                                   pso_constants=args.pso_constants)
+                                   pso_constants=args.pso_constants, clearance_margin_m=args.clearance_margin)
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     provenance = optimisation_provenance(mission, method=args.method, seed=args.seed, seeds=seeds,
                                          population=args.population, iterations=args.iterations,
                                          result=result, training_time_s=time.perf_counter() - started,
                                          trust=args.trust, tune=args.tune, also=also,
-                                         evaporation=args.evaporation, pso_constants=args.pso_constants)
+                                         evaporation=args.evaporation, pso_constants=args.pso_constants,
+                                         clearance_margin_m=args.clearance_margin)
     named = replace(rules, name=rule_set_name(args.method, mission.name))
     text = json.dumps(rules_document(named, provenance), indent=2, allow_nan=False) + "\n"
     if args.out is None:

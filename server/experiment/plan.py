@@ -28,6 +28,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from missions.errors import ErrorItem, MissionError, validation_errors
+from missions.limits import MAX_CLEARANCE_MARGIN_M
 from missions.loading import parse_mission_source
 from missions.rules_file import mission_sha256
 from missions.schema import Mission, load_mission
@@ -71,6 +72,9 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+Margin = Annotated[float, Field(ge=0.0, le=MAX_CLEARANCE_MARGIN_M, allow_inf_nan=False)]
+
+
 class OptimiserPlan(_Strict):
     """The optimisations: every method, every seed, on the training missions of each task kind."""
 
@@ -83,6 +87,10 @@ class OptimiserPlan(_Strict):
     iterations: Annotated[int, Field(ge=1, le=1000)] = 150
     episodes: Annotated[int, Field(ge=1, le=10)] = 2
     pso_constants: Literal["standard", "paper"] | None = None  # eq 15's (planner.optimise.pso)
+    # the fitness's clearance term's margin, m (planner.fitness; None: the paper's fitness)
+    clearance_margin_m: Margin | None = None
+    # what the optimisers move (planner.rule_encoding.RuleEncoding.for_scope; all: the paper's)
+    tune: Literal["all", "open_water", "cautious"] = "all"
 
 
 SweepValue = float | int | str | bool
@@ -204,9 +212,13 @@ def experiment_request(
                     break
     if problems:
         raise PlanError(problems)
+    dumped = plan.model_dump(mode="json", exclude={"train", "evaluate"})
+    for key, default in (("clearance_margin_m", None), ("tune", "all")):
+        if dumped["optimiser"][key] == default:
+            del dumped["optimiser"][key]  # as plans written before the option read
     return {
         "kind": "experiment",
-        "plan": plan.model_dump(mode="json", exclude={"train", "evaluate"}),
+        "plan": dumped,
         "train": [m.model_dump() for m in train],
         "evaluate": [m.model_dump() for m in evaluate],
     }

@@ -100,6 +100,11 @@ def _task_kinds(request: dict[str, Any]) -> list[str]:
     return kinds
 
 
+def _clearance(opt: dict[str, Any]) -> dict[str, Any]:
+    margin = opt.get("clearance_margin_m")
+    return {} if margin is None else {"clearance_margin_m": margin}
+
+
 def optimisation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
     """One optimisation per method, task kind (trained on and evaluated) and optimiser seed."""
     plan = request["plan"]
@@ -126,9 +131,11 @@ def optimisation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
                             "episodes": opt["episodes"],
                             "train_time_s": None,
                             "trust": None,
-                            "tune": "all",
+                            "tune": opt.get("tune", "all"),
                             "evaporation": None,
                             "pso_constants": opt.get("pso_constants"),
+                            # only when set: a piece of a plan without it keeps its signature
+                            **_clearance(opt),
                             "also_missions": [m["text"] for m in missions[1:]],
                         },
                         "evaluations_total": opt["population"]

@@ -260,6 +260,7 @@ def optimisation_provenance(
     also: Sequence[Mission] = (),
     evaporation: float | None = None,
     pso_constants: str | None = None,
+    clearance_margin_m: float | None = None,
 ) -> dict[str, Any]:
     """The ``provenance`` of an ``auv-rules/1`` document made by an optimisation (on ``mission``
     and the missions ``also``)."""
@@ -278,6 +279,7 @@ def optimisation_provenance(
         "training_time_s": round(training_time_s, 3),
         "trust": trust,
         **({} if evaporation is None else {"evaporation": evaporation}),
+        **({} if clearance_margin_m is None else {"clearance_margin_m": clearance_margin_m}),
         # the particles' eq 15 constants (standard unless asked, as in rule sets made before the choice)
         **({} if method == "aco" else {"pso_constants": pso_constants or "standard"}),
         "tune": tune,
@@ -295,8 +297,9 @@ def optimise_chunk(
 ) -> dict[str, Any]:
     """Go on with an optimisation for about ``budget_s`` seconds (at least one iteration).
 
-    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s, trust, tune``
-    and ``also_missions`` (the JSON of further missions trained on at once). Returns
+    ``request`` holds ``method, population, iterations, seed, episodes, train_time_s, trust, tune``,
+    optionally ``evaporation, pso_constants, clearance_margin_m``, and ``also_missions`` (the JSON of
+    further missions trained on at once). Returns
     ``{"checkpoint", "progress", "done"}`` and, when done, ``"rules_document"`` (``auv-rules/1``)
     and ``"result"``.
     """
@@ -324,6 +327,7 @@ def optimise_chunk(
         encoding=RuleEncoding.for_scope(request.get("tune", "all")),
         evaporation=request.get("evaporation"),
         pso_constants=request.get("pso_constants"),
+        clearance_margin_m=request.get("clearance_margin_m"),
     )
     spent_s += time.perf_counter() - started
     done = result.iterations >= iterations
@@ -355,6 +359,7 @@ def optimise_chunk(
             also=also,
             evaporation=request.get("evaporation"),
             pso_constants=request.get("pso_constants"),
+            clearance_margin_m=request.get("clearance_margin_m"),
         )
         named = replace(rules, name=rule_set_name(method, mission.name))
         out["rules_document"] = rules_document(named, provenance)

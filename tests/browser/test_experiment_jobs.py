@@ -97,7 +97,8 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     for box in page.query_selector_all("#exp-planners input"):
         box.set_checked(box.get_attribute("value") in ("fixed_fuzzy", "aco_pso_fuzzy", "carrot"))
     for field, value in (("#exp-opt-seeds", "2"), ("#exp-population", "4"), ("#exp-iterations", "1"),
-                         ("#exp-episodes", "1"), ("#exp-eval-seeds", "4"), ("#exp-seed", "7")):
+                         ("#exp-episodes", "1"), ("#exp-eval-seeds", "4"), ("#exp-seed", "7"),
+                         ("#exp-clearance", "1")):
         page.fill(field, value)
     page.click("#exp-submit")
     page.wait_for_function("document.querySelector('#exp-status').textContent.includes('evaluate[0]')")
@@ -110,6 +111,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert first["status"] == "succeeded", first["error"]
     assert first["result"]["plan"]["planners"] == ["fixed_fuzzy", "aco_pso_fuzzy", "carrot"]
     assert first["result"]["plan"]["optimiser"]["population"] == 4 and first["result"]["plan"]["seed"] == 7
+    assert first["result"]["plan"]["optimiser"]["clearance_margin_m"] == 1.0
     flown = [(m["name"], m["mission_id"]) for m in first["result"]["evaluate"]]
     assert flown == [("form-eval", ids["form-eval"])]
 
@@ -120,6 +122,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert page.input_value("#exp-reuse") == first["id"]
     assert page.input_value("#exp-population") == "4"
     assert page.input_value("#exp-seed") == "7"  # a piece's outcome depends on it
+    assert page.input_value("#exp-clearance") == "1"  # and on the fitness the rules were trained with
     chosen = page.eval_on_selector_all("#exp-evaluate option:checked", "os => os.map(o => o.value)")
     assert chosen == [ids["form-eval"]]
     page.fill("#exp-sweeps", "sonar.range_noise_m = 0.3")

@@ -118,6 +118,7 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
     page.select_option("#opt-also", [ids["canal-b"]])
     _change(page, "#opt-population", "4")
     _change(page, "#opt-iterations", "1")
+    _change(page, "#opt-clearance", "1.5")  # the fitness's clearance term, said in the provenance
     page.click("#optimise")
     page.wait_for_function(
         "document.getElementById('opt-status').textContent.startsWith('succeeded')", timeout=180_000
@@ -130,6 +131,8 @@ def test_optimise_one_rule_set_on_two_saved_missions(service: Service, browser: 
     provenance = http.get(f"/api/rules/{job['result']['rules_id']}").json()["provenance"]
     assert provenance["mission_name"] == "canal-a"
     assert [m["mission_name"] for m in provenance["also_trained_on"]] == ["canal-b"]
+    assert provenance["clearance_margin_m"] == 1.5
+    _change(page, "#opt-clearance", "")  # empty: none, the paper's fitness
     # a longer one says how long it has left, and Cancel stops it
     _change(page, "#opt-population", "20")
     _change(page, "#opt-iterations", "1000")  # minutes of work: cancelled long before its end

@@ -109,6 +109,22 @@ def test_an_episode_off_the_speed_the_mission_asks_pays_beyond_five_percent(task
     assert episode_fitness(task, metrics, 2.0, 1.5) - plain == pytest.approx(penalty)
 
 
+@pytest.mark.parametrize("task", [WALL, TARGET, WaypointsTask()])
+@pytest.mark.parametrize(("min_clearance", "penalty"), [(4.0, 0.0), (2.5, 0.0), (2.0, 10.0 * 0.5),
+                                                        (1.0, 10.0 * 1.5), (-0.5, 10.0 * 3.0), (None, 0.0)])
+def test_the_clearance_term_charges_each_metre_short_of_the_margin(task, min_clearance: float | None,
+                                                                  penalty: float) -> None:
+    """Safety radius 1.5 m, margin 1 m: a hull centre 2.5 m or further from everything pays
+    nothing, 2 m pays 10 x 0.5; inside an obstacle (negative clearance) it goes on growing; with
+    nothing in the world (no clearance) nothing. Without the option, the paper's fitness."""
+    metrics = BASE | {"wall_distance_rmse_m": 0.5, "target_distance_rmse_m": 0.4, "target_band_frac": 0.9,
+                      "track_losses": 0, "min_clearance_m": min_clearance}
+    plain = episode_fitness(task, metrics, 2.0)
+    assert episode_fitness(task, metrics, 2.0, clearance=(1.5, 1.0)) - plain == pytest.approx(penalty)
+    assert episode_fitness(task, metrics, 2.0, 1.4, clearance=(1.5, 1.0)) - episode_fitness(
+        task, metrics, 2.0, 1.4) == pytest.approx(penalty)
+
+
 @pytest.mark.parametrize("trust", [0.05, 0.15, 1.0])
 def test_trust_region_is_a_box_around_the_template_inside_the_full_box(trust: float) -> None:
     encoding = RuleEncoding.default()

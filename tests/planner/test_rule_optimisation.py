@@ -42,6 +42,24 @@ def test_cost_is_the_mean_fitness_over_common_seeds(short_canal) -> None:
     np.testing.assert_allclose(costs, expected)
 
 
+def test_the_clearance_margin_adds_its_term_to_each_episode(short_canal) -> None:
+    """With a margin, each episode pays 10 per metre its hull came nearer than the safety radius plus
+    the margin to a wall (the runs' own clearance, from the metrics); a margin it never comes near
+    changes nothing."""
+    encoding = RuleEncoding.default()
+    fixed = encoding.encode(encoding.template)[None, :]
+    plain = rule_cost(short_canal, encoding, seeds=(4, 5))(fixed)[0]
+    shortfalls = []
+    for seed in (4, 5):
+        result = simulate(short_canal, rngs=[np.random.default_rng(seed)], rules=[encoding.template])
+        clearance = compute_metrics(result, 0)["min_clearance_m"]
+        shortfalls.append(short_canal.vehicle.safety_radius_m + 10.0 - clearance)
+    assert min(shortfalls) > 0.0  # 10 m beyond the safety radius: nearer than that to the bank
+    wide = rule_cost(short_canal, encoding, seeds=(4, 5), clearance_margin_m=10.0)(fixed)[0]
+    assert wide - plain == pytest.approx(10.0 * np.mean(shortfalls))
+    assert rule_cost(short_canal, encoding, seeds=(4, 5), clearance_margin_m=0.0)(fixed)[0] == plain
+
+
 def test_optimise_rules_spends_the_budget_and_returns_its_best(short_canal) -> None:
     seen = []
     rules, result = optimise_rules(short_canal, method="pso", population=6, iterations=3, seeds=(0,),

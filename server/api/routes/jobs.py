@@ -119,6 +119,7 @@ def _optimisation(studio: Studio, body: OptimizeJobRequest) -> tuple[dict[str, A
         "tune": body.tune,
         "evaporation": body.evaporation,
         "pso_constants": body.pso_constants,
+        "clearance_margin_m": body.clearance_margin_m,
         "also_missions": [other.text for other in also],
         "also_mission_ids": [other.mission_id for other in also],
     }

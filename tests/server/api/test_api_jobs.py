@@ -102,6 +102,28 @@ def test_a_scoped_trust_region_job_equals_the_same_optimisation_in_process(clien
     assert {e["path"] for e in bad.json()["detail"]} >= {"trust", "tune"}
 
 
+def test_a_job_with_a_clearance_margin_equals_the_same_optimisation_in_process(client: TestClient) -> None:
+    """``clearance_margin_m``: the fitness's clearance term, as ``optimise_rules`` gives it in
+    process (on a canal, whose banks are within the margin), and said so in the provenance; out of
+    bounds refused at its path."""
+    doc = example("canal_wall_following", max_time_s=40.0)
+    job_id = _optimize(client, doc, method="pso", clearance_margin_m=6.0, **SMALL)
+    job = wait_until_over(client, f"/api/jobs/{job_id}")
+    assert job["status"] == "succeeded", job["error"]
+    scenario = optimisation_scenario(load_mission(doc), SMALL["train_time_s"])
+    plain_and_margin = [optimise_rules(scenario, method="pso", population=SMALL["population"],
+                                       iterations=SMALL["iterations"],
+                                       seeds=training_seeds(SMALL["seed"], SMALL["episodes"]),
+                                       rng=np.random.default_rng(SMALL["seed"]), clearance_margin_m=margin)[1]
+                        for margin in (None, 6.0)]
+    assert job["result"]["best_fitness"] == plain_and_margin[1].cost != plain_and_margin[0].cost
+    assert client.get(f"/api/rules/{stored_id(job)}").json()["provenance"]["clearance_margin_m"] == 6.0
+    for margin in (-0.5, 20.5, "far"):
+        body = {"kind": "optimize", "mission": doc, "clearance_margin_m": margin}
+        bad = client.post("/api/jobs", json=body)
+        assert bad.status_code == 422 and bad.json()["detail"][0]["path"] == "clearance_margin_m", bad.text
+
+
 def test_a_job_trains_one_rule_set_on_several_stored_missions(client: TestClient) -> None:
     """``also_mission_ids``: the fitness is the (relative) mean over the missions, as in process; the
     provenance names them all; a mission of another task kind, or an unknown id, is refused at its index."""

@@ -155,6 +155,17 @@ def test_optimize_writes_a_rule_set_that_run_flies(tmp_path: Path,
     assert not np.array_equal(found["standard"][0], found["paper"][0])
     assert main(["optimize", str(mission), "--method", "aco", "--pso-constants", "paper", "--quiet"]) == 2
     assert "pso, aco_pso" in capsys.readouterr().err
+    # the fitness's clearance term on request: said so in the provenance (absent without it); a
+    # margin out of bounds refused
+    margin = tmp_path / "margin.json"
+    assert main(["optimize", str(canal), "--method", "pso", "--population", "4", "--iterations", "1",
+                 "--episodes", "1", "--seed", "5", "--clearance-margin", "3", "--out", str(margin),
+                 "--quiet"]) == 0
+    assert load_rules(margin)[1].provenance.clearance_margin_m == 3.0
+    assert load_rules(path)[1].provenance.clearance_margin_m is None
+    for bad in ("-1", "21", "nan"):
+        assert main(["optimize", str(canal), "--clearance-margin", bad, "--quiet"]) == 2
+        assert "--clearance-margin must be in 0 .. 20 m" in capsys.readouterr().err
 
 
 def test_optimize_trains_one_rule_set_on_several_missions(tmp_path: Path,

@@ -59,6 +59,9 @@ def _canal(name: str, centreline: list[tuple[float, float]], width_m: float = 20
     return mission.model_dump(mode="json", exclude_defaults=True)
 
 
+SMALL_OPTIMISER = {"methods": ["aco_pso"], "seeds": 2, "population": 4, "iterations": 2, "episodes": 1}
+
+
 def _write_plan(folder: Path, **plan: Any) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     missions = {
@@ -73,7 +76,7 @@ def _write_plan(folder: Path, **plan: Any) -> Path:
         "train": ["train.json"],
         "evaluate": ["bend.json", "narrow.json"],
         "planners": ["fixed_fuzzy", "aco_pso_fuzzy", "los", "carrot"],
-        "optimiser": {"methods": ["aco_pso"], "seeds": 2, "population": 4, "iterations": 2, "episodes": 1},
+        "optimiser": SMALL_OPTIMISER,
         "eval_seeds": 6,
         "ablations": ["no_repulsion", "random_rules"],
         **plan,
@@ -115,6 +118,47 @@ def test_the_wall_integral_ablation_switches_it_off_for_every_planner_but_los(tm
     with_integral = fly_seeds(base, "carrot", [0])[0]["wall_distance_rmse_m"]
     without = fly_seeds(ablated, "carrot", [0])[0]["wall_distance_rmse_m"]
     assert without != with_integral
+
+
+def test_a_plan_with_a_clearance_margin_trains_with_it(tmp_path: Path) -> None:
+    """``optimiser.clearance_margin_m`` goes to every optimisation (another piece than without it);
+    without it the plan, the optimisations and their pieces read as before the option; out of
+    bounds it is refused at its path."""
+    from server.experiment.reuse import piece_signatures
+    from server.experiment.work import optimisation_units
+
+    plain = load_plan(_write_plan(tmp_path / "plain"))
+    with_margin = {**SMALL_OPTIMISER, "clearance_margin_m": 1.0}
+    margin = load_plan(_write_plan(tmp_path / "margin", optimiser=with_margin))
+    assert "clearance_margin_m" not in plain["plan"]["optimiser"]
+    assert margin["plan"]["optimiser"]["clearance_margin_m"] == 1.0
+    assert all("clearance_margin_m" not in u["request"] for u in optimisation_units(plain))
+    assert all(u["request"]["clearance_margin_m"] == 1.0 for u in optimisation_units(margin))
+    before, after = piece_signatures(plain), piece_signatures(margin)
+    assert all(before[k] != after[k] for k in before if k.startswith("opt/"))
+    with pytest.raises(PlanError) as far:
+        load_plan(_write_plan(tmp_path / "far", optimiser={**SMALL_OPTIMISER, "clearance_margin_m": 25.0}))
+    assert far.value.errors[0]["path"] == "optimiser.clearance_margin_m"
+
+
+def test_a_plan_tunes_what_its_optimiser_tune_says(tmp_path: Path) -> None:
+    """``optimiser.tune`` is each optimisation's scope (``RuleEncoding.for_scope``); ``all``, the
+    default, reads as plans written before the option did (the same pieces)."""
+    from server.experiment.reuse import piece_signatures
+    from server.experiment.work import optimisation_units
+
+    plain = load_plan(_write_plan(tmp_path / "plain"))
+    same = load_plan(_write_plan(tmp_path / "same", optimiser={**SMALL_OPTIMISER, "tune": "all"}))
+    scoped = {**SMALL_OPTIMISER, "tune": "cautious"}
+    cautious = load_plan(_write_plan(tmp_path / "cautious", optimiser=scoped))
+    assert "tune" not in plain["plan"]["optimiser"] and same["plan"] == plain["plan"]
+    assert piece_signatures(same) == piece_signatures(plain)
+    assert {u["request"]["tune"] for u in optimisation_units(plain)} == {"all"}
+    assert {u["request"]["tune"] for u in optimisation_units(cautious)} == {"cautious"}
+    assert cautious["plan"]["optimiser"]["tune"] == "cautious"
+    with pytest.raises(PlanError) as bad:
+        load_plan(_write_plan(tmp_path / "bad", optimiser={**SMALL_OPTIMISER, "tune": "most"}))
+    assert bad.value.errors[0]["path"] == "optimiser.tune"
 
 
 def test_the_cli_refuses_a_bad_plan_with_a_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -349,12 +393,13 @@ def test_a_rows_interval_depends_on_its_values_its_key_and_the_seed_only() -> No
     assert alone[0] == pytest.approx(np.mean(values)) and alone[1][0] < alone[0] < alone[1][1]
 
 
-def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions() -> None:
-    """docs/experiments/paper: results.json was made by plan.json on the missions as they are now (a
+@pytest.mark.parametrize("folder", ["paper", "obstacles"])
+def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions(folder: str) -> None:
+    """docs/experiments/*: results.json was made by plan.json on the missions as they are now (a
     mission edited, or the plan changed, without the experiment run again fails here)."""
     from server.experiment.work import settings
 
-    paper = Path(__file__).resolve().parents[3] / "docs" / "experiments" / "paper"
+    paper = Path(__file__).resolve().parents[3] / "docs" / "experiments" / folder
     request = load_plan(paper / "plan.json")
     results = json.loads((paper / "results.json").read_text())
     assert results["plan"] == request["plan"]
