@@ -29,7 +29,9 @@ obstacle pays ``CLEARANCE_WEIGHT`` (10) per metre short: ``10 max(0, r_safety + 
 A contact is all or nothing, and a candidate flown on one seed that happens to pass a boat by a
 hand's breadth pays nothing for it; the margin makes the near miss cost too (docs/experiments.md,
 "Obstacles": rules tuned without it passed the training canal's boats closer than the hand-written
-rules and touched boats elsewhere).
+rules and touched boats elsewhere). Measured there, a 1 m margin cut the tuned rules' contacts on a
+development canal from 21 to 14 of 200 only; the ``cautious`` tuning scope kept them off
+(``planner.rule_encoding.RuleEncoding.for_scope``).
 
 A candidate's fitness is the mean over the seeds it is flown on (common random numbers: every
 candidate of a run meets the same seeds).

@@ -37,7 +37,8 @@ def _setup(results: dict[str, Any]) -> list[str]:
         f"- Evaluated on (never trained on): {', '.join(m['name'] for m in results['evaluate'])}",
         f"- Planners: {', '.join(plan['planners'])}; ablations: {', '.join(plan['ablations']) or 'none'}",
         f"- Optimiser: {', '.join(opt['methods'])}, {opt['seeds']} seeds, population {opt['population']} x "
-        f"{opt['iterations']} iterations, {opt['episodes']} episode(s) per candidate",
+        f"{opt['iterations']} iterations, {opt['episodes']} episode(s) per candidate"
+        f"{_optimiser_options(opt)}",
         f"- Evaluation seeds: {plan['eval_seeds']}; settings: {', '.join(results['settings'])}",
         "- Means with 95 % BCa bootstrap intervals; an optimised planner's interval is over its "
         "optimiser seeds. Paired Wilcoxon tests over evaluation seeds, Holm-adjusted over the whole "
@@ -241,6 +242,16 @@ def _mission_verdicts(by_mission: dict[str, dict[str, dict[str, list[str]]]]) ->
             ]
             lines.append(f"| {paper} | {other} | " + " | ".join(cells) + " |")
     return [*lines, ""]
+
+
+def _optimiser_options(opt: dict[str, Any]) -> str:
+    """The options a plan set beyond the paper's optimisation (none: nothing, as reports read before)."""
+    said = []
+    if opt.get("tune", "all") != "all":
+        said.append(f"tuning scope {opt['tune']}")
+    if opt.get("clearance_margin_m") is not None:
+        said.append(f"the fitness's clearance term with a {opt['clearance_margin_m']:g} m margin")
+    return "; " + ", ".join(said) if said else ""
 
 
 def report_markdown(results: dict[str, Any], figures: list[str] | None = None) -> str:

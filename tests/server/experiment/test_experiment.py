@@ -159,6 +159,14 @@ def test_a_plan_tunes_what_its_optimiser_tune_says(tmp_path: Path) -> None:
     with pytest.raises(PlanError) as bad:
         load_plan(_write_plan(tmp_path / "bad", optimiser={**SMALL_OPTIMISER, "tune": "most"}))
     assert bad.value.errors[0]["path"] == "optimiser.tune"
+    # the report's set-up says so (and, with neither option, reads as before them)
+    from server.experiment.report import report_markdown
+
+    docs = Path(__file__).resolve().parents[3] / "docs" / "experiments"
+    for folder, said in (("obstacles_cautious", "; tuning scope cautious\n"),
+                         ("obstacles", " per candidate\n")):
+        results = json.loads((docs / folder / "results.json").read_text())
+        assert said in report_markdown(results)
 
 
 def test_the_cli_refuses_a_bad_plan_with_a_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
