@@ -10,6 +10,7 @@ const EXPERIMENT_PLANNERS = ["fixed_fuzzy", "pso_fuzzy", "aco_pso_fuzzy", "aco_p
                              "carrot", "fixed_fuzzy+fql", "pso_fuzzy+fql"];
 const EXPERIMENT_ABLATIONS = ["no_repulsion", "no_guard", "random_rules", "no_wall_integral"];
 const EXPERIMENT_METHODS = ["aco_pso", "pso"];
+const TUNED_TASKS = ["wall_following", "target_following"];  // a tuning scope each (tune_by_task)
 const EXPERIMENT_NUMBERS = { "exp-opt-seeds": ["seeds", 10], "exp-population": ["population", 60],
                              "exp-iterations": ["iterations", 150], "exp-episodes": ["episodes", 2] };
 
@@ -67,6 +68,8 @@ function showPlan(plan) {  // the form set to a plan (a job's result), or to the
   const margin = plan ? plan.optimiser.clearance_margin_m : null;  // absent in plans made before the option
   $("exp-clearance").value = margin === null || margin === undefined ? "" : String(margin);
   $("exp-tune").value = plan && plan.optimiser.tune ? plan.optimiser.tune : "all";
+  const byTask = plan && plan.optimiser.tune_by_task ? plan.optimiser.tune_by_task : {};
+  for (const kind of TUNED_TASKS) { $(`exp-tune-${kind}`).value = byTask[kind] || ""; }
   const sweeps = plan ? Object.entries(plan.sweeps) : [];
   $("exp-sweeps").value = sweeps.map(([path, values]) => `${path} = ${values.join(", ")}`).join("\n");
 }
@@ -100,6 +103,8 @@ function planOfForm() {
   if ($("exp-pso-constants").value) { optimiser.pso_constants = $("exp-pso-constants").value; }
   if ($("exp-clearance").value !== "") { optimiser.clearance_margin_m = Number($("exp-clearance").value); }
   if ($("exp-tune").value !== "all") { optimiser.tune = $("exp-tune").value; }
+  const byTask = Object.fromEntries(TUNED_TASKS.map((k) => [k, $(`exp-tune-${k}`).value]).filter(([, v]) => v));
+  if (Object.keys(byTask).length) { optimiser.tune_by_task = byTask; }
   return { format: "auv-experiment/1",
            train: [...$("exp-train").selectedOptions].map((o) => o.value),
            evaluate: [...$("exp-evaluate").selectedOptions].map((o) => o.value),

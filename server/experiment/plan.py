@@ -75,6 +75,10 @@ class _Strict(BaseModel):
 Margin = Annotated[float, Field(ge=0.0, le=MAX_CLEARANCE_MARGIN_M, allow_inf_nan=False)]
 
 
+Scope = Literal["all", "open_water", "cautious"]
+TaskKind = Literal["wall_following", "target_following", "waypoints", "coverage"]
+
+
 class OptimiserPlan(_Strict):
     """The optimisations: every method, every seed, on the training missions of each task kind."""
 
@@ -90,7 +94,10 @@ class OptimiserPlan(_Strict):
     # the fitness's clearance term's margin, m (planner.fitness; None: the paper's fitness)
     clearance_margin_m: Margin | None = None
     # what the optimisers move (planner.rule_encoding.RuleEncoding.for_scope; all: the paper's)
-    tune: Literal["all", "open_water", "cautious"] = "all"
+    tune: Scope = "all"
+    # a scope for the rule sets of one task kind, instead of ``tune`` (the cautious scope keeps a
+    # canal's obstacle caution, but leaves a target follower little to learn: docs/experiments.md)
+    tune_by_task: Annotated[dict[TaskKind, Scope], Field(max_length=4)] = {}
 
 
 SweepValue = float | int | str | bool
@@ -213,7 +220,7 @@ def experiment_request(
     if problems:
         raise PlanError(problems)
     dumped = plan.model_dump(mode="json", exclude={"train", "evaluate"})
-    for key, default in (("clearance_margin_m", None), ("tune", "all")):
+    for key, default in (("clearance_margin_m", None), ("tune", "all"), ("tune_by_task", {})):
         if dumped["optimiser"][key] == default:
             del dumped["optimiser"][key]  # as plans written before the option read
     return {

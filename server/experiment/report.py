@@ -247,8 +247,11 @@ def _mission_verdicts(by_mission: dict[str, dict[str, dict[str, list[str]]]]) ->
 def _optimiser_options(opt: dict[str, Any]) -> str:
     """The options a plan set beyond the paper's optimisation (none: nothing, as reports read before)."""
     said = []
+    scopes = [f"{scope} on {kind}" for kind, scope in opt.get("tune_by_task", {}).items()]
     if opt.get("tune", "all") != "all":
-        said.append(f"tuning scope {opt['tune']}")
+        scopes.append(f"{opt['tune']} otherwise" if scopes else opt["tune"])
+    if scopes:
+        said.append(f"tuning scope {', '.join(scopes)}")
     if opt.get("clearance_margin_m") is not None:
         said.append(f"the fitness's clearance term with a {opt['clearance_margin_m']:g} m margin")
     return "; " + ", ".join(said) if said else ""

@@ -100,6 +100,11 @@ def _task_kinds(request: dict[str, Any]) -> list[str]:
     return kinds
 
 
+def tuning_scope(opt: dict[str, Any], task_kind: str) -> str:
+    """What the optimisers move for ``task_kind``'s rule sets: its ``tune_by_task`` entry, else ``tune``."""
+    return str(opt.get("tune_by_task", {}).get(task_kind, opt.get("tune", "all")))
+
+
 def _clearance(opt: dict[str, Any]) -> dict[str, Any]:
     margin = opt.get("clearance_margin_m")
     return {} if margin is None else {"clearance_margin_m": margin}
@@ -131,7 +136,7 @@ def optimisation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
                             "episodes": opt["episodes"],
                             "train_time_s": None,
                             "trust": None,
-                            "tune": opt.get("tune", "all"),
+                            "tune": tuning_scope(opt, kind),
                             "evaporation": None,
                             "pso_constants": opt.get("pso_constants"),
                             # only when set: a piece of a plan without it keeps its signature

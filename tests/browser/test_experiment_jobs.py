@@ -100,6 +100,7 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
                          ("#exp-episodes", "1"), ("#exp-eval-seeds", "4"), ("#exp-seed", "7"),
                          ("#exp-clearance", "1")):
         page.fill(field, value)
+    page.select_option("#exp-tune-wall_following", "cautious")  # a scope for the canal's rule sets
     page.click("#exp-submit")
     page.wait_for_function("document.querySelector('#exp-status').textContent.includes('evaluate[0]')")
     page.select_option("#exp-evaluate", [ids["form-eval"]])
@@ -112,6 +113,8 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert first["result"]["plan"]["planners"] == ["fixed_fuzzy", "aco_pso_fuzzy", "carrot"]
     assert first["result"]["plan"]["optimiser"]["population"] == 4 and first["result"]["plan"]["seed"] == 7
     assert first["result"]["plan"]["optimiser"]["clearance_margin_m"] == 1.0
+    assert first["result"]["plan"]["optimiser"]["tune_by_task"] == {"wall_following": "cautious"}
+    assert "tune" not in first["result"]["plan"]["optimiser"]  # left at all: written as before the option
     flown = [(m["name"], m["mission_id"]) for m in first["result"]["evaluate"]]
     assert flown == [("form-eval", ids["form-eval"])]
 
@@ -123,6 +126,8 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert page.input_value("#exp-population") == "4"
     assert page.input_value("#exp-seed") == "7"  # a piece's outcome depends on it
     assert page.input_value("#exp-clearance") == "1"  # and on the fitness the rules were trained with
+    assert page.input_value("#exp-tune-wall_following") == "cautious"  # and on what they could move
+    assert page.input_value("#exp-tune-target_following") == ""
     chosen = page.eval_on_selector_all("#exp-evaluate option:checked", "os => os.map(o => o.value)")
     assert chosen == [ids["form-eval"]]
     page.fill("#exp-sweeps", "sonar.range_noise_m = 0.3")

@@ -27,6 +27,8 @@ from server.experiment.work import evaluation_units, planned_episodes, unit_miss
 from tests.server.api_helpers import wait_until_over
 from tests.server.conftest import Clients
 
+EXAMPLES = Path(__file__).resolve().parents[3] / "missions" / "examples"
+
 
 def test_holm_adjusts_as_the_step_down_rule_says() -> None:
     # sorted 0.005, 0.01, 0.03, 0.04 of m = 4: 4 x 0.005, 3 x 0.01, max(0.03, 2 x 0.03), max(0.06, 1 x 0.04)
@@ -167,6 +169,48 @@ def test_a_plan_tunes_what_its_optimiser_tune_says(tmp_path: Path) -> None:
                          ("obstacles", " per candidate\n")):
         results = json.loads((docs / folder / "results.json").read_text())
         assert said in report_markdown(results)
+
+
+def test_a_plan_tunes_each_task_kind_as_its_tune_by_task_says(tmp_path: Path) -> None:
+    """``optimiser.tune_by_task`` gives one task kind's rule sets their own scope: the cautious scope
+    for a canal's (its obstacles' caution), the paper's for a target's. Each optimisation is then the
+    piece a plan of that one scope flies (so ``--reuse`` takes it from there)."""
+    from server.experiment.reuse import piece_signatures
+    from server.experiment.work import optimisation_units
+
+    target = json.loads((EXAMPLES / "target_following.json").read_text())
+    both = {"train": ["train.json", "target_train.json"], "evaluate": ["bend.json", "target_eval.json"],
+            "ablations": []}
+
+    def plan(name: str, **optimiser: Any) -> dict[str, Any]:
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "target_train.json").write_text(json.dumps(target))
+        unseen = {**target, "name": "target-unseen", "description": "the example, another name"}
+        (tmp_path / name / "target_eval.json").write_text(json.dumps(unseen))
+        return load_plan(_write_plan(tmp_path / name, optimiser={**SMALL_OPTIMISER, **optimiser}, **both))
+
+    by_task = plan("by_task", tune_by_task={"wall_following": "cautious"})
+    scopes = {(u["task_kind"], u["request"]["tune"]) for u in optimisation_units(by_task)}
+    assert scopes == {("wall_following", "cautious"), ("target_following", "all")}
+    assert "tune" not in by_task["plan"]["optimiser"]
+    signatures = set(piece_signatures(by_task).items())
+    plain = set(piece_signatures(plan("plain")).items())
+    cautious = set(piece_signatures(plan("cautious", tune="cautious")).items())
+    assert {k for k, _ in signatures & plain if k.startswith("opt/")} == {
+        u["key"] for u in optimisation_units(by_task) if u["task_kind"] == "target_following"}
+    assert {k for k, _ in signatures & cautious if k.startswith("opt/")} == {
+        u["key"] for u in optimisation_units(by_task) if u["task_kind"] == "wall_following"}
+    # the other way round: the scope for every kind but the one named
+    flipped = plan("flipped", tune="cautious", tune_by_task={"target_following": "all"})
+    assert {(u["task_kind"], u["request"]["tune"]) for u in optimisation_units(flipped)} == scopes
+    assert "tune_by_task" not in plan("plain_again")["plan"]["optimiser"]  # none: as plans written before
+    from server.experiment.report import _optimiser_options
+
+    assert _optimiser_options(flipped["plan"]["optimiser"]) == (
+        "; tuning scope all on target_following, cautious otherwise")
+    with pytest.raises(PlanError) as bad:
+        plan("bad", tune_by_task={"walls": "cautious"})
+    assert bad.value.errors[0]["path"].startswith("optimiser.tune_by_task")
 
 
 def test_the_cli_refuses_a_bad_plan_with_a_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
