@@ -445,7 +445,8 @@ def test_a_rows_interval_depends_on_its_values_its_key_and_the_seed_only() -> No
     assert alone[0] == pytest.approx(np.mean(values)) and alone[1][0] < alone[0] < alone[1][1]
 
 
-@pytest.mark.parametrize("folder", ["paper", "obstacles", "obstacles_cautious"])
+@pytest.mark.parametrize("folder", ["paper", "paper_cautious", "paper_cautious_walls", "obstacles",
+                                    "obstacles_cautious"])
 def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions(folder: str) -> None:
     """docs/experiments/*: results.json was made by plan.json on the missions as they are now (a
     mission edited, or the plan changed, without the experiment run again fails here)."""
