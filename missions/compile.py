@@ -299,6 +299,7 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
             q_learning=QLearningParams(**settings.q_learning.model_dump()),
             guard=GuardParams(**settings.guard.model_dump()),
             echo_bearing=settings.echo_bearing,
+            wall_ahead_repels=settings.wall_ahead_repels,
         )
 
 

@@ -146,6 +146,10 @@ class PlannerSettings(MissionModel):
         "axis", description="where an obstacle's sonar echo is placed: on the beam's axis (axis), or on "
         "the edge of the beam towards which the range falls from the ping before (range_slope: the "
         "nearest echo of a surface seen obliquely comes from there; on the axis it lies in front of it)")
+    wall_ahead_repels: StrictBool = Field(
+        True, description="wall following: the wall ahead at a corner, which is the next wall to follow, "
+        "repels as an obstacle does (true), or is left to the corner's arc (false: only what stands "
+        "out of it by more than 1.5 m repels)")
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
     guard: GuardSettings = GuardSettings()

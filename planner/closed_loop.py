@@ -298,8 +298,8 @@ def _perceive(step, t_s, cfg, consts, vs, ax, points, count, grid, grid_ok, pts,
         perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, cfg[L.C_DT], course_n, course_e)
         slow_for_end = wall_end_ahead(cfg, vs, grid, pts, n_use, ws.wall, consts.rounding_speed_mps)
     sector_obstacles(pts.north_m, pts.east_m, pts.distance_m, n_use, vs[V_N], vs[V_E], vs[V_YAW], ws.wall,
-                     cfg[L.C_SIDE], cfg[L.C_EXPLAINED], cfg[L.C_WALL_DISTANCE], sectors.distance_m,
-                     sectors.north_m, sectors.east_m)
+                     cfg[L.C_SIDE], cfg[L.C_EXPLAINED], cfg[L.C_WALL_DISTANCE],
+                     cfg[L.C_WALL_AHEAD_REPELS] > 0.5, sectors.distance_m, sectors.north_m, sectors.east_m)
     return n_use, slow_for_end
 
 

@@ -62,7 +62,11 @@ C_UNCERTAINTY_FORM, C_UNCERTAINTY_SIGMA = 100, 101
 # 1 when an obstacle's echo is put on the edge of the beam towards which the range falls, 0 on the
 # beam's axis (PlannerConfig.echo_bearing; planner.echoes.echo_point)
 C_ECHO_BEARING = 102
-N_CONFIG = 103
+# wall following: 1 when the wall ahead at a corner, the next wall to follow, repels as an obstacle
+# does (PlannerConfig.wall_ahead_repels; planner.local_planner.sector_obstacles), 0 when it is left
+# to the corner carrot
+C_WALL_AHEAD_REPELS = 103
+N_CONFIG = 104
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.angles import wrap_pi
@@ -92,21 +94,67 @@ TARGET_SECTOR_SHARE = 0.75
 MIN_CRAB_SPEED_MPS = 0.5
 
 
+# a wall ahead at a corner is the next wall to follow only if the points on its line run this far
+# along it without a gap of more than SPAN_GAP_M: a canal's bank does; the face of a boat moored on
+# the followed line (2-5 m), with a point of the far bank on the same line, does not
+WALL_AHEAD_MIN_SPAN_M = 10.0
+SPAN_GAP_M = 3
+SPAN_BINS = 60  # 1 m bins along the next wall's line, from SPAN_BACK_M behind the corner
+SPAN_BACK_M = 10.0
+
+
+@jit
+def next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, standoff_m):
+    """How far (m) the points ``pts_* (count,)`` within ``explained_m`` of the next wall's line (the
+    wall ahead at a corner: ``standoff_m`` to the followed side ``side_*`` of the corner's offset
+    leg) run along it, from the first of them on the followed side, without a gap longer than
+    ``SPAN_GAP_M``; 0 if none. Counted in 1 m bins from ``SPAN_BACK_M`` behind the corner."""
+    seen = np.zeros(SPAN_BINS, dtype=np.bool_)
+    for k in range(count):
+        r_n = pts_n[k] - wall[W_CORNER_N]
+        r_e = pts_e[k] - wall[W_CORNER_E]
+        if abs(standoff_m - (r_n * side_n + r_e * side_e)) < explained_m:
+            along = r_n * wall[W_NEXT_TN] + r_e * wall[W_NEXT_TE] + SPAN_BACK_M
+            if 0.0 <= along < SPAN_BINS:
+                seen[int(along)] = True
+    first = -1
+    last = -1
+    for b in range(SPAN_BINS):
+        if seen[b]:
+            if first < 0:
+                first = b
+            elif b - last > SPAN_GAP_M:
+                break
+            last = b
+    return float(last - first) if first >= 0 else 0.0
+
+
 @jit
 def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
-                     sect_dist, sect_n, sect_e):
+                     wall_ahead_repels, sect_dist, sect_n, sect_e):
     """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none) among
     the usable points ``pts_n, pts_e (count,)``, ``pts_d`` their distances from the vehicle.
 
     With a wall model, points of the followed wall (not protruding more than ``explained_m`` towards
     the vehicle) are left out: the carrot handles them; so are points on the other side further than
     ``standoff_m`` (the far bank of a narrow canal must not push the vehicle onto the followed one).
+    Unless ``wall_ahead_repels``, so are the points of the wall ahead at a corner (``W_NEXT``: the next
+    wall to follow, ``standoff_m`` to the followed side of the corner's offset leg) that stand out of it
+    by no more than ``explained_m``: the corner carrot's arc turns for that wall, and its repulsion
+    would turn the vehicle off the wall it follows before the corner (docs/experiments.md).
     """
     for s in range(N_SECTORS):
         sect_dist[s] = math.inf
     has_wall = wall[W_FOUND] > 0.5
     c_yaw = math.cos(yaw)
     s_yaw = math.sin(yaw)
+    next_wall = not wall_ahead_repels and has_wall and wall[W_NEXT] > 0.5
+    # the followed side of the next wall's offset leg: its tangent turned a right angle to that side
+    side_n = -side_sign * wall[W_NEXT_TE]
+    side_e = side_sign * wall[W_NEXT_TN]
+    if next_wall:
+        next_wall = next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m,
+                                   standoff_m) > WALL_AHEAD_MIN_SPAN_M
     for k in range(count):
         rel_n = pts_n[k] - pos_n
         rel_e = pts_e[k] - pos_e
@@ -116,6 +164,10 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_s
             protrusion = (pts_n[k] - wall[W_N]) * wall[W_NN] + (pts_e[k] - wall[W_E]) * wall[W_NE]
             if lateral > -1.0 and protrusion < explained_m:
                 continue
+            if next_wall:
+                beyond = (pts_n[k] - wall[W_CORNER_N]) * side_n + (pts_e[k] - wall[W_CORNER_E]) * side_e
+                if standoff_m - beyond < explained_m:
+                    continue
         if lateral < -1.0 and d > standoff_m:
             # the far bank repels only once nearer than the followed wall should be, also while the
             # followed wall is still being sought (a narrow canal's far bank would push the vehicle

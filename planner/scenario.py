@@ -160,6 +160,9 @@ class PlannerConfig:
     # where an obstacle's echo is put: on the beam's axis, or on the edge of the beam towards which
     # the range falls from one ping to the next (planner.echoes.echo_point)
     echo_bearing: Literal["axis", "range_slope"] = "axis"
+    # wall following: the wall ahead at a corner (the next wall to follow) repels as an obstacle does;
+    # False leaves it to the corner carrot (planner.local_planner.sector_obstacles)
+    wall_ahead_repels: bool = True
 
     def __post_init__(self) -> None:
         if self.kind not in PLANNER_KINDS:

@@ -34,6 +34,9 @@ from planner.perception import (
     N_WALL,
     W_CORNER_E,
     W_CORNER_N,
+    W_E,
+    W_FOUND,
+    W_NE,
     W_NEXT,
     W_NEXT_TE,
     W_NEXT_TN,
@@ -389,8 +392,8 @@ def test_while_the_wall_is_sought_only_the_followed_side_and_near_points_repel()
 
     def nearest(side_sign: float) -> np.ndarray:
         dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
-        sector_obstacles(pts_n, pts_e, pts_d, 3, 0.0, 0.0, 0.0, np.zeros(N_WALL), side_sign, 1.5, 4.0, dist,
-                         north, east)
+        sector_obstacles(pts_n, pts_e, pts_d, 3, 0.0, 0.0, 0.0, np.zeros(N_WALL), side_sign, 1.5, 4.0, True,
+                         dist, north, east)
         return dist
 
     starboard = nearest(1.0)
@@ -439,3 +442,31 @@ def test_until_the_sonar_finds_the_wall_or_the_target_the_start_heading_is_the_c
                                                      0.0, 0.0, track, 0.0, 0.0)
         assert not has_path
         assert math.atan2(goal_e - pos_e, goal_n - pos_n) == pytest.approx(math.radians(40.0), abs=1e-12)
+
+
+def test_the_wall_ahead_at_a_corner_is_left_to_the_arc_only_when_asked_and_only_a_long_one() -> None:
+    """Following the starboard bank 4 m off (at east 4), heading north, the canal turning left 20 m
+    ahead: the wall ahead (north 20, from the bank westwards) is the next wall to follow, and the
+    corner of the 4 m offset path is (16, 0), its next leg heading west. ``wall_ahead_repels``
+    (the default) keeps its points repelling; without it they are left out, but a boat 3 m in front
+    of it (more than ``explained_m`` out of its line) still repels, and so does a short face on that
+    line (a boat's stern, with one point of the far bank on the same line 14 m on)."""
+    wall = np.zeros(N_WALL)
+    wall[W_FOUND], wall[W_E], wall[W_NE] = 1.0, 4.0, -1.0  # the bank: east 4, normal towards the water
+    wall[W_TN] = 1.0
+    wall[W_NEXT], wall[W_CORNER_N], wall[W_CORNER_E], wall[W_NEXT_TE] = 1.0, 16.0, 0.0, -1.0
+
+    def nearest(pts_n: np.ndarray, pts_e: np.ndarray, repels: bool) -> np.ndarray:
+        dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
+        sector_obstacles(pts_n, pts_e, np.hypot(pts_n, pts_e), pts_n.size, 0.0, 0.0, 0.0, wall, 1.0, 1.5, 4.0,
+                         repels, dist, north, east)
+        return dist
+
+    ahead_e = np.arange(3.0, -15.0, -1.0)  # the wall ahead, from the bank's corner across the canal
+    ahead_n = np.full(ahead_e.size, 20.0)
+    assert nearest(ahead_n, ahead_e, True)[0] == 20.0  # dead ahead, 20 m: it repels
+    assert np.isinf(nearest(ahead_n, ahead_e, False)).all()
+    boat = nearest(np.append(ahead_n, 17.0), np.append(ahead_e, 0.0), False)
+    assert boat[0] == 17.0 and np.isinf(np.delete(boat, 0)).all()
+    stern_e = np.array([3.0, 2.0, 1.0, 0.0, -14.0])
+    assert nearest(np.full(5, 20.0), stern_e, False)[0] == 20.0
