@@ -100,7 +100,7 @@ def _task_kinds(request: dict[str, Any]) -> list[str]:
     return kinds
 
 
-def tuning_scope(opt: dict[str, Any], task_kind: str) -> str:
+def _tuning_scope(opt: dict[str, Any], task_kind: str) -> str:
     """What the optimisers move for ``task_kind``'s rule sets: its ``tune_by_task`` entry, else ``tune``."""
     return str(opt.get("tune_by_task", {}).get(task_kind, opt.get("tune", "all")))
 
@@ -136,7 +136,7 @@ def optimisation_units(request: dict[str, Any]) -> list[dict[str, Any]]:
                             "episodes": opt["episodes"],
                             "train_time_s": None,
                             "trust": None,
-                            "tune": tuning_scope(opt, kind),
+                            "tune": _tuning_scope(opt, kind),
                             "evaporation": None,
                             "pso_constants": opt.get("pso_constants"),
                             # only when set: a piece of a plan without it keeps its signature
