@@ -222,10 +222,11 @@ def fuse_ping(grid, model, ping_id, sensor_n, sensor_e, axis_rad, axis_n, axis_e
             t_max_j = math.inf
         t_cell = start
         while t_cell <= reach:
-            # one unsigned comparison per axis is the test 0 <= i < n_i (a negative i wraps round
-            # to a huge one), and unsigned indices spare numba's negative-index fix-up
-            ui = np.uint64(i)
-            uj = np.uint64(j)
+            # one unsigned comparison per axis is the test 0 <= i < n_i (a negative i is taken as
+            # n_i: outside), and unsigned indices spare numba's negative-index fix-up; compiled, a
+            # negative i would wrap round to a huge one, but plain Python's np.uint64 refuses it
+            ui = np.uint64(i) if i >= 0 else u_n_i
+            uj = np.uint64(j) if j >= 0 else u_n_j
             if ui < u_n_i and uj < u_n_j and stamp[ui, uj] != ping_id:
                 slot = np.uint64(n_new)
                 cells[0, slot] = i
