@@ -300,6 +300,7 @@ def _planner(mission: Mission, kind: str, rules: FuzzyRules | None) -> PlannerCo
             guard=GuardParams(**settings.guard.model_dump()),
             echo_bearing=settings.echo_bearing,
             wall_ahead_repels=settings.wall_ahead_repels,
+            astern_repels=settings.astern_repels,
         )
 
 

@@ -149,7 +149,12 @@ class PlannerSettings(MissionModel):
     wall_ahead_repels: StrictBool = Field(
         True, description="wall following: the wall ahead at a corner, which is the next wall to follow, "
         "repels as an obstacle does (true), or is left to the corner's arc (false: only what stands "
-        "out of it by more than 1.5 m repels)")
+        "out of it by more than 1.5 m repels, and only while the vehicle is on the offset path round "
+        "the corner and nothing else lies on it)")
+    astern_repels: StrictBool = Field(
+        True, description="wall following: what lies abaft the vehicle's beam further off than the "
+        "standoff repels as the rest does (true), or not (false: the vehicle is leaving it behind; the "
+        "corner where a bank turns away, once passed, would push the vehicle off the bank's next leg)")
     q_learning: QLearningSettings = QLearningSettings()
     los: LosSettings = LosSettings()
     guard: GuardSettings = GuardSettings()

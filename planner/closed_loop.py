@@ -69,6 +69,7 @@ from planner.jit import borrowed, claim_next, jit, jit_parallel, jit_phase, pran
 from planner.local_planner import (
     FIELD_ROWS,
     ROUNDING_MIN_SPEED_FRACTION,
+    corner_radius,
     goal_geometry,
     heading_for_course,
     sector_obstacles,
@@ -83,7 +84,7 @@ from planner.occupancy_grid import (
     occupied_near,
     ray_starts,
 )
-from planner.perception import N_SECTORS, N_WALL, W_FOUND, recheck_points, usable_points
+from planner.perception import N_SECTORS, N_WALL, W_FOUND, W_NEXT, recheck_points, usable_points
 from planner.recorder import record_navigation, record_ping, record_step
 from planner.sonar import steer_head
 from planner.sonar_returns import cast_ping, ping_echo, ping_pose, unlabelled_echo
@@ -297,9 +298,12 @@ def _perceive(step, t_s, cfg, consts, vs, ax, points, count, grid, grid_ok, pts,
         course_n, course_e = course_over_ground(ax, vs)
         perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, cfg[L.C_DT], course_n, course_e)
         slow_for_end = wall_end_ahead(cfg, vs, grid, pts, n_use, ws.wall, consts.rounding_speed_mps)
+    # the arc round a corner ahead, for which the wall ahead may be left out of the repulsion
+    arc_radius_m = 0.0
+    if cfg[L.C_WALL_AHEAD_REPELS] < 0.5 and ws.wall[W_FOUND] > 0.5 and ws.wall[W_NEXT] > 0.5:
+        arc_radius_m = corner_radius(cfg, ws.wall)
     sector_obstacles(pts.north_m, pts.east_m, pts.distance_m, n_use, vs[V_N], vs[V_E], vs[V_YAW], ws.wall,
-                     cfg[L.C_SIDE], cfg[L.C_EXPLAINED], cfg[L.C_WALL_DISTANCE],
-                     cfg[L.C_WALL_AHEAD_REPELS] > 0.5, sectors.distance_m, sectors.north_m, sectors.east_m)
+                     cfg, arc_radius_m, sectors.distance_m, sectors.north_m, sectors.east_m)
     return n_use, slow_for_end
 
 

@@ -64,9 +64,12 @@ C_UNCERTAINTY_FORM, C_UNCERTAINTY_SIGMA = 100, 101
 C_ECHO_BEARING = 102
 # wall following: 1 when the wall ahead at a corner, the next wall to follow, repels as an obstacle
 # does (PlannerConfig.wall_ahead_repels; planner.local_planner.sector_obstacles), 0 when it is left
-# to the corner carrot
+# to the corner carrot's arc while that is flown and clear
 C_WALL_AHEAD_REPELS = 103
-N_CONFIG = 104
+# wall following: 1 when what lies abaft the beam further off than the standoff repels as the rest
+# does (PlannerConfig.astern_repels; planner.local_planner.sector_obstacles), 0 when it is left out
+C_ASTERN_REPELS = 104
+N_CONFIG = 105
 
 KIND_FUZZY, KIND_APF, KIND_LOS, KIND_CARROT = 0, 1, 2, 3
 TASK_WAYPOINTS, TASK_WALL, TASK_TARGET = 0, 1, 2

@@ -64,7 +64,8 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude, r
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
-           "corner_speed", "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
+           "corner_speed", "corner_arc", "off_corner_path_m", "arc_path_clear", "ARC_CLEAR_AFTER_M",
+           "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
            "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start", "keep_in_sector",
            "TARGET_SECTOR_SHARE", "bearing_ahead"]
 
@@ -129,32 +130,77 @@ def next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, stand
     return float(last - first) if first >= 0 else 0.0
 
 
+# ... and only if the offset path the arc leads onto is clear: no point within the standoff less
+# ``explained_m`` of the followed offset line between the vehicle and the corner, or of the next one
+# for this far past the corner (a boat moored on the line there: flown on the arc, the vehicle comes
+# out of the turn heading for it; with the wall ahead repelling it turns early, inside the corner,
+# which is the side to pass the boat on)
+ARC_CLEAR_AFTER_M = 30.0
+
+
 @jit
-def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_sign, explained_m, standoff_m,
-                     wall_ahead_repels, sect_dist, sect_n, sect_e):
+def arc_path_clear(pts_n, pts_e, count, pos_n, pos_e, wall, side_n, side_e, band_m):
+    """True unless one of the points ``pts_* (count,)`` lies within ``band_m`` of the offset path
+    round a corner ahead (wall row with ``W_NEXT``): the followed offset line through the corner
+    (``W_CORNER_*``, tangent ``W_T*``) from abeam of the vehicle to the corner, or the next one
+    (tangent ``W_NEXT_T*``, ``side_*`` its normal towards the wall) for ``ARC_CLEAR_AFTER_M``
+    past it. A wall followed at the standoff lies that far off its line, so ``band_m`` below the
+    standoff leaves the banks out."""
+    vehicle_along = (pos_n - wall[W_CORNER_N]) * wall[W_TN] + (pos_e - wall[W_CORNER_E]) * wall[W_TE]
+    for k in range(count):
+        r_n = pts_n[k] - wall[W_CORNER_N]
+        r_e = pts_e[k] - wall[W_CORNER_E]
+        along = r_n * wall[W_TN] + r_e * wall[W_TE]
+        if vehicle_along <= along <= 0.0 and abs(r_n * wall[W_NN] + r_e * wall[W_NE]) < band_m:
+            return False
+        along_next = r_n * wall[W_NEXT_TN] + r_e * wall[W_NEXT_TE]
+        if 0.0 <= along_next <= ARC_CLEAR_AFTER_M and abs(r_n * side_n + r_e * side_e) < band_m:
+            return False
+    return True
+
+
+@jit
+def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, arc_radius_m, sect_dist,
+                     sect_n, sect_e):
     """Nearest repulsive point per 30 deg sector around the bow (``sect_* (12,)``; inf if none) among
-    the usable points ``pts_n, pts_e (count,)``, ``pts_d`` their distances from the vehicle.
+    the usable points ``pts_n, pts_e (count,)``, ``pts_d`` their distances from the vehicle; ``cfg``
+    gives the followed side, ``explained_m`` (``C_EXPLAINED``) and the standoff ``standoff_m``.
 
     With a wall model, points of the followed wall (not protruding more than ``explained_m`` towards
     the vehicle) are left out: the carrot handles them; so are points on the other side further than
     ``standoff_m`` (the far bank of a narrow canal must not push the vehicle onto the followed one).
-    Unless ``wall_ahead_repels``, so are the points of the wall ahead at a corner (``W_NEXT``: the next
-    wall to follow, ``standoff_m`` to the followed side of the corner's offset leg) that stand out of it
-    by no more than ``explained_m``: the corner carrot's arc turns for that wall, and its repulsion
-    would turn the vehicle off the wall it follows before the corner (docs/experiments.md).
+    Given the radius of the arc round a corner ahead (``arc_radius_m``, ``corner_radius``; 0: the wall
+    ahead repels, ``PlannerConfig.wall_ahead_repels``), so are the points of the wall ahead at a corner
+    (``W_NEXT``: the next wall to follow, ``standoff_m`` to the followed side of the corner's offset
+    leg) that stand out of it by no more than ``explained_m``: the corner carrot's arc turns for that
+    wall, and its repulsion would turn the vehicle off the wall it follows before the corner
+    (docs/experiments.md). Only while the arc is the path to fly: the wall ahead is a long one
+    (``next_wall_span``), nothing else lies on the offset path round the corner (``arc_path_clear``),
+    and the vehicle is on that path (``off_corner_path_m``), each within the standoff less
+    ``explained_m``. Unless ``C_ASTERN_REPELS``, what lies abaft the beam further off than the standoff
+    is left out too, with a wall model: the vehicle is leaving it behind, and the corner where a bank
+    turns away, once passed, stands out of the line fitted to the bank's next leg while that line
+    turns (``planner.perception.limit_wall_turn``) and would push the vehicle off it.
     """
+    side_sign = cfg[L.C_SIDE]
+    explained_m = cfg[L.C_EXPLAINED]
+    standoff_m = cfg[L.C_WALL_DISTANCE]
+    astern_repels = cfg[L.C_ASTERN_REPELS] > 0.5
     for s in range(N_SECTORS):
         sect_dist[s] = math.inf
     has_wall = wall[W_FOUND] > 0.5
     c_yaw = math.cos(yaw)
     s_yaw = math.sin(yaw)
-    next_wall = not wall_ahead_repels and has_wall and wall[W_NEXT] > 0.5
+    next_wall = arc_radius_m > 0.0 and has_wall and wall[W_NEXT] > 0.5
     # the followed side of the next wall's offset leg: its tangent turned a right angle to that side
     side_n = -side_sign * wall[W_NEXT_TE]
     side_e = side_sign * wall[W_NEXT_TN]
+    band_m = standoff_m - explained_m
     if next_wall:
-        next_wall = next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m,
-                                   standoff_m) > WALL_AHEAD_MIN_SPAN_M
+        next_wall = (off_corner_path_m(wall, pos_n, pos_e, arc_radius_m) < band_m
+                     and next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, standoff_m)
+                     > WALL_AHEAD_MIN_SPAN_M
+                     and arc_path_clear(pts_n, pts_e, count, pos_n, pos_e, wall, side_n, side_e, band_m))
     for k in range(count):
         rel_n = pts_n[k] - pos_n
         rel_e = pts_e[k] - pos_e
@@ -168,6 +214,8 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, side_s
                 beyond = (pts_n[k] - wall[W_CORNER_N]) * side_n + (pts_e[k] - wall[W_CORNER_E]) * side_e
                 if standoff_m - beyond < explained_m:
                     continue
+        if not astern_repels and has_wall and d > standoff_m and c_yaw * rel_n + s_yaw * rel_e < 0.0:
+            continue
         if lateral < -1.0 and d > standoff_m:
             # the far bank repels only once nearer than the followed wall should be, also while the
             # followed wall is still being sought (a narrow canal's far bank would push the vehicle
@@ -210,13 +258,11 @@ def corner_speed(cfg, wall):
 
 
 @jit
-def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
-    """Carrot ``lookahead_m`` ahead along the offset path round a corner (wall row with W_NEXT).
-
-    The path is the offset line, a tangent arc of ``radius_m`` and the next offset line; ``foot``
-    is the vehicle's projection on the first line. Past the arc's start the progress along the arc
-    is taken as the distance travelled past it (good while the vehicle tracks the arc).
-    """
+def corner_arc(wall, radius_m):
+    """The arc of the offset path round a corner ahead (wall row with W_NEXT), tangent to both offset
+    lines: ``(turn (rad), m_n, m_e, radius (m), arc_in (m))``, ``m`` the unit normal of the first line
+    towards the arc's centre, ``arc_in`` the distance from the arc's ends to the corner. A hairpin's
+    arc is tightened from ``radius_m`` so that it still starts within 3 radii of the corner."""
     t1_n = wall[W_TN]
     t1_e = wall[W_TE]
     t2_n = wall[W_NEXT_TN]
@@ -231,9 +277,43 @@ def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
         m_n = t1_e
         m_e = -t1_n
     half = math.tan(0.5 * turn)
-    if half > 3.0:  # a hairpin: tighten the arc so it still starts within 3 radii of the corner
+    if half > 3.0:
         radius_m = 3.0 * radius_m / half
-    arc_in = radius_m * half  # distance from the arc's ends to the corner
+    return turn, m_n, m_e, radius_m, radius_m * half
+
+
+@jit
+def off_corner_path_m(wall, pos_n, pos_e, radius_m):
+    """How far (m) the vehicle at ``pos_*`` is off the offset path round a corner ahead (wall row
+    with W_NEXT): the first offset line up to the arc's start, the arc of ``corner_arc``, the next
+    offset line from the arc's end."""
+    _, m_n, m_e, radius_m, arc_in = corner_arc(wall, radius_m)
+    r_n = pos_n - wall[W_CORNER_N]
+    r_e = pos_e - wall[W_CORNER_E]
+    along = r_n * wall[W_TN] + r_e * wall[W_TE]
+    if along <= -arc_in:
+        return abs(r_n * m_n + r_e * m_e)
+    along_next = r_n * wall[W_NEXT_TN] + r_e * wall[W_NEXT_TE]
+    if along_next >= arc_in:
+        return abs(r_n * wall[W_NEXT_TE] - r_e * wall[W_NEXT_TN])
+    centre_n = wall[W_CORNER_N] - arc_in * wall[W_TN] + radius_m * m_n
+    centre_e = wall[W_CORNER_E] - arc_in * wall[W_TE] + radius_m * m_e
+    return abs(math.hypot(pos_n - centre_n, pos_e - centre_e) - radius_m)
+
+
+@jit
+def corner_carrot(wall, foot_n, foot_e, lookahead_m, radius_m):
+    """Carrot ``lookahead_m`` ahead along the offset path round a corner (wall row with W_NEXT).
+
+    The path is the offset line, a tangent arc of ``radius_m`` and the next offset line; ``foot``
+    is the vehicle's projection on the first line. Past the arc's start the progress along the arc
+    is taken as the distance travelled past it (good while the vehicle tracks the arc).
+    """
+    t1_n = wall[W_TN]
+    t1_e = wall[W_TE]
+    t2_n = wall[W_NEXT_TN]
+    t2_e = wall[W_NEXT_TE]
+    turn, m_n, m_e, radius_m, arc_in = corner_arc(wall, radius_m)
     to_corner = (wall[W_CORNER_N] - foot_n) * t1_n + (wall[W_CORNER_E] - foot_e) * t1_e
     straight = to_corner - arc_in  # distance from the foot to the arc's start
     arc_len = radius_m * turn

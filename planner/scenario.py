@@ -161,8 +161,12 @@ class PlannerConfig:
     # the range falls from one ping to the next (planner.echoes.echo_point)
     echo_bearing: Literal["axis", "range_slope"] = "axis"
     # wall following: the wall ahead at a corner (the next wall to follow) repels as an obstacle does;
-    # False leaves it to the corner carrot (planner.local_planner.sector_obstacles)
+    # False leaves it to the corner carrot's arc while that is flown and clear
+    # (planner.local_planner.sector_obstacles)
     wall_ahead_repels: bool = True
+    # wall following: what lies abaft the beam further off than the standoff repels as the rest does;
+    # False leaves it out (the vehicle is leaving it behind; planner.local_planner.sector_obstacles)
+    astern_repels: bool = True
 
     def __post_init__(self) -> None:
         if self.kind not in PLANNER_KINDS:

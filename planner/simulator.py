@@ -376,6 +376,7 @@ def pack_config(scenario: Scenario, layout: GridLayout) -> NDArray[np.float64]:
     cfg[L.C_WALL_INTEGRAL] = 1.0 if p.los.every_planner_on_wall else 0.0
     cfg[L.C_ECHO_BEARING] = 1.0 if p.echo_bearing == "range_slope" else 0.0
     cfg[L.C_WALL_AHEAD_REPELS] = 1.0 if p.wall_ahead_repels else 0.0
+    cfg[L.C_ASTERN_REPELS] = 1.0 if p.astern_repels else 0.0
     cfg[L.C_RANGE_GAIN] = 0.25
     cfg[L.C_TRK_Q] = p.tracker.accel_noise_mps2
     cfg[L.C_TRK_R] = p.tracker.measurement_noise_m

@@ -33,6 +33,7 @@ const FIELDS = [
   ["planner.echo_bearing", "echo bearing", "select:axis,range_slope"],  // where on its beam an echo is put
   ["planner.guard.enabled", "collision guard", "checkbox:true"],  // checkbox:<default when unset>
   ["planner.wall_ahead_repels", "wall ahead repels", "checkbox:true"],  // at a corner: or left to the arc
+  ["planner.astern_repels", "astern repels", "checkbox:true"],  // on a wall: or left behind beyond the standoff
   ["sim.max_time_s", "max time s", "number", 10],
   ["sim.dt_s", "time step s", "number", 0.05],
   ["sim.seed", "seed", "number", 1],

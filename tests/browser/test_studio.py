@@ -46,6 +46,9 @@ def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> Non
     assert page.is_checked("#field-planner-wall_ahead_repels")  # at a corner: on unless said otherwise
     page.uncheck("#field-planner-wall_ahead_repels")
     page.wait_for_function("S.doc.planner.wall_ahead_repels === false")
+    assert page.is_checked("#field-planner-astern_repels")
+    page.uncheck("#field-planner-astern_repels")
+    page.wait_for_function("S.doc.planner.astern_repels === false")
     # where on its beam an echo is put: the schema's default until chosen
     assert page.input_value("#field-planner-echo_bearing") == "axis"
     page.select_option("#field-planner-echo_bearing", "range_slope")
@@ -57,7 +60,7 @@ def test_open_edit_save_run_and_watch(service: Service, browser: Browser) -> Non
     mission = service.http.get(f"/api/missions/{stored[0]['id']}").json()["mission"]
     assert mission["route"]["waypoints_m"][1] == [980, -120] and mission["sim"]["max_time_s"] == 150
     assert mission["planner"]["guard"]["enabled"] is False
-    assert mission["planner"]["wall_ahead_repels"] is False
+    assert mission["planner"]["wall_ahead_repels"] is False and mission["planner"]["astern_repels"] is False
     assert mission["planner"]["echo_bearing"] == "range_slope"
 
     # a bad value is refused at its field, and the run button waits for a valid mission

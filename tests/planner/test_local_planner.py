@@ -15,10 +15,12 @@ from hypothesis import strategies as st
 from planner import config_layout as L
 from planner import target_tracker as T
 from planner.local_planner import (
+    ARC_CLEAR_AFTER_M,
     CORNER_RADIUS_FACTOR,
     ROUNDING_MIN_SPEED_FRACTION,
     SEARCH_SWING_RAD,
     TARGET_LEAD_YAW_TAUS,
+    arc_path_clear,
     bearing_ahead,
     corner_carrot,
     corner_radius,
@@ -26,6 +28,7 @@ from planner.local_planner import (
     goal_geometry,
     heading_for_course,
     keep_in_sector,
+    off_corner_path_m,
     search_heading,
     sector_obstacles,
     water_speed_for_ground_speed,
@@ -377,6 +380,39 @@ def test_the_arc_round_a_corner_ahead_fits_the_room_inside_it() -> None:
     assert corner_radius(cfg, gentle) == CORNER_RADIUS_FACTOR * turning_m
 
 
+def _sector_cfg(side_sign: float, astern_repels: bool = True) -> np.ndarray:
+    """The configuration ``sector_obstacles`` reads: the followed side, ``explained_m`` 1.5 m, a 4 m
+    standoff, and whether what lies astern beyond it repels."""
+    cfg = np.zeros(L.N_CONFIG)
+    cfg[L.C_SIDE], cfg[L.C_EXPLAINED], cfg[L.C_WALL_DISTANCE] = side_sign, 1.5, 4.0
+    cfg[L.C_WALL_AHEAD_REPELS] = 1.0
+    cfg[L.C_ASTERN_REPELS] = 1.0 if astern_repels else 0.0
+    return cfg
+
+
+@pytest.mark.parametrize(("point", "beyond_standoff_astern"), [
+    ((-6.0, 2.0), True),  # abaft the starboard beam, 6.3 m off
+    ((-5.0, -1.0), True),  # astern, 5.1 m off
+    ((-2.0, 1.0), False),  # abaft the beam, but within the standoff
+    ((6.0, 2.0), False),  # forward of the beam
+])
+def test_what_lies_astern_beyond_the_standoff_is_left_out_only_when_asked(
+        point: tuple[float, float], beyond_standoff_astern: bool) -> None:
+    """Following the starboard bank (east 4) heading north from the origin: a point abaft the beam
+    further off than the 4 m standoff repels by default and not with ``astern_repels`` false; a
+    nearer one, or one forward of the beam, repels either way; with no wall model found every point
+    repels (the option is about wall following)."""
+    wall = np.zeros(N_WALL)
+    wall[W_FOUND], wall[W_E], wall[W_NE], wall[W_TN] = 1.0, 4.0, -1.0, 1.0
+    pts_n, pts_e = np.array([point[0]]), np.array([point[1]])
+    for model, astern_repels in ((wall, True), (wall, False), (np.zeros(N_WALL), False)):
+        dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
+        sector_obstacles(pts_n, pts_e, np.hypot(pts_n, pts_e), 1, 0.0, 0.0, 0.0, model,
+                         _sector_cfg(1.0, astern_repels), 0.0, dist, north, east)
+        left_out = not astern_repels and model is wall and beyond_standoff_astern
+        assert bool(np.isinf(dist).all()) == left_out
+
+
 def test_while_the_wall_is_sought_only_the_followed_side_and_near_points_repel() -> None:
     """Following the starboard wall, heading north, no wall model yet (the sonar has not swept the
     followed side): a point on the far (port) side repels only once nearer than the standoff, as it
@@ -392,7 +428,7 @@ def test_while_the_wall_is_sought_only_the_followed_side_and_near_points_repel()
 
     def nearest(side_sign: float) -> np.ndarray:
         dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
-        sector_obstacles(pts_n, pts_e, pts_d, 3, 0.0, 0.0, 0.0, np.zeros(N_WALL), side_sign, 1.5, 4.0, True,
+        sector_obstacles(pts_n, pts_e, pts_d, 3, 0.0, 0.0, 0.0, np.zeros(N_WALL), _sector_cfg(side_sign), 0.0,
                          dist, north, east)
         return dist
 
@@ -447,26 +483,85 @@ def test_until_the_sonar_finds_the_wall_or_the_target_the_start_heading_is_the_c
 def test_the_wall_ahead_at_a_corner_is_left_to_the_arc_only_when_asked_and_only_a_long_one() -> None:
     """Following the starboard bank 4 m off (at east 4), heading north, the canal turning left 20 m
     ahead: the wall ahead (north 20, from the bank westwards) is the next wall to follow, and the
-    corner of the 4 m offset path is (16, 0), its next leg heading west. ``wall_ahead_repels``
-    (the default) keeps its points repelling; without it they are left out, but a boat 3 m in front
-    of it (more than ``explained_m`` out of its line) still repels, and so does a short face on that
-    line (a boat's stern, with one point of the far bank on the same line 14 m on)."""
+    corner of the 4 m offset path is (16, 0), its next leg heading west. ``arc_radius_m`` 0 (the
+    default ``wall_ahead_repels``) keeps its points repelling; with the arc's radius they are left
+    out, but a boat 3 m in front of it (more than ``explained_m`` out of its line) still repels, and
+    so does a short face on that line (a boat's stern, with one point of the far bank on the same
+    line 14 m on)."""
     wall = np.zeros(N_WALL)
     wall[W_FOUND], wall[W_E], wall[W_NE] = 1.0, 4.0, -1.0  # the bank: east 4, normal towards the water
     wall[W_TN] = 1.0
     wall[W_NEXT], wall[W_CORNER_N], wall[W_CORNER_E], wall[W_NEXT_TE] = 1.0, 16.0, 0.0, -1.0
 
-    def nearest(pts_n: np.ndarray, pts_e: np.ndarray, repels: bool) -> np.ndarray:
+    def nearest(pts_n: np.ndarray, pts_e: np.ndarray, arc_radius_m: float) -> np.ndarray:
         dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
-        sector_obstacles(pts_n, pts_e, np.hypot(pts_n, pts_e), pts_n.size, 0.0, 0.0, 0.0, wall, 1.0, 1.5, 4.0,
-                         repels, dist, north, east)
+        sector_obstacles(pts_n, pts_e, np.hypot(pts_n, pts_e), pts_n.size, 0.0, 0.0, 0.0, wall,
+                         _sector_cfg(1.0), arc_radius_m, dist, north, east)
         return dist
 
     ahead_e = np.arange(3.0, -15.0, -1.0)  # the wall ahead, from the bank's corner across the canal
     ahead_n = np.full(ahead_e.size, 20.0)
-    assert nearest(ahead_n, ahead_e, True)[0] == 20.0  # dead ahead, 20 m: it repels
-    assert np.isinf(nearest(ahead_n, ahead_e, False)).all()
-    boat = nearest(np.append(ahead_n, 17.0), np.append(ahead_e, 0.0), False)
+    assert nearest(ahead_n, ahead_e, 0.0)[0] == 20.0  # dead ahead, 20 m: it repels
+    assert np.isinf(nearest(ahead_n, ahead_e, 10.0)).all()
+    boat = nearest(np.append(ahead_n, 17.0), np.append(ahead_e, 0.0), 10.0)
     assert boat[0] == 17.0 and np.isinf(np.delete(boat, 0)).all()
     stern_e = np.array([3.0, 2.0, 1.0, 0.0, -14.0])
-    assert nearest(np.full(5, 20.0), stern_e, False)[0] == 20.0
+    assert nearest(np.full(5, 20.0), stern_e, 10.0)[0] == 20.0
+
+
+def _corner_wall() -> np.ndarray:
+    """The corner of the test above: the starboard bank at east 4, heading north; the offset path's
+    corner (16, 0), its next leg heading west."""
+    wall = np.zeros(N_WALL)
+    wall[W_FOUND], wall[W_E], wall[W_NE], wall[W_TN] = 1.0, 4.0, -1.0, 1.0
+    wall[W_NEXT], wall[W_CORNER_N], wall[W_CORNER_E], wall[W_NEXT_TE] = 1.0, 16.0, 0.0, -1.0
+    return wall
+
+
+@pytest.mark.parametrize(("boat", "clear"), [
+    ((17.0, -3.0), False),  # on the next leg, 3 m past the corner: the arc leads onto it
+    ((18.0, -28.0), False),  # 28 m past it (within ARC_CLEAR_AFTER_M), 2 m off the leg
+    ((17.0, -33.0), True),  # 33 m past it
+    ((19.0, -10.0), True),  # 3 m off the leg: the wall ahead's side of the band
+    ((10.0, 1.0), False),  # on the followed offset line before the corner
+    ((10.0, -3.0), True),  # 3 m off it
+    ((-5.0, 0.0), True),  # behind the vehicle
+])
+def test_the_path_round_a_corner_is_clear_unless_a_point_lies_on_it(boat: tuple[float, float], clear: bool
+                                                                     ) -> None:
+    """A point within the standoff less ``explained_m`` (2.5 m) of the offset path round the corner
+    (between the vehicle at the origin and the corner, and ``ARC_CLEAR_AFTER_M`` past it) is in the
+    arc's way; the banks, a standoff off the path, are not."""
+    assert ARC_CLEAR_AFTER_M == 30.0
+    ahead_e = np.arange(3.0, -45.0, -1.0)
+    bank_n = np.arange(-10.0, 20.0, 1.0)
+    pts_n = np.concatenate([np.full(ahead_e.size, 20.0), bank_n, [boat[0]]])
+    pts_e = np.concatenate([ahead_e, np.full(bank_n.size, 4.0), [boat[1]]])
+    assert arc_path_clear(pts_n[:-1], pts_e[:-1], pts_n.size - 1, 0.0, 0.0, _corner_wall(), 1.0, 0.0, 2.5)
+    assert arc_path_clear(pts_n, pts_e, pts_n.size, 0.0, 0.0, _corner_wall(), 1.0, 0.0, 2.5) == clear
+
+
+@pytest.mark.parametrize(("pos", "repels"), [((0.0, 0.0), False), ((0.0, 2.0), False), ((0.0, -3.0), True),
+                                             ((6.0, -3.0), True)])
+def test_the_wall_ahead_is_left_to_the_arc_only_while_the_vehicle_flies_it(pos: tuple[float, float],
+                                                                           repels: bool) -> None:
+    """A vehicle more than the standoff less ``explained_m`` (2.5 m) off the offset path round the
+    corner (back from a detour) does not fly the arc: the wall ahead repels it; within that, not.
+    The arc's radius is 10 m (it starts at north 6)."""
+    ahead_e = np.arange(3.0, -15.0, -1.0)
+    pts_n = np.full(ahead_e.size, 20.0)
+    dist, north, east = np.zeros(12), np.zeros(12), np.zeros(12)
+    sector_obstacles(pts_n, ahead_e, np.hypot(pts_n - pos[0], ahead_e - pos[1]), pts_n.size, pos[0], pos[1],
+                     0.0, _corner_wall(), _sector_cfg(1.0), 10.0, dist, north, east)
+    assert bool(np.isfinite(dist).any()) == repels
+
+
+def test_the_distance_off_the_path_round_a_corner_follows_its_lines_and_arc() -> None:
+    """The offset path of the corner above with a 10 m arc: the first line (east 0) up to north 6,
+    the quarter circle about (6, -10), the next line (north 16) from east -10 on."""
+    wall = _corner_wall()
+    inside = math.sqrt(0.5)
+    for pos, want in (((0.0, 1.5), 1.5), ((16.0, -25.0), 0.0), ((14.0, -25.0), 2.0), ((6.0, -10.0), 10.0),
+                      ((6.0 + 7.0 * inside, -10.0 + 7.0 * inside), 3.0),
+                      ((16.0, 0.0), 10.0 * (math.sqrt(2.0) - 1.0))):
+        assert off_corner_path_m(wall, *pos, 10.0) == pytest.approx(want, abs=1e-9), pos
