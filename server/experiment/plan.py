@@ -100,7 +100,9 @@ class OptimiserPlan(_Strict):
     tune_by_task: Annotated[dict[TaskKind, Scope], Field(max_length=4)] = {}
 
 
-SweepValue = float | int | str | bool
+SweepScalar = float | int | str | bool
+# an object is merged into the object at the sweep's path: several fields of it set at once
+SweepValue = SweepScalar | Annotated[dict[str, SweepScalar], Field(min_length=1, max_length=8)]
 
 
 class ExperimentPlan(_Strict):
@@ -163,7 +165,8 @@ def mission_entry(mission: Mission, source: str, mission_id: str | None = None) 
 
 def apply_setting(data: Mapping[str, Any], path: str, value: Any) -> dict[str, Any]:
     """A copy of mission ``data`` with the field at dotted ``path`` set to ``value`` (objects on the
-    way made where missing)."""
+    way made where missing); a ``value`` that is an object is merged into the object there (its
+    fields set, the others kept)."""
     out = copy.deepcopy(dict(data))
     node: dict[str, Any] = out
     keys = path.split(".")
@@ -173,7 +176,11 @@ def apply_setting(data: Mapping[str, Any], path: str, value: Any) -> dict[str, A
             child = {}
             node[key] = child
         node = child
-    node[keys[-1]] = value
+    here = node.get(keys[-1])
+    if isinstance(value, dict) and isinstance(here, dict):
+        node[keys[-1]] = {**here, **value}
+    else:
+        node[keys[-1]] = value
     return out
 
 

@@ -105,6 +105,31 @@ def test_a_plan_that_evaluates_on_what_it_trains_on_is_refused(tmp_path: Path) -
     assert bad_sweep.value.errors[0]["path"] == "sweeps.sonar.range_m[1]"
 
 
+def test_a_sweep_value_that_is_an_object_sets_several_fields_of_it_at_once(tmp_path: Path) -> None:
+    """``{"planner": [{...}]}`` merges the object into each evaluation mission's ``planner`` (its own
+    fields kept, the batch's planner kind set after); a field the contract does not know is refused
+    with the sweep's path."""
+    both = {"wall_ahead_repels": False, "astern_repels": False}
+    path = _write_plan(tmp_path, sweeps={"planner": [both]})
+    bend = json.loads((tmp_path / "bend.json").read_text())
+    (tmp_path / "bend.json").write_text(json.dumps({**bend, "planner": {"echo_bearing": "range_slope"}}))
+    request = load_plan(path)
+    los = next(v for v in variants(request["plan"]) if v.label == "los")
+    flown = {}
+    for unit in evaluation_units(request):
+        if unit["variant"] == "los" and unit["mission_index"] == 0:
+            flown[unit["setting"]] = json.loads(unit_mission(request, unit, los, None))
+    assert flown["base"]["planner"] == {"echo_bearing": "range_slope", "kind": "los"}
+    swept = flown[f"planner={json.dumps(both)}"]
+    assert swept["planner"] == {"echo_bearing": "range_slope", **both, "kind": "los"}
+    settings = load_mission(swept).planner
+    assert (settings.wall_ahead_repels, settings.astern_repels) == (False, False)
+    assert settings.echo_bearing == "range_slope"
+    with pytest.raises(PlanError) as unknown:
+        load_plan(_write_plan(tmp_path, sweeps={"planner": [{"astern_repels": False, "no_such_field": 1}]}))
+    assert unknown.value.errors[0]["path"] == "sweeps.planner[0]"
+
+
 def test_the_wall_integral_ablation_switches_it_off_for_every_planner_but_los(tmp_path: Path) -> None:
     request = load_plan(_write_plan(tmp_path, ablations=["no_wall_integral"]))
     plan = request["plan"]
