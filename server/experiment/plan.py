@@ -177,10 +177,9 @@ def apply_setting(data: Mapping[str, Any], path: str, value: Any) -> dict[str, A
             node[key] = child
         node = child
     here = node.get(keys[-1])
-    if isinstance(value, dict) and isinstance(here, dict):
-        node[keys[-1]] = {**here, **value}
-    else:
-        node[keys[-1]] = value
+    # a copy: what the caller then writes into the mission must not reach the plan's sweep value
+    value = copy.deepcopy(value)
+    node[keys[-1]] = {**here, **value} if isinstance(value, dict) and isinstance(here, dict) else value
     return out
 
 

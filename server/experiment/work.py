@@ -84,10 +84,11 @@ def variants(plan: dict[str, Any]) -> list[Variant]:
 
 
 def settings(plan: dict[str, Any]) -> list[tuple[str, str | None, Any]]:
-    """``(label, dotted path, value)`` of the base setting and of every sweep value."""
+    """``(label, dotted path, value)`` of the base setting and of every sweep value (an object's
+    fields in sorted order: one label for a setting however a plan orders them)."""
     out: list[tuple[str, str | None, Any]] = [(BASE, None, None)]
     for path, values in plan["sweeps"].items():
-        out.extend((f"{path}={json.dumps(value)}", path, value) for value in values)
+        out.extend((f"{path}={json.dumps(value, sort_keys=True)}", path, value) for value in values)
     return out
 
 

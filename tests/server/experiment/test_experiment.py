@@ -120,7 +120,7 @@ def test_a_sweep_value_that_is_an_object_sets_several_fields_of_it_at_once(tmp_p
         if unit["variant"] == "los" and unit["mission_index"] == 0:
             flown[unit["setting"]] = json.loads(unit_mission(request, unit, los, None))
     assert flown["base"]["planner"] == {"echo_bearing": "range_slope", "kind": "los"}
-    swept = flown[f"planner={json.dumps(both)}"]
+    swept = flown['planner={"astern_repels": false, "wall_ahead_repels": false}']
     assert swept["planner"] == {"echo_bearing": "range_slope", **both, "kind": "los"}
     settings = load_mission(swept).planner
     assert (settings.wall_ahead_repels, settings.astern_repels) == (False, False)
@@ -495,14 +495,16 @@ def test_the_shipped_results_are_those_of_the_shipped_plan_and_missions(folder: 
 
 def test_an_extended_plan_takes_the_pieces_it_shares_and_gets_a_fresh_runs_results(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A plan grown by a sweep (its evaluation missions listed the other way round) takes every
-    piece of the plan before it from that one's folder (``--reuse``), flies the rest, and ends with
-    the results a fresh run of it gives; a folder flown by other code is refused with a line."""
+    """A plan grown by two sweeps (one of them an object; its evaluation missions listed the other way
+    round) takes every piece of the plan before it from that one's folder (``--reuse``), flies the
+    rest, and ends with the results a fresh run of it gives; a folder flown by other code is refused
+    with a line."""
     from server.experiment.reuse import piece_signatures
 
     first = _write_plan(tmp_path / "first")
     grown = _write_plan(tmp_path / "grown", evaluate=["narrow.json", "bend.json"],
-                        sweeps={"sonar.range_noise_m": [0.3]})
+                        sweeps={"sonar.range_noise_m": [0.3],
+                                "planner": [{"wall_ahead_repels": False, "astern_repels": False}]})
     flags = ["--workers", "2", "--quiet"]
     assert main(["experiment", str(first), "--out", str(tmp_path / "a"), *flags]) == 0
     before, after = piece_signatures(load_plan(first)), piece_signatures(load_plan(grown))
@@ -520,6 +522,8 @@ def test_an_extended_plan_takes_the_pieces_it_shares_and_gets_a_fresh_runs_resul
     fresh = json.loads((tmp_path / "fresh" / "results.json").read_text())
     assert _without_clock(reused) == _without_clock(fresh)
     assert any(r["setting"] == 'sonar.range_noise_m=0.3' for r in reused["results"])
+    assert any(r["setting"] == 'planner={"astern_repels": false, "wall_ahead_repels": false}'
+               for r in reused["results"])
     # flown by other code: its pieces may differ
     saved = json.loads((tmp_path / "a" / "checkpoint.json").read_text())
     (tmp_path / "a" / "checkpoint.json").write_text(json.dumps({**saved, "code": "0" * 64}))
