@@ -71,7 +71,8 @@ function showPlan(plan) {  // the form set to a plan (a job's result), or to the
   const byTask = plan && plan.optimiser.tune_by_task ? plan.optimiser.tune_by_task : {};
   for (const kind of TUNED_TASKS) { $(`exp-tune-${kind}`).value = byTask[kind] || ""; }
   const sweeps = plan ? Object.entries(plan.sweeps) : [];
-  $("exp-sweeps").value = sweeps.map(([path, values]) => `${path} = ${values.join(", ")}`).join("\n");
+  const shown = (v) => (typeof v === "object" ? JSON.stringify(v) : String(v));  // an object: its JSON
+  $("exp-sweeps").value = sweeps.map(([path, values]) => `${path} = ${values.map(shown).join(", ")}`).join("\n");
 }
 
 async function openExperiment(job) {  // job: an experiment job to extend (its plan, its pieces), or none
@@ -83,16 +84,39 @@ async function openExperiment(job) {  // job: an experiment job to extend (its p
   $("experiment").showModal();
 }
 
-function parseSweeps(text) {  // "sonar.range_m = 50, 100" a line -> {"sonar.range_m": [50, 100]}
+function splitValues(text) {  // "a, {"x": 1, "y": 2}, b" -> ["a", "{...}", "b"]: an object's commas stay
+  const out = [];
+  let depth = 0;
+  let quoted = false;
+  let start = 0;
+  for (let k = 0; k < text.length; k += 1) {
+    const c = text[k];
+    if (quoted) {
+      if (c === "\\") { k += 1; } else if (c === '"') { quoted = false; }
+    } else if (c === '"') { quoted = true; } else if (c === "{") { depth += 1; } else if (c === "}") {
+      depth -= 1;
+    } else if (c === "," && depth === 0) { out.push(text.slice(start, k)); start = k + 1; }
+  }
+  out.push(text.slice(start));
+  return out.map((v) => v.trim()).filter(Boolean);
+}
+
+function sweepValue(v) {  // true/false, a number, a JSON object (several fields at once), else text
+  if (v === "true" || v === "false") { return v === "true"; }
+  if (v.startsWith("{")) {
+    try { return JSON.parse(v); } catch (err) { throw new Error(`a sweep's object value is JSON: ${v}`); }
+  }
+  return Number.isFinite(Number(v)) ? Number(v) : v;
+}
+
+// "sonar.range_m = 50, 100" a line -> {"sonar.range_m": [50, 100]};
+// 'planner = {"wall_ahead_repels": false, "astern_repels": false}' -> {"planner": [{...}]}
+function parseSweeps(text) {
   const sweeps = {};
   for (const line of text.split("\n").map((l) => l.trim()).filter(Boolean)) {
     const at = line.indexOf("=");
     if (at < 1) { throw new Error(`a sweep is "field.path = value, value": ${line}`); }
-    const values = line.slice(at + 1).split(",").map((v) => v.trim()).filter(Boolean).map((v) => {
-      if (v === "true" || v === "false") { return v === "true"; }
-      return v !== "" && Number.isFinite(Number(v)) ? Number(v) : v;
-    });
-    sweeps[line.slice(0, at).trim()] = values;
+    sweeps[line.slice(0, at).trim()] = splitValues(line.slice(at + 1)).map(sweepValue);
   }
   return sweeps;
 }

@@ -130,14 +130,24 @@ def test_an_experiment_set_up_in_the_studio_and_extended_from_its_job(service: S
     assert page.input_value("#exp-tune-target_following") == ""
     chosen = page.eval_on_selector_all("#exp-evaluate option:checked", "os => os.map(o => o.value)")
     assert chosen == [ids["form-eval"]]
-    page.fill("#exp-sweeps", "sonar.range_noise_m = 0.3")
+    switches = '{"wall_ahead_repels": false, "astern_repels": false}'  # an object: several fields at once
+    page.fill("#exp-sweeps", f"sonar.range_noise_m = 0.3\nplanner = {switches}")
     page.click("#exp-submit")
     page.wait_for_selector("#jobs[open]")
     second_id = next(j["id"] for j in service.http.get("/api/jobs").json()["items"] if j["id"] != first["id"])
     second = service.wait_until_over(f"/api/jobs/{second_id}")
     assert second["status"] == "succeeded", second["error"]
     assert f"taken from job {first['id']}" in second["title"]
-    assert second["result"]["plan"]["sweeps"] == {"sonar.range_noise_m": [0.3]}
+    assert second["result"]["plan"]["sweeps"] == {"sonar.range_noise_m": [0.3],
+                                                  "planner": [json.loads(switches)]}
     for result_row in first["result"]["results"]:  # the pieces taken: the same rows
         assert result_row in second["result"]["results"]
+    # extended again, the form shows the object sweep as it was written (its JSON)
+    row = f"#jobs-table tr[data-job-id={json.dumps(second['id'])}][data-status=succeeded]"
+    page.wait_for_selector(row)
+    page.click(f"{row} button:text-is('Extend')")
+    page.wait_for_selector("#experiment[open]")
+    shown = page.input_value("#exp-sweeps").splitlines()
+    compact = json.dumps(json.loads(switches), separators=(",", ":"))
+    assert shown == ["sonar.range_noise_m = 0.3", f"planner = {compact}"]
     assert errors == []
