@@ -130,11 +130,10 @@ def next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, stand
     return float(last - first) if first >= 0 else 0.0
 
 
-# ... and only if the offset path the arc leads onto is clear: no point within the standoff less
-# ``explained_m`` of the followed offset line between the vehicle and the corner, or of the next one
-# for this far past the corner (a boat moored on the line there: flown on the arc, the vehicle comes
-# out of the turn heading for it; with the wall ahead repelling it turns early, inside the corner,
-# which is the side to pass the boat on)
+# the wall ahead is left to the arc only if the offset path round the corner is clear for this far
+# past the corner (arc_path_clear): a boat moored on the next leg there, flown on the arc, has the
+# vehicle come out of the turn heading for it; with the wall ahead repelling it turns early, inside
+# the corner, which is the side to pass the boat on
 ARC_CLEAR_AFTER_M = 30.0
 
 
