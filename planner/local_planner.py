@@ -176,10 +176,11 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
     (docs/experiments.md). Only while the arc is the path to fly: the wall ahead is a long one
     (``next_wall_span``), nothing else lies on the offset path round the corner (``arc_path_clear``),
     and the vehicle is on that path (``off_corner_path_m``), each within the standoff less
-    ``explained_m``. Unless ``C_ASTERN_REPELS``, what lies abaft the beam further off than the standoff
-    is left out too, with a wall model: the vehicle is leaving it behind, and the corner where a bank
-    turns away, once passed, stands out of the line fitted to the bank's next leg while that line
-    turns (``planner.perception.limit_wall_turn``) and would push the vehicle off it.
+    ``explained_m``; on that arc the other side's points repel only within that band. Unless
+    ``C_ASTERN_REPELS``, what lies abaft the beam further off than the standoff is left out too,
+    with a wall model: the vehicle is leaving it behind, and the corner where a bank turns away,
+    once passed, stands out of the line fitted to the bank's next leg while that line turns
+    (``planner.perception.limit_wall_turn``) and would push the vehicle off it.
     """
     side_sign = cfg[L.C_SIDE]
     explained_m = cfg[L.C_EXPLAINED]
@@ -200,6 +201,11 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
                      and next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, standoff_m)
                      > WALL_AHEAD_MIN_SPAN_M
                      and arc_path_clear(pts_n, pts_e, count, pos_n, pos_e, wall, side_n, side_e, band_m))
+    # on that arc, sized to the room inside the corner (its middle a standoff from the inner bank's
+    # corner), the inner bank repels only once nearer than the band the path was found clear by:
+    # from a standoff off, the inner corner alone pushed the vehicle out of the turn, onto the wall
+    # after it, where the wall ahead's push had balanced it
+    far_m = band_m if next_wall else standoff_m
     for k in range(count):
         rel_n = pts_n[k] - pos_n
         rel_e = pts_e[k] - pos_e
@@ -215,7 +221,7 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
                     continue
         if not astern_repels and has_wall and d > standoff_m and c_yaw * rel_n + s_yaw * rel_e < 0.0:
             continue
-        if lateral < -1.0 and d > standoff_m:
+        if lateral < -1.0 and d > far_m:
             # the far bank repels only once nearer than the followed wall should be, also while the
             # followed wall is still being sought (a narrow canal's far bank would push the vehicle
             # onto the followed one before the sonar has swept it)

@@ -42,6 +42,8 @@ __all__ = [
     "A_DONE_STEP", "A_PING_ID", "A_VG_N", "A_VG_E", "A_N_PINGS", "A_WALL_N", "A_WALL_E", "A_WALL_NN",
     "A_WALL_NE", "A_WALL_T", "A_WALL_ROUNDING", "A_DETOUR_N", "A_DETOUR_E", "A_DETOUR_ON", "A_DETOUR_SIDE",
     "A_ECHO_N", "A_ECHO_E", "A_ECHO_PENDING", "A_LAST_ECHO_N", "A_LAST_ECHO_E", "A_LAST_ECHO_T",
+    "A_CORNER", "A_CORNER_N", "A_CORNER_E", "A_CORNER_TN", "A_CORNER_TE", "A_CORNER_NEXT_TN",
+    "A_CORNER_NEXT_TE",
 ]
 
 # --- vehicle state: north, east (m), yaw (rad), surge speed (m/s), yaw rate (rad/s) ----------------
@@ -102,7 +104,10 @@ A_ECHO_N, A_ECHO_E, A_ECHO_PENDING = range(23, 26)
 # the last ping's echo on its beam's axis, north, east (m), and its time (-inf: no echo), against
 # which the next one finds the side of its beam the echo came from (planner.echoes.echo_point)
 A_LAST_ECHO_N, A_LAST_ECHO_E, A_LAST_ECHO_T = range(26, 29)
-N_LOOP = 29
+# the corner ahead of the last step's wall (planner.wall_following.perceive_wall): 1 if there was
+# one, the offset path's corner (n, e), the direction of the wall before it and of the wall after it
+A_CORNER, A_CORNER_N, A_CORNER_E, A_CORNER_TN, A_CORNER_TE, A_CORNER_NEXT_TN, A_CORNER_NEXT_TE = range(29, 36)
+N_LOOP = 36
 
 # --- navigation: the estimated vehicle row (V_* layout), the row before the step, the current
 # estimate (m/s), the episode's AHRS bias (rad) and DVL scale error, the time of the next position

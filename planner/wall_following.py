@@ -17,6 +17,8 @@ from planner.jit import jit, jit_phase
 from planner.local_planner import CORNER_RADIUS_FACTOR, corner_speed
 from planner.occupancy_grid import GridView
 from planner.perception import (
+    W_CORNER_E,
+    W_CORNER_N,
     W_DIST,
     W_E,
     W_FOUND,
@@ -41,6 +43,13 @@ from planner.perception import (
     wall_ends_within,
 )
 from planner.state import (
+    A_CORNER,
+    A_CORNER_E,
+    A_CORNER_N,
+    A_CORNER_NEXT_TE,
+    A_CORNER_NEXT_TN,
+    A_CORNER_TE,
+    A_CORNER_TN,
     A_WALL_E,
     A_WALL_N,
     A_WALL_NE,
@@ -72,6 +81,11 @@ ROUNDING_AWAY_RAD = math.radians(30.0)
 # than the arc: with a 2.5 m standoff it overshot onto the bank, 7 of 8 seeds of
 # test_a_corner_ahead_at_a_small_standoff_keeps_its_arc's canal)
 CORNER_HANDOVER_SHARE = 0.25
+# a corner ahead lost from one step to the next once the course has turned through all but this
+# share of its turn hands over to the wall after it (turning on the arc the wall after the corner
+# comes to lie beside, no longer ahead, and the wall before it, kept on the switch penalty's
+# account, would be followed again: the carrot behind the beam)
+CORNER_LOST_HANDOVER_SHARE = 0.5
 
 
 @jit_phase
@@ -120,15 +134,59 @@ def _turns_back_or_away(wall, side, course_n, course_e):
 
 
 @jit
-def _round_corner(wall, course_n, course_e):
+def _turned_through(before_tn, before_te, next_tn, next_te, course_n, course_e, share_left):
     """Whether the course over ground ``(course_n, course_e)`` has turned through all but
-    ``CORNER_HANDOVER_SHARE`` of the turn at the corner ahead of ``wall``."""
+    ``share_left`` of the turn from the direction ``before_t*`` to ``next_t*`` (unit vectors)."""
     norm = math.hypot(course_n, course_e)
     if norm < 1e-9:
         return False
-    turn = math.acos(min(max(wall[W_TN] * wall[W_NEXT_TN] + wall[W_TE] * wall[W_NEXT_TE], -1.0), 1.0))
-    along_next = (course_n * wall[W_NEXT_TN] + course_e * wall[W_NEXT_TE]) / norm
-    return along_next > math.cos(CORNER_HANDOVER_SHARE * turn)
+    turn = math.acos(min(max(before_tn * next_tn + before_te * next_te, -1.0), 1.0))
+    along_next = (course_n * next_tn + course_e * next_te) / norm
+    return along_next > math.cos(share_left * turn)
+
+
+@jit
+def _round_corner(wall, course_n, course_e):
+    """Whether the course over ground ``(course_n, course_e)`` has turned through all but
+    ``CORNER_HANDOVER_SHARE`` of the turn at the corner ahead of ``wall``."""
+    return _turned_through(wall[W_TN], wall[W_TE], wall[W_NEXT_TN], wall[W_NEXT_TE], course_n, course_e,
+                           CORNER_HANDOVER_SHARE)
+
+
+@jit
+def _recall_lost_corner(ax, pos_n, pos_e, side, wall_distance_m, course_n, course_e, wall):
+    """Where ``wall``, a line with no corner ahead (or the end of one, rounded), follows a step
+    whose wall had one (kept in ``ax``) and the course has turned through all but
+    ``CORNER_LOST_HANDOVER_SHARE`` of that corner's turn: the reference is handed over to the wall
+    after the corner."""
+    if ax[A_CORNER] < 0.5 or not _turned_through(ax[A_CORNER_TN], ax[A_CORNER_TE], ax[A_CORNER_NEXT_TN],
+                                                 ax[A_CORNER_NEXT_TE], course_n, course_e,
+                                                 CORNER_LOST_HANDOVER_SHARE):
+        return
+    kept = (wall[W_CORNER_N], wall[W_CORNER_E], wall[W_NEXT_TN], wall[W_NEXT_TE])
+    wall[W_NEXT] = 1.0
+    wall[W_CORNER_N] = ax[A_CORNER_N]
+    wall[W_CORNER_E] = ax[A_CORNER_E]
+    wall[W_NEXT_TN] = ax[A_CORNER_NEXT_TN]
+    wall[W_NEXT_TE] = ax[A_CORNER_NEXT_TE]
+    take_next_line(pos_n, pos_e, side, wall_distance_m, wall)
+    if wall[W_NEXT] > 0.5:  # not on the next line's water side: the line found stands
+        wall[W_NEXT] = 0.0
+        wall[W_CORNER_N], wall[W_CORNER_E], wall[W_NEXT_TN], wall[W_NEXT_TE] = kept
+
+
+@jit
+def _remember_corner(wall, ax):
+    """Keep in ``ax`` the corner ahead of this step's ``wall``, if it has one."""
+    has_corner = wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5
+    ax[A_CORNER] = 1.0 if has_corner else 0.0
+    if has_corner:
+        ax[A_CORNER_N] = wall[W_CORNER_N]
+        ax[A_CORNER_E] = wall[W_CORNER_E]
+        ax[A_CORNER_TN] = wall[W_TN]
+        ax[A_CORNER_TE] = wall[W_TE]
+        ax[A_CORNER_NEXT_TN] = wall[W_NEXT_TN]
+        ax[A_CORNER_NEXT_TE] = wall[W_NEXT_TE]
 
 
 @jit_phase
@@ -157,7 +215,10 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
         # following a line near by, the reference does not jump to such a wall either (just after a
         # rounding, the next reach's far bank ahead across the bow): the line near by goes on
         remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
-    if wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5 and _round_corner(wall, course_n, course_e):
+    if wall[W_FOUND] > 0.5 and wall[W_NEXT] < 0.5 and cfg[L.C_WALL_AHEAD_REPELS] < 0.5:
+        # flying the arc (the wall ahead left to it), the corner is lost before the turn is done
+        _recall_lost_corner(ax, pos_n, pos_e, side, cfg[L.C_WALL_DISTANCE], course_n, course_e, wall)
+    elif wall[W_FOUND] > 0.5 and wall[W_NEXT] > 0.5 and _round_corner(wall, course_n, course_e):
         # nearly round a corner ahead, the wall after it is the one followed. Otherwise the wall
         # before it stays the nearest beside on the switch penalty's account while the vehicle draws
         # away from it: a vehicle that turned inside the arc lost the corner once the next wall no
@@ -194,6 +255,7 @@ def perceive_wall(cfg, vs, ax, grid, pts, n_use, ws, t_s, dt_s, course_n, course
     elif has_prev:
         # dead reckoning on the last line for a while
         remember_wall(ax[A_WALL_N], ax[A_WALL_E], ax[A_WALL_NN], ax[A_WALL_NE], pos_n, pos_e, side, wall)
+    _remember_corner(wall, ax)
 
 
 @jit_phase

@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planner import config_layout as L
 from planner.collision_guard import GuardParams
 from planner.navigation import NavigationParams
 from planner.run_metrics import compute_metrics
 from planner.scenario import Scenario
-from planner.simulator import SimResult, simulate
+from planner.simulator import SimResult, grid_layout_for, pack_config, simulate
 from planner.state import H_COURSE_CMD, H_E, H_N, H_T, H_TRACK, H_YAW
 from planner.target_tracker import STATUS_NONE, STATUS_TRACKING
 from planner.tasks import TARGET_BAND_ABOVE_M, TARGET_BAND_BELOW_M
@@ -178,17 +179,23 @@ def test_a_corner_ahead_at_a_small_standoff_keeps_its_arc() -> None:
     _assert_clean_runs(scenario, (0, 1, 2), RMSE_LIMIT_M["corner_left"])
 
 
+@pytest.mark.parametrize("wall_ahead_repels", [True, False])
 @pytest.mark.parametrize("kind", ["fixed_fuzzy", "apf"])
-def test_past_a_corner_ahead_the_command_never_turns_back(kind: str) -> None:
+def test_past_a_corner_ahead_the_command_never_turns_back(kind: str, wall_ahead_repels: bool) -> None:
     """An 18 m canal turning 90 degrees to starboard, to port and to starboard again, its starboard
     bank followed at 4 m. At the corner to port the field pushes off the wall ahead, and the
     vehicle turned inside the corner's arc; once that wall no longer lay ahead, the corner was lost
     and the line before it, 15 m behind and kept on the switch penalty's account, was followed
     again: every one of 16 seeds commanded a course 165-179 deg off its heading (LOS and the
     carrot, which turn on the arc, 44-90 deg). Nearly round the corner the wall after it now takes
-    over (``wall_following.perceive_wall``): no command points behind the beam."""
+    over (``wall_following.perceive_wall``): no command points behind the beam. With the wall ahead
+    left to the arc (``wall_ahead_repels`` false) the corner was lost on the arc two thirds of the
+    way round, before that handover, and for one step the carrot went back to the line before it
+    (the hand-written rules on 4 of 8 seeds, 172-180 deg, and the APF); a corner lost past half its
+    turn now hands over to the wall after it (``_recall_lost_corner``)."""
     centre = np.array([[0.0, 0.0], [90.0, 0.0], [90.0, 70.0], [170.0, 70.0], [170.0, 150.0]])
     scenario = canal_scenario(centre, 18.0, "starboard", kind=kind)
+    scenario = replace(scenario, planner=replace(scenario.planner, wall_ahead_repels=wall_ahead_repels))
     result = simulate(scenario, rngs=[np.random.default_rng(s) for s in range(8)], record_pings=False)
     for b in range(8):
         rows = result.trajectory(b)
@@ -510,6 +517,30 @@ def test_a_corner_ahead_in_a_narrow_canal_is_rounded_on_an_arc_that_fits(
         rows = result.history[b, 1: result.n_rows[b]]
         corner_ahead = rows[:, H_WALL_MODE] == 3.0
         assert np.any(rows[corner_ahead, H_SPEED_CMD] < 0.9 * result.scenario.vehicle.cruise_speed_mps)
+
+
+@pytest.mark.parametrize(("canal", "side", "current_mps"), [("corner_left", "starboard", (0.2, -0.2)),
+                                                            ("corner_right", "port", (0.0, 0.3))])
+def test_on_the_arc_round_a_narrow_canal_s_corner_the_inner_bank_does_not_push_the_vehicle_out(
+        canal: str, side: str, current_mps: tuple[float, float]) -> None:
+    """The narrow corners above with the wall ahead left to the arc (``wall_ahead_repels`` false).
+    The arc is sized to put its middle a standoff from the inner bank's corner, where the far bank
+    starts to repel: the inner corner alone then pushed the vehicle out of the turn (the wall
+    ahead's push had balanced it), and it overshot onto the wall after the corner, 1.2 m off it on
+    seed 0 of the second canal. On the arc, found clear by the standoff less ``explained_m`` (2.5
+    m), the inner bank now repels only within that band; the vehicle keeps that much clearance."""
+    centre, _ = UNSEEN_CANALS[canal]
+    scenario = canal_scenario(centre, 12.0, side, current_mps=current_mps, gust_sigma_mps=0.05)
+    scenario = replace(scenario, planner=replace(scenario.planner, wall_ahead_repels=False))
+    result = simulate(scenario, rngs=[np.random.default_rng(s) for s in (0, 1, 2)], record_pings=False)
+    cfg = pack_config(scenario, grid_layout_for(scenario))
+    band_m = cfg[L.C_WALL_DISTANCE] - cfg[L.C_EXPLAINED]
+    assert band_m == 2.5
+    for b in range(result.batch_size):
+        metrics = compute_metrics(result, b)
+        assert metrics["reached_goal"] and metrics["collisions"] == 0
+        assert metrics["wall_distance_rmse_m"] <= 1.0
+        assert metrics["min_clearance_m"] >= band_m
 
 
 @pytest.mark.parametrize("side", ["starboard", "port"])
