@@ -64,7 +64,8 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude, r
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
-           "corner_speed", "corner_arc", "off_corner_path_m", "arc_path_clear", "ARC_CLEAR_AFTER_M",
+           "corner_speed", "corner_arc", "corner_path_offset", "off_corner_path_m", "arc_path_clear",
+           "ARC_CLEAR_AFTER_M",
            "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
            "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start", "keep_in_sector",
            "TARGET_SECTOR_SHARE", "bearing_ahead"]
@@ -135,6 +136,10 @@ def next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, stand
 # vehicle come out of the turn heading for it; with the wall ahead repelling it turns early, inside
 # the corner, which is the side to pass the boat on
 ARC_CLEAR_AFTER_M = 30.0
+# and only while the vehicle heads along that path within this angle: back from rounding a boat
+# moored just before a corner, heading for the wall ahead 100 deg off the arc, it was left to the
+# carrot, and the vehicle, speeding up, turned too slowly and met the bank
+COS_ARC_HEADING_MAX = math.cos(math.radians(45.0))
 
 
 @jit
@@ -197,7 +202,8 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
     side_e = side_sign * wall[W_NEXT_TN]
     band_m = standoff_m - explained_m
     if next_wall:
-        next_wall = (off_corner_path_m(wall, pos_n, pos_e, arc_radius_m) < band_m
+        off_m, path_n, path_e = corner_path_offset(wall, pos_n, pos_e, arc_radius_m)
+        next_wall = (off_m < band_m and c_yaw * path_n + s_yaw * path_e > COS_ARC_HEADING_MAX
                      and next_wall_span(pts_n, pts_e, count, wall, side_n, side_e, explained_m, standoff_m)
                      > WALL_AHEAD_MIN_SPAN_M
                      and arc_path_clear(pts_n, pts_e, count, pos_n, pos_e, wall, side_n, side_e, band_m))
@@ -288,22 +294,38 @@ def corner_arc(wall, radius_m):
 
 
 @jit
-def off_corner_path_m(wall, pos_n, pos_e, radius_m):
+def corner_path_offset(wall, pos_n, pos_e, radius_m):
     """How far (m) the vehicle at ``pos_*`` is off the offset path round a corner ahead (wall row
-    with W_NEXT): the first offset line up to the arc's start, the arc of ``corner_arc``, the next
-    offset line from the arc's end."""
+    with W_NEXT), and the path's unit direction there: ``(off_m, dir_n, dir_e)``. The path is the
+    first offset line up to the arc's start, the arc of ``corner_arc``, the next offset line from
+    the arc's end."""
     _, m_n, m_e, radius_m, arc_in = corner_arc(wall, radius_m)
     r_n = pos_n - wall[W_CORNER_N]
     r_e = pos_e - wall[W_CORNER_E]
     along = r_n * wall[W_TN] + r_e * wall[W_TE]
     if along <= -arc_in:
-        return abs(r_n * m_n + r_e * m_e)
+        return abs(r_n * m_n + r_e * m_e), wall[W_TN], wall[W_TE]
     along_next = r_n * wall[W_NEXT_TN] + r_e * wall[W_NEXT_TE]
     if along_next >= arc_in:
-        return abs(r_n * wall[W_NEXT_TE] - r_e * wall[W_NEXT_TN])
+        return abs(r_n * wall[W_NEXT_TE] - r_e * wall[W_NEXT_TN]), wall[W_NEXT_TN], wall[W_NEXT_TE]
     centre_n = wall[W_CORNER_N] - arc_in * wall[W_TN] + radius_m * m_n
     centre_e = wall[W_CORNER_E] - arc_in * wall[W_TE] + radius_m * m_e
-    return abs(math.hypot(pos_n - centre_n, pos_e - centre_e) - radius_m)
+    from_centre_m = math.hypot(pos_n - centre_n, pos_e - centre_e)
+    if from_centre_m < 1e-9:
+        return radius_m, wall[W_TN], wall[W_TE]
+    u_n = (pos_n - centre_n) / from_centre_m
+    u_e = (pos_e - centre_e) / from_centre_m
+    # the radius turned a right angle the way the path turns (+1: m is the first line's starboard
+    # normal, the path turns to starboard)
+    turn_sign = 1.0 if m_e * wall[W_TN] - m_n * wall[W_TE] > 0.0 else -1.0
+    return abs(from_centre_m - radius_m), -turn_sign * u_e, turn_sign * u_n
+
+
+@jit
+def off_corner_path_m(wall, pos_n, pos_e, radius_m):
+    """How far (m) the vehicle at ``pos_*`` is off the offset path round a corner ahead
+    (``corner_path_offset``)."""
+    return corner_path_offset(wall, pos_n, pos_e, radius_m)[0]
 
 
 @jit

@@ -23,6 +23,7 @@ from planner.local_planner import (
     arc_path_clear,
     bearing_ahead,
     corner_carrot,
+    corner_path_offset,
     corner_radius,
     corner_speed,
     goal_geometry,
@@ -565,3 +566,20 @@ def test_the_distance_off_the_path_round_a_corner_follows_its_lines_and_arc() ->
                       ((6.0 + 7.0 * inside, -10.0 + 7.0 * inside), 3.0),
                       ((16.0, 0.0), 10.0 * (math.sqrt(2.0) - 1.0))):
         assert off_corner_path_m(wall, *pos, 10.0) == pytest.approx(want, abs=1e-9), pos
+
+
+def test_the_direction_of_the_path_round_a_corner_turns_from_one_line_to_the_next() -> None:
+    """The same path: north on the first line, west on the next, and on the arc the tangent of a
+    circle about (6, -10) flown anticlockwise, north-west at its middle; the same turned the other
+    way for the mirror image (the corner turning to starboard, its arc about (6, 10))."""
+    inside = math.sqrt(0.5)
+    for mirror in (1.0, -1.0):
+        wall = _corner_wall()
+        wall[W_NEXT_TE] *= mirror
+        for pos, want in (((0.0, 1.5), (1.0, 0.0)), ((14.0, -25.0), (0.0, -1.0)),
+                          ((6.0 + 7.0 * inside, -10.0 + 7.0 * inside), (inside, -inside)),
+                          ((6.0 + 10.0 * math.cos(0.3), -10.0 + 10.0 * math.sin(0.3)),
+                           (math.sin(0.3), -math.cos(0.3)))):
+            pos_m = (pos[0], mirror * pos[1])
+            _, dir_n, dir_e = corner_path_offset(wall, *pos_m, 10.0)
+            assert (dir_n, dir_e) == pytest.approx((want[0], mirror * want[1]), abs=1e-9), (mirror, pos)
