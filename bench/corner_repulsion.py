@@ -36,11 +36,13 @@ from server.jobs.tasks import fly_experiment_batch  # noqa: E402
 CAUTIOUS_RESULTS = ROOT / "docs" / "experiments" / "obstacles_cautious" / "results.json"
 DOC = ROOT / "docs" / "experiments.md"
 BEGIN, END = "<!-- table: bench/corner_repulsion.py --doc -->", "<!-- end of corner table -->"
+# each setting names both switches, so that a table stays what it says when a default changes
+DEFAULT_SETTING = "both repel (the default)"
 SETTINGS = {
-    "default": {},
-    "wall ahead left to the arc": {"wall_ahead_repels": False},
-    "astern left behind": {"astern_repels": False},
-    "both": {"wall_ahead_repels": False, "astern_repels": False},
+    DEFAULT_SETTING: {"wall_ahead_repels": True, "astern_repels": True},
+    "wall ahead left to the arc": {"wall_ahead_repels": False, "astern_repels": True},
+    "astern left behind": {"wall_ahead_repels": True, "astern_repels": False},
+    "both left out": {"wall_ahead_repels": False, "astern_repels": False},
 }
 STANDOFF_M = 4.0
 CORNER_DRAW_SEED, BOAT_DRAW_SEED = 777, 424242
@@ -129,7 +131,7 @@ def tally(missions: list[dict[str, Any]], n_sets: int, seeds: list[int]) -> dict
     out: dict[tuple[str, str], dict] = {}
     for label, kind, rules in planners(n_sets):
         for name, setting in SETTINGS.items():
-            if kind in ("los", "carrot") and setting:
+            if kind in ("los", "carrot") and name != DEFAULT_SETTING:
                 continue  # no repulsive layer: the settings change nothing
             row = out.setdefault((label, name),
                                  {"towards": [], "away": [], "contacts": 0, "missed": 0, "n": 0})

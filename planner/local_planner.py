@@ -180,8 +180,9 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
     wall, and its repulsion would turn the vehicle off the wall it follows before the corner
     (docs/experiments.md). Only while the arc is the path to fly: the wall ahead is a long one
     (``next_wall_span``), nothing else lies on the offset path round the corner (``arc_path_clear``),
-    and the vehicle is on that path (``off_corner_path_m``), each within the standoff less
-    ``explained_m``; on that arc the other side's points repel only within that band. Unless
+    and the vehicle is on that path (``corner_path_offset``), each within the standoff less
+    ``explained_m``, heading within 45 deg of it (``COS_ARC_HEADING_MAX``); on that arc the other
+    side's points repel only within that band. Unless
     ``C_ASTERN_REPELS``, what lies abaft the beam further off than the standoff is left out too,
     with a wall model: the vehicle is leaving it behind, and the corner where a bank turns away,
     once passed, stands out of the line fitted to the bank's next leg while that line turns
