@@ -64,8 +64,7 @@ from planner.potential_field import attraction_magnitude, repulsion_magnitude, r
 __all__ = ["sector_obstacles", "goal_geometry", "corner_carrot", "fire", "decide", "step_reward",
            "heading_for_course", "field_geometry", "gain_force", "FIELD_ROWS",
            "FUZZY_SECTORS", "CORNER_RADIUS_FACTOR", "ROUNDING_MIN_SPEED_FRACTION", "corner_radius",
-           "corner_speed", "corner_arc", "corner_path_offset", "off_corner_path_m", "arc_path_clear",
-           "ARC_CLEAR_AFTER_M",
+           "corner_speed", "corner_arc", "corner_path_offset", "arc_path_clear", "ARC_CLEAR_AFTER_M",
            "TARGET_LEAD_YAW_TAUS", "water_speed_for_ground_speed", "search_heading",
            "SEARCH_SWING_RAD", "SEARCH_TURN_RATE_FRACTION", "leg_start", "keep_in_sector",
            "TARGET_SECTOR_SHARE", "bearing_ahead"]
@@ -182,11 +181,11 @@ def sector_obstacles(pts_n, pts_e, pts_d, count, pos_n, pos_e, yaw, wall, cfg, a
     (``next_wall_span``), nothing else lies on the offset path round the corner (``arc_path_clear``),
     and the vehicle is on that path (``corner_path_offset``), each within the standoff less
     ``explained_m``, heading within 45 deg of it (``COS_ARC_HEADING_MAX``); on that arc the other
-    side's points repel only within that band. Unless
-    ``C_ASTERN_REPELS``, what lies abaft the beam further off than the standoff is left out too,
-    with a wall model: the vehicle is leaving it behind, and the corner where a bank turns away,
-    once passed, stands out of the line fitted to the bank's next leg while that line turns
-    (``planner.perception.limit_wall_turn``) and would push the vehicle off it.
+    side's points repel only within that band. Unless ``C_ASTERN_REPELS``, what lies abaft the beam
+    further off than the standoff is left out too, with a wall model: the vehicle is leaving it
+    behind, and the corner where a bank turns away, once passed, stands out of the line fitted to
+    the bank's next leg while that line turns (``planner.perception.limit_wall_turn``) and would
+    push the vehicle off it.
     """
     side_sign = cfg[L.C_SIDE]
     explained_m = cfg[L.C_EXPLAINED]
@@ -320,13 +319,6 @@ def corner_path_offset(wall, pos_n, pos_e, radius_m):
     # normal, the path turns to starboard)
     turn_sign = 1.0 if m_e * wall[W_TN] - m_n * wall[W_TE] > 0.0 else -1.0
     return abs(from_centre_m - radius_m), -turn_sign * u_e, turn_sign * u_n
-
-
-@jit
-def off_corner_path_m(wall, pos_n, pos_e, radius_m):
-    """How far (m) the vehicle at ``pos_*`` is off the offset path round a corner ahead
-    (``corner_path_offset``)."""
-    return corner_path_offset(wall, pos_n, pos_e, radius_m)[0]
 
 
 @jit

@@ -29,7 +29,6 @@ from planner.local_planner import (
     goal_geometry,
     heading_for_course,
     keep_in_sector,
-    off_corner_path_m,
     search_heading,
     sector_obstacles,
     water_speed_for_ground_speed,
@@ -565,7 +564,7 @@ def test_the_distance_off_the_path_round_a_corner_follows_its_lines_and_arc() ->
     for pos, want in (((0.0, 1.5), 1.5), ((16.0, -25.0), 0.0), ((14.0, -25.0), 2.0), ((6.0, -10.0), 10.0),
                       ((6.0 + 7.0 * inside, -10.0 + 7.0 * inside), 3.0),
                       ((16.0, 0.0), 10.0 * (math.sqrt(2.0) - 1.0))):
-        assert off_corner_path_m(wall, *pos, 10.0) == pytest.approx(want, abs=1e-9), pos
+        assert corner_path_offset(wall, *pos, 10.0)[0] == pytest.approx(want, abs=1e-9), pos
 
 
 def test_the_direction_of_the_path_round_a_corner_turns_from_one_line_to_the_next() -> None:
